@@ -1,0 +1,22 @@
+/* SPDX-License-Identifier: MIT */
+/* frame: one captured image as every stage sees it (DESIGN.md "Frames"). */
+#pragma once
+#include <stddef.h>
+#include <stdint.h>
+
+struct frame {
+	const uint8_t *luma;     /* 8-bit luma plane, values as the camera sent them */
+	const uint8_t *cb, *cr;  /* optional 4:2:0 chroma for preview, or NULL */
+	unsigned width, height;
+	size_t stride;           /* bytes between luma rows */
+	size_t chroma_stride;    /* bytes between chroma rows, 0 without chroma */
+	int64_t timestamp_ns;    /* CLOCK_MONOTONIC capture time, from the driver when it gives one */
+	uint64_t sequence;       /* frame number as the source counts it */
+	uint32_t dropped;        /* frames the source dropped just before this one */
+};
+
+/* Bytes of the luma plane. */
+static inline size_t frame_luma_bytes(const struct frame *f)
+{
+	return f->stride * f->height;
+}
