@@ -49,7 +49,11 @@ void log_vwrite(enum log_level level, const char *tag, const char *fmt, va_list 
 
 	if (level > log_get_level())
 		return;
-	n = snprintf(line, sizeof(line), "<%d>%s: ", (int)level, tag);
+	/* The priority prefix is for journald; a person at a terminal reads without it. */
+	if (isatty(STDERR_FILENO))
+		n = snprintf(line, sizeof(line), "%s: ", tag);
+	else
+		n = snprintf(line, sizeof(line), "<%d>%s: ", (int)level, tag);
 	if (n < 0)
 		return;
 	if ((size_t)n >= sizeof(line) - 2)
