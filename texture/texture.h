@@ -1,0 +1,166 @@
+/* SPDX-License-Identifier: MIT */
+/* texture: fragment-based texturing and synthesis of motion (thesis chapter 5).
+ *
+ * A recorded take (the data) enhances an animator's keyframed sketch. Every sketch
+ * channel has a role: matching channels drive the search, synthesized channels are
+ * built from all of the data's bands 2..B, textured channels keep the sketch's low
+ * bands and take their upper bands from the data, the rest stay untouched. The steps
+ * of section 5.3 are public so they can be tested and plotted one by one:
+ *   angles (unwrap)  ->  bands (Laplacian pyramid)  ->  fragments + matching  ->
+ *   paths  ->  joining  ->  assembly into P result motions.
+ * Values are doubles; angles are BVH degrees. Nothing here keeps its arguments. */
+#pragma once
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "motion/motion.h"
+
+#define TEX_MAX_BANDS 8
+
+/* --- angles ------------------------------------------------------------------------ */
+
+/* True if channel ch of m is a rotation channel. */
+bool tex_channel_is_rotation(const struct mo_motion *m, int ch);
+/* Makes an angle curve continuous: every step between neighbours is brought into
+ * [-180, 180) by adding a multiple of 360 to the rest of the curve. x[i * stride]. */
+void tex_unwrap(double *x, size_t n, size_t stride);
+/* Brings every value into [-180, 180). */
+void tex_wrap180(double *x, size_t n, size_t stride);
+/* True if every value of the channel in the file lies within [-180, 180] (the wrapped
+ * convention of Bandai and most CMU files); false for curves that run unwrapped (the
+ * Character Creator rig). Results are written back in the same convention. */
+bool tex_channel_is_wrapped(const struct mo_motion *m, int ch);
+/* Makes every joint's rotation curves continuous from frame `first` on: unwrapped, and
+ * where a file flips a joint's Euler triple to its equivalent solution (steps over 90
+ * degrees), re-picked frame by frame as the solution nearest the previous frame. The
+ * curves start on the file's own values of frame `first`. */
+void tex_make_continuous(struct mo_motion *m, size_t first);
+/* True if frame 0 is a reference pose rather than motion: all its rotation values are
+ * whole numbers and it jumps into frame 1 by far more than frames move otherwise (the
+ * T-pose of the CMU MotionBuilder files). Such a frame is left out of the analysis. */
+bool tex_has_reference_frame(const struct mo_motion *m);
+
+/* --- frequency bands (5.3.1) ------------------------------------------------------ */
+
+/* How many bands a signal of n samples supports, at most max_bands (<= TEX_MAX_BANDS):
+ * level k smooths with a 5-tap kernel spread by 2^k, so it needs 4 * 2^k < 2n. >= 1. */
+int tex_band_count(size_t n, int max_bands);
+/* One smoothing level of the pyramid without subsampling (Bruderlin & Williams):
+ * out = in convolved with [1 4 6 4 1]/16 at spacing 2^level, ends mirrored. out must
+ * not alias in. */
+void tex_smooth(const double *in, size_t n, int level, double *out);
+/* Laplacian pyramid: bands[b * n + i] for b = 0..n_bands-1 (band 1 of the thesis, the
+ * highest frequency, is b = 0; the last holds the low-pass rest and the offset). The
+ * bands sum back to x. Needs scratch of 2 * n doubles. */
+void tex_pyramid(const double *x, size_t n, int n_bands, double *bands, double *scratch);
+/* Sum of bands lo..hi (1-based, inclusive, hi may be n_bands for "to the end") of x's
+ * pyramid, computed from two low-pass levels only. scratch: 2 * n doubles. */
+void tex_band_range(const double *x, size_t n, int n_bands, int lo, int hi, double *out,
+		    double *scratch);
+
+/* --- fragments and matching (5.3.2) ---------------------------------------------- */
+
+/* Breaks a curve at the sign changes of its first derivative (a step of exactly zero
+ * continues the previous sign). Writes boundaries b[0] = 0 < b[1] < ... < b[m] = n-1
+ * (fragment j spans b[j]..b[j+1] inclusive, so neighbours share one sample) and
+ * returns m, the number of fragments (0 if n < 2). b needs room for n entries. */
+size_t tex_fragment_breaks(const double *x, size_t n, size_t *b);
+/* Linear resampling of n_in samples onto n_out samples with the same end points. */
+void tex_resample(const double *in, size_t n_in, double *out, size_t n_out);
+
+/* --- path finding (5.3.3) -------------------------------------------------------- */
+
+enum tex_path_cost {
+	TEX_COST_CONSECUTIVE,  /* 0 if the data fragments were consecutive, else 1 (thesis) */
+	TEX_COST_DISTANCE,     /* distance between the fragments' ends (the alternative) */
+};
+
+struct tex_path_problem {
+	int n_frags;           /* sketch fragments */
+	int k;                 /* candidates per fragment, best first */
+	const int *take;       /* [f * k + r]: which data take candidate r of fragment f is */
+	const int *frag;       /*   and which fragment of that take; -1 take = no candidate */
+	enum tex_path_cost cost;
+	/* For TEX_COST_DISTANCE: end_gap[(f * k + a) * k + b] is the distance from the end
+	 * of candidate a of fragment f to the start of candidate b of fragment f+1. */
+	const double *end_gap;
+};
+
+/* Finds the p best paths (paths[i * n_frags + f] = the rank chosen at fragment f).
+ * TEX_COST_CONSECUTIVE: most consecutive joins first, ties by the sum of match ranks,
+ * and every path differs from the others in the runs of consecutive fragments it uses
+ * (a fragment outside a run takes its best match). TEX_COST_DISTANCE: least total end
+ * distance. Returns how many paths were found (<= p) or -ENOMEM. */
+int tex_find_paths(const struct tex_path_problem *pp, int p, int *paths);
+
+/* --- joining (5.3.4) ---------------------------------------------------------------- */
+
+/* Joins fragments into one curve of n = b[m] + 1 samples. frags holds the fragments
+ * back to back, fragment j with b[j+1] - b[j] + 1 samples; consecutive[j] says whether
+ * fragments j and j+1 were consecutive in the data (they then meet already and get no
+ * blend). Each fragment is skewed to new end points (the means across each join), then
+ * every other join is smoothed with a quadratic fitted from blend samples away to 2
+ * samples from the join, mixed in with weight f(t) = cos^2(pi t / (2 blend)), 1 at the
+ * join and 0 blend samples away: s = f q + (1 - f) m (eq 5.1-5.2). */
+void tex_join(const double *frags, const size_t *b, size_t m, const bool *consecutive,
+	      int blend, double *out);
+
+/* --- the engine ----------------------------------------------------------------------- */
+
+struct tex_options {
+	int n_bands;           /* pyramid depth, default 8 (fewer if the signals are short) */
+	int match_band;        /* band of the matching channels, default 4 */
+	int matches;           /* K, default 10 */
+	int paths;             /* P, default 1 */
+	bool scale;            /* scale data fragments by the s minimizing |M s - A| */
+	int blend;             /* N of the joining, default 10 */
+	int texture_lo, texture_hi;   /* bands replaced on textured channels, default 2-3 */
+	double max_stretch;    /* reject data fragments more than this times as long, 4 */
+	double deriv_weight;   /* weight of the derivative term of the distance, 1 */
+	bool demean;           /* remove each fragment's mean before comparing, off */
+	enum tex_path_cost cost;
+};
+void tex_options_default(struct tex_options *o);
+
+enum tex_role { TEX_UNTOUCHED, TEX_SYNTHESIZED, TEX_TEXTURED };
+
+/* What to do. Channels are sketch channel indices; map[t][c] is the channel of data
+ * take t that pairs with sketch channel c (or -1 where none is needed). */
+struct tex_problem {
+	const struct mo_motion *sketch;
+	int n_data;
+	const struct mo_motion *const *data;
+	const int *const *map;
+	const int *match;      /* matching channels; the first one places the breaks */
+	int n_match;
+	const enum tex_role *role;   /* per sketch channel */
+};
+
+struct tex_result;     /* opaque: the P result motions and what went into them */
+
+/* Runs the whole method. Returns 0 and sets *out, or -EINVAL (logged: the problem names
+ * the channel or take) when the inputs cannot be used. */
+int tex_run(const struct tex_problem *pb, const struct tex_options *o,
+	    struct tex_result **out);
+void tex_result_destroy(struct tex_result *r);   /* NULL is fine */
+int tex_result_count(const struct tex_result *r);
+/* Result i (0 = best), a motion on the sketch's skeleton; borrowed from r. */
+const struct mo_motion *tex_result_motion(const struct tex_result *r, int i);
+
+struct tex_path_info {
+	int n_frags;           /* sketch fragments */
+	int consecutive_joins; /* joins between fragments consecutive in the data */
+	double consecutive_frac;  /* fraction of sketch frames inside consecutive runs */
+};
+void tex_result_info(const struct tex_result *r, int i, struct tex_path_info *info);
+
+/* --- channel pairing ------------------------------------------------------------------ */
+
+/* Fills map[c] for every sketch channel c whose role needs data (role != UNTOUCHED or
+ * a matching channel): by default the data channel with the same joint name and type;
+ * a map text ("SKETCH_JOINT DATA_JOINT" or "SKETCH_JOINT.CHANNEL DATA_JOINT.CHANNEL"
+ * per line, '#' comments) renames. Other entries become -1. Returns 0, or -EINVAL with
+ * a message naming the channel (or the map's line) in err. */
+int tex_map_channels(const struct mo_motion *sketch, const struct mo_motion *data,
+		     const char *map_text, const bool *needed, int *map, char *err,
+		     size_t err_len);
