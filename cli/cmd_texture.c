@@ -1,0 +1,399 @@
+/* SPDX-License-Identifier: MIT */
+/* mocap texture: enhance a keyframed sketch with the motion texture of recorded takes. */
+#include "cli/cli.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/file.h"
+#include "common/xalloc.h"
+#include "motion/motion.h"
+#include "texture/texture.h"
+
+#define MAX_TAKES 16
+
+static const char usage_text[] =
+	"usage: mocap texture --data D.bvh [--data D2.bvh ...] --sketch S.bvh\n"
+	"                     --match GLOBS [--synthesize GLOBS] [--texture GLOBS] -o OUT [options]\n"
+	"\n"
+	"Fragment-based texturing and synthesis (Pullen 2002, chapter 5). The sketch's\n"
+	"matching channels are cut into fragments at the turning points of a low band and\n"
+	"matched against the data; synthesized channels are built from the data's bands\n"
+	"2..B, textured channels keep their low bands and take the texture bands from the\n"
+	"data. Channels named by no option are copied unchanged.\n"
+	"\n"
+	"selectors: comma-separated JOINT[.CHANNEL] with fnmatch globs on the sketch, e.g.\n"
+	"  --match 'LeftUpLeg.Xrotation,LeftLeg.Xrotation' --synthesize 'Spine*,*Arm*,Neck,Head'\n"
+	"  --match GLOBS        matching channels; the first one places the fragment breaks\n"
+	"  --synthesize GLOBS   channels built wholly from the data (not keyframed)\n"
+	"  --texture GLOBS      keyframed channels to give the data's detail\n"
+	"options:\n"
+	"  -o, --output OUT     OUT.bvh: best result there, the others OUT-2.bvh .. OUT-P.bvh;\n"
+	"                       without .bvh a prefix: OUT-1.bvh .. OUT-P.bvh\n"
+	"  -P, --paths P        how many different results (paths) to write, default 1\n"
+	"  --matches K          closest data fragments kept per sketch fragment, default 10\n"
+	"  --match-band B       band used for matching, default 4 (band 1 = highest)\n"
+	"  --texture-bands A-B  bands replaced on textured channels, default 2-3\n"
+	"  --bands N            pyramid depth, default 8 (fewer on short takes)\n"
+	"  --blend N            blend length at joins in frames, default 10\n"
+	"  --scale              scale matched data by the s minimizing |M s - A|\n"
+	"  --cost consecutive|distance   path cost: consecutive fragments (default) or the\n"
+	"                       distance between fragment ends\n"
+	"  --max-stretch X      reject data fragments more than X times as long, default 4\n"
+	"  --deriv-weight W     weight of the derivative term of the distance, default 1\n"
+	"  --demean             compare fragments with their means removed\n"
+	"  --map FILE           pairs sketch and data joints: lines 'SKETCH DATA' or\n"
+	"                       'SKETCH.Xrotation DATA.Zrotation'; same names by default\n"
+	"  --config FILE        the same settings, one 'name value' per line ('#' comments);\n"
+	"                       applied where it stands, so later options override it\n"
+	"Takes may come from different rigs (--map) and frame rates (resampled to the\n"
+	"sketch's). Euler angles are unwrapped for the analysis and written back in the\n"
+	"sketch file's convention; a CMU reference T-pose in frame 0 is left out.\n"
+	"Every output is written to a temporary file and renamed into place.\n";
+
+struct args {
+	const char *data[MAX_TAKES];
+	int n_data;
+	const char *sketch, *out, *map, *match, *synth, *tex;
+	struct tex_options o;
+	uint8_t *config_text[8];   /* config files read; the settings point into them */
+	int n_config;
+};
+
+static int parse_bands(const char *s, int *lo, int *hi)
+{
+	char *end;
+	long a = strtol(s, &end, 10), b;
+
+	if (end == s)
+		return -EINVAL;
+	if (*end == '-') {
+		const char *t = end + 1;
+
+		b = strtol(t, &end, 10);
+		if (end == t)
+			return -EINVAL;
+	} else {
+		b = a;
+	}
+	if (*end || a < 2 || b < a || b > TEX_MAX_BANDS)
+		return -EINVAL;
+	*lo = (int)a;
+	*hi = (int)b;
+	return 0;
+}
+
+static int read_config(const char *path, struct args *a, int depth);
+
+/* One setting, from the command line or a config file. Returns 0, or 2 (reported). */
+static int set_option(struct args *a, const char *name, const char *val, int depth)
+{
+	long l;
+	double d;
+
+#define NEED_VAL() do { if (!val) return cli_usage_error("texture", "--%s needs a value", name); } while (0)
+	if (!strcmp(name, "scale") || !strcmp(name, "demean")) {
+		if (val && strcmp(val, "1") && strcmp(val, "yes") && strcmp(val, "true") &&
+		    strcmp(val, "0") && strcmp(val, "no") && strcmp(val, "false"))
+			return cli_usage_error("texture", "--%s takes no value (or yes/no)", name);
+		bool on = !val || !strcmp(val, "1") || !strcmp(val, "yes") || !strcmp(val, "true");
+		if (!strcmp(name, "scale"))
+			a->o.scale = on;
+		else
+			a->o.demean = on;
+		return 0;
+	}
+	NEED_VAL();
+	if (!strcmp(name, "data")) {
+		if (a->n_data == MAX_TAKES)
+			return cli_usage_error("texture", "at most %d --data takes", MAX_TAKES);
+		a->data[a->n_data++] = val;
+	} else if (!strcmp(name, "sketch")) {
+		a->sketch = val;
+	} else if (!strcmp(name, "output") || !strcmp(name, "o")) {
+		a->out = val;
+	} else if (!strcmp(name, "map")) {
+		a->map = val;
+	} else if (!strcmp(name, "match")) {
+		a->match = val;
+	} else if (!strcmp(name, "synthesize")) {
+		a->synth = val;
+	} else if (!strcmp(name, "texture")) {
+		a->tex = val;
+	} else if (!strcmp(name, "paths") || !strcmp(name, "P")) {
+		if (cli_parse_long("--paths", val, 1, 100, &l))
+			return 2;
+		a->o.paths = (int)l;
+	} else if (!strcmp(name, "matches")) {
+		if (cli_parse_long("--matches", val, 1, 1000, &l))
+			return 2;
+		a->o.matches = (int)l;
+	} else if (!strcmp(name, "match-band")) {
+		if (cli_parse_long("--match-band", val, 1, TEX_MAX_BANDS, &l))
+			return 2;
+		a->o.match_band = (int)l;
+	} else if (!strcmp(name, "bands")) {
+		if (cli_parse_long("--bands", val, 2, TEX_MAX_BANDS, &l))
+			return 2;
+		a->o.n_bands = (int)l;
+	} else if (!strcmp(name, "blend")) {
+		if (cli_parse_long("--blend", val, 0, 1000, &l))
+			return 2;
+		a->o.blend = (int)l;
+	} else if (!strcmp(name, "texture-bands")) {
+		if (parse_bands(val, &a->o.texture_lo, &a->o.texture_hi))
+			return cli_usage_error("texture", "--texture-bands: want A-B with 2 <= A <= B <= %d, not '%s'",
+					       TEX_MAX_BANDS, val);
+	} else if (!strcmp(name, "cost")) {
+		if (!strcmp(val, "consecutive"))
+			a->o.cost = TEX_COST_CONSECUTIVE;
+		else if (!strcmp(val, "distance"))
+			a->o.cost = TEX_COST_DISTANCE;
+		else
+			return cli_usage_error("texture", "--cost: consecutive or distance, not '%s'", val);
+	} else if (!strcmp(name, "max-stretch")) {
+		if (cli_parse_double("--max-stretch", val, &d) || d < 1)
+			return cli_usage_error("texture", "--max-stretch: a number >= 1");
+		a->o.max_stretch = d;
+	} else if (!strcmp(name, "deriv-weight")) {
+		if (cli_parse_double("--deriv-weight", val, &d) || d < 0)
+			return cli_usage_error("texture", "--deriv-weight: a number >= 0");
+		a->o.deriv_weight = d;
+	} else if (!strcmp(name, "config")) {
+		return read_config(val, a, depth + 1);
+	} else {
+		return cli_usage_error("texture", "unknown option --%s (see --help)", name);
+	}
+	return 0;
+#undef NEED_VAL
+}
+
+/* Config lines "name value" or "name = value"; the text stays alive for the values. */
+static int read_config(const char *path, struct args *a, int depth)
+{
+	uint8_t *data;
+	size_t len;
+	char *line, *save = NULL;
+	int lineno = 0;
+
+	if (depth > 4 || a->n_config == 8)
+		return cli_usage_error("texture", "%s: too many or too deeply nested --config files",
+				       path);
+	if (file_read_all(path, &data, &len))
+		return 1;
+	a->config_text[a->n_config++] = data;   /* freed at the end: settings point into it */
+	for (line = strtok_r((char *)data, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
+		char *name, *val, *hash = strchr(line, '#'), *end;
+		int rc;
+
+		lineno++;
+		if (hash)
+			*hash = 0;
+		name = line + strspn(line, " \t\r");
+		if (!*name)
+			continue;
+		end = name + strcspn(name, " \t\r=");
+		val = end + strspn(end, " \t\r=");
+		*end = 0;
+		for (char *t = val + strlen(val); t > val && strchr(" \t\r", t[-1]); )
+			*--t = 0;
+		if (!strcmp(name, "data") && a->n_data < MAX_TAKES && *val) {
+			a->data[a->n_data++] = val;
+			continue;
+		}
+		rc = set_option(a, name, *val ? val : NULL, depth);
+		if (rc) {
+			fprintf(stderr, "mocap texture: %s:%d: in this setting\n", path, lineno);
+			return rc;
+		}
+	}
+	return 0;
+}
+
+static int parse_args(int argc, char **argv, struct args *a)
+{
+	for (int i = 1; i < argc; i++) {
+		const char *arg = argv[i], *name, *val = NULL;
+		char buf[64];
+		int rc;
+
+		if (!strcmp(arg, "-o") || !strcmp(arg, "-P")) {
+			name = arg + 1;
+		} else if (!strncmp(arg, "--", 2) && arg[2]) {
+			const char *eq = strchr(arg, '=');
+
+			if (eq) {
+				snprintf(buf, sizeof(buf), "%.*s", (int)(eq - arg - 2), arg + 2);
+				name = buf;
+				val = eq + 1;
+			} else {
+				name = arg + 2;
+			}
+		} else {
+			return cli_usage_error("texture", "unexpected argument '%s' (see --help)", arg);
+		}
+		if (!val && strcmp(name, "scale") && strcmp(name, "demean")) {
+			if (i + 1 >= argc)
+				return cli_usage_error("texture", "%s needs a value", arg);
+			val = argv[++i];
+		}
+		rc = set_option(a, name, val, 0);
+		if (rc)
+			return rc;
+	}
+	if (!a->n_data || !a->sketch || !a->out || !a->match)
+		return cli_usage_error("texture", "need --data, --sketch, --match and -o (see --help)");
+	if (!a->synth && !a->tex)
+		return cli_usage_error("texture", "nothing to do: give --synthesize and/or --texture");
+	return 0;
+}
+
+/* Selects channels of the sketch; 0 or 2 (reported). */
+static int select_channels(const struct mo_motion *s, const char *path, const char *opt,
+		  const char *globs, int **out, int *n)
+{
+	int got = mo_select_channels(s, globs, NULL, 0);
+
+	if (got < 0)
+		return cli_usage_error("texture", "--%s '%s': malformed selector", opt, globs);
+	if (got == 0)
+		return cli_usage_error("texture", "--%s '%s': matches no channel of %s", opt, globs,
+				       path);
+	*out = xmalloc((size_t)got * sizeof(**out));
+	*n = mo_select_channels(s, globs, *out, got);
+	return 0;
+}
+
+static void label(const struct mo_motion *m, int ch, char *buf, size_t len)
+{
+	int j = mo_channel_joint(m, ch);
+
+	snprintf(buf, len, "%s.%s", m->joints[j].name,
+		 mo_channel_name(m->joints[j].channels[ch - m->joints[j].first_channel]));
+}
+
+static char *output_name(const char *out, int i, int n)
+{
+	size_t len = strlen(out);
+	bool is_bvh = len > 4 && !strcmp(out + len - 4, ".bvh");
+	char *name = xmalloc(len + 16);
+
+	if (is_bvh && i == 0)
+		snprintf(name, len + 16, "%s", out);
+	else if (is_bvh)
+		snprintf(name, len + 16, "%.*s-%d.bvh", (int)(len - 4), out, i + 1);
+	else
+		snprintf(name, len + 16, "%s-%d.bvh", out, i + 1);
+	(void)n;
+	return name;
+}
+
+int cmd_texture(int argc, char **argv)
+{
+	struct args a = { 0 };
+	struct mo_motion *sketch = NULL, *data[MAX_TAKES] = { 0 };
+	int *match = NULL, *synth = NULL, *tex = NULL, n_match = 0, n_synth = 0, n_tex = 0;
+	int *maps[MAX_TAKES] = { 0 };
+	enum tex_role *role = NULL;
+	bool *needed = NULL;
+	uint8_t *map_text = NULL;
+	struct tex_result *res = NULL;
+	int rc = 1;
+
+	if (cli_wants_help(argc, argv)) {
+		fputs(usage_text, stdout);
+		return 0;
+	}
+	tex_options_default(&a.o);
+	rc = parse_args(argc, argv, &a);
+	if (rc)
+		goto done;
+	rc = 1;
+	if (mo_bvh_read(a.sketch, NULL, &sketch))
+		goto done;
+	for (int t = 0; t < a.n_data; t++)
+		if (mo_bvh_read(a.data[t], NULL, &data[t]))
+			goto done;
+	if (a.map) {
+		size_t len;
+
+		if (file_read_all(a.map, &map_text, &len))
+			goto done;
+	}
+	if ((rc = select_channels(sketch, a.sketch, "match", a.match, &match, &n_match)) ||
+	    (a.synth && (rc = select_channels(sketch, a.sketch, "synthesize", a.synth, &synth, &n_synth))) ||
+	    (a.tex && (rc = select_channels(sketch, a.sketch, "texture", a.tex, &tex, &n_tex))))
+		goto done;
+	rc = 1;
+	role = xcalloc((size_t)sketch->n_channels, sizeof(*role));
+	needed = xcalloc((size_t)sketch->n_channels, sizeof(*needed));
+	for (int i = 0; i < n_synth; i++)
+		role[synth[i]] = TEX_SYNTHESIZED;
+	for (int i = 0; i < n_tex; i++) {
+		if (role[tex[i]] == TEX_SYNTHESIZED) {
+			char name[160];
+
+			label(sketch, tex[i], name, sizeof(name));
+			rc = cli_usage_error("texture", "%s is selected by both --synthesize and --texture",
+					     name);
+			goto done;
+		}
+		role[tex[i]] = TEX_TEXTURED;
+	}
+	for (int c = 0; c < sketch->n_channels; c++)
+		needed[c] = role[c] != TEX_UNTOUCHED;
+	for (int i = 0; i < n_match; i++)
+		needed[match[i]] = true;
+	for (int t = 0; t < a.n_data; t++) {
+		char err[256];
+
+		maps[t] = xmalloc((size_t)sketch->n_channels * sizeof(int));
+		if (tex_map_channels(sketch, data[t], (const char *)map_text, needed, maps[t], err,
+				     sizeof(err))) {
+			fprintf(stderr, "mocap texture: %s: %s%s%s\n", a.data[t], err,
+				a.map ? " in " : "", a.map ? a.map : "");
+			goto done;
+		}
+	}
+	fprintf(stderr, "mocap texture: sketch %s (%zu frames), %d take(s); matching %d, "
+		"synthesizing %d, texturing %d channels\n", a.sketch, sketch->n_frames, a.n_data,
+		n_match, n_synth, n_tex);
+	struct tex_problem pb = {
+		.sketch = sketch, .n_data = a.n_data,
+		.data = (const struct mo_motion *const *)data, .map = (const int *const *)maps,
+		.match = match, .n_match = n_match, .role = role,
+	};
+	if (tex_run(&pb, &a.o, &res))
+		goto done;
+	for (int i = 0; i < tex_result_count(res); i++) {
+		struct tex_path_info info;
+		char *name = output_name(a.out, i, tex_result_count(res));
+		int err = mo_bvh_write(tex_result_motion(res, i), name);
+
+		tex_result_info(res, i, &info);
+		if (!err)
+			fprintf(stderr, "mocap texture: wrote %s (%d fragments, %d consecutive joins, "
+				"%.0f%% of frames in consecutive runs)\n", name, info.n_frags,
+				info.consecutive_joins, 100.0 * info.consecutive_frac);
+		free(name);
+		if (err)
+			goto done;
+	}
+	if (tex_result_count(res) < a.o.paths)
+		fprintf(stderr, "mocap texture: only %d different paths exist (asked for %d)\n",
+			tex_result_count(res), a.o.paths);
+	rc = 0;
+done:
+	tex_result_destroy(res);
+	mo_motion_destroy(sketch);
+	for (int t = 0; t < MAX_TAKES; t++) {
+		mo_motion_destroy(data[t]);
+		free(maps[t]);
+	}
+	free(match), free(synth), free(tex), free(role), free(needed), free(map_text);
+	for (int i = 0; i < a.n_config; i++)
+		free(a.config_text[i]);
+	return rc;
+}
