@@ -38,7 +38,7 @@ endif
 have = $(shell $(PKG_CONFIG) --exists $(1) && echo yes || echo no)
 
 # Link order: a module before the modules it depends on.
-MODULE_ORDER := texture display skeleton_solve tracker capture motion common
+MODULE_ORDER := texture display skeleton_solve tracker render capture motion common
 MODULES      := $(foreach m,$(MODULE_ORDER),$(if $(wildcard $(m)/*.c $(m)/*.cpp),$(m)))
 CXX_SRCS     :=
 CONFIG_LINES :=
