@@ -1,0 +1,82 @@
+#!/bin/bash
+# SPDX-License-Identifier: MIT
+# mocap texture on real takes: P results named as documented, deterministic, the same
+# from a --config file, other rigs through --map, and clear errors that leave an
+# existing result untouched.
+set -u
+B=$MOCAP_DATA/bvh
+[ -r "$B/bandai1_walk_normal_001.bvh" ] || { echo "SKIP: shared BVH data not in $B"; exit 77; }
+fail() { echo "FAIL: $*"; exit 1; }
+T=$TMPDIR
+data=$B/bandai1_walk_normal_001.bvh
+sketch=$B/bandai1_walk_happy_001.bvh
+common=(--data "$data" --sketch "$sketch" --match 'UpperLeg_L.Yrotation,LowerLeg_L.Yrotation'
+	--synthesize 'UpperArm_?.?rotation,LowerArm_?.?rotation' --texture 'UpperLeg_?.?rotation,LowerLeg_?.?rotation')
+
+"$MOCAP" texture --help | grep -q -- '--match-band' || fail "--help does not list the options"
+
+"$MOCAP" texture "${common[@]}" -P 3 -o "$T/res.bvh" 2>"$T/log" || { cat "$T/log"; fail "texture failed"; }
+cat "$T/log"
+for f in res.bvh res-2.bvh res-3.bvh; do
+	[ -s "$T/$f" ] || fail "$f not written"
+	grep -q "^Frames: *213" "$T/$f" || fail "$f does not have the sketch's 213 frames"
+done
+[ -e "$T/res-1.bvh" ] && fail "res-1.bvh written: the best result is res.bvh"
+cmp -s "$T/res.bvh" "$T/res-2.bvh" && fail "paths 1 and 2 are the same motion"
+ls -a "$T" | grep -q '\.tmp' && fail "temporary files left behind"
+
+# A prefix gets -1..-P; the same run gives the same bytes.
+"$MOCAP" texture "${common[@]}" -P 2 -o "$T/pre" 2>/dev/null || fail "prefix run failed"
+cmp "$T/pre-1.bvh" "$T/res.bvh" || fail "not deterministic (or prefix naming differs)"
+cmp "$T/pre-2.bvh" "$T/res-2.bvh" || fail "path 2 differs between runs"
+
+# The same settings from a config file.
+cat >"$T/settings.conf" <<CONF
+# an animator's choices
+data $data
+sketch $sketch
+match = UpperLeg_L.Yrotation,LowerLeg_L.Yrotation
+synthesize UpperArm_?.?rotation,LowerArm_?.?rotation
+texture UpperLeg_?.?rotation,LowerLeg_?.?rotation
+paths 1
+CONF
+"$MOCAP" texture --config "$T/settings.conf" -o "$T/conf.bvh" 2>/dev/null || fail "config run failed"
+cmp "$T/conf.bvh" "$T/res.bvh" || fail "--config gives another result than the same flags"
+# Options change the result: scaling and another match band.
+"$MOCAP" texture "${common[@]}" --scale --match-band 3 --matches 5 --blend 6 -o "$T/opt.bvh" 2>/dev/null ||
+	fail "run with options failed"
+cmp -s "$T/opt.bvh" "$T/res.bvh" && fail "--scale/--match-band changed nothing"
+
+# Another rig and frame rate (CMU at 120 fps, reference frame 0) through --map.
+cat >"$T/rig.map" <<MAP
+UpperLeg_L LeftUpLeg   # Bandai joint, CMU joint
+LowerLeg_L LeftLeg
+UpperArm_L LeftArm
+MAP
+"$MOCAP" texture --data "$B/cmu_07_01_walk.bvh" --sketch "$sketch" --map "$T/rig.map" \
+	--match 'UpperLeg_L.Yrotation' --synthesize 'UpperArm_L.?rotation' -o "$T/rig.bvh" 2>"$T/log" ||
+	{ cat "$T/log"; fail "--map run failed"; }
+grep -q "reference pose" "$T/log" || fail "CMU frame 0 not reported as a reference pose"
+
+# Errors: one line naming the problem, non-zero exit, the old result untouched.
+echo keep >"$T/keep.bvh"
+expect_error() {   # want_rc, pattern, args...
+	local want=$1 pat=$2
+	shift 2
+	"$MOCAP" texture "$@" -o "$T/keep.bvh" 2>"$T/err"
+	local rc=$?
+	[ $rc -eq "$want" ] || { cat "$T/err"; fail "exit $rc, want $want for: $*"; }
+	grep -q -- "$pat" "$T/err" || { cat "$T/err"; fail "error does not mention '$pat'"; }
+	[ "$(cat "$T/keep.bvh")" = keep ] || fail "existing output changed by a failed run"
+}
+expect_error 2 "'Nope\*'" --data "$data" --sketch "$sketch" --match 'Nope*' --synthesize 'UpperArm_L'
+expect_error 2 "both --synthesize and --texture" "${common[@]}" --texture 'UpperArm_L.Zrotation'
+expect_error 1 "UpperArm_L.Zrotation has no data channel" --data "$B/cmu_07_01_walk.bvh" --sketch "$sketch" \
+	--match 'UpperLeg_L.Yrotation' --synthesize 'UpperArm_L.?rotation'
+expect_error 1 "missing.bvh" --data "$T/missing.bvh" --sketch "$sketch" --match 'UpperLeg_L' --texture 'UpperLeg_L'
+expect_error 2 "texture-bands" "${common[@]}" --texture-bands 1-3
+expect_error 2 "unknown option --frobnicate" "${common[@]}" --frobnicate 3
+printf 'UpperLeg_L NoSuchJoint\n' >"$T/bad.map"
+expect_error 1 "map line 1" "${common[@]}" --map "$T/bad.map"
+expect_error 2 "nothing to do" --data "$data" --sketch "$sketch" --match 'UpperLeg_L.Yrotation'
+exit 0
