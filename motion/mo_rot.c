@@ -8,6 +8,7 @@
  * the twist exp/log near a zero rotation (Taylor series of the coefficients). */
 #include "motion/rot.h"
 
+#include <assert.h>
 #include <math.h>
 #include <string.h>
 #include <strings.h>
@@ -32,6 +33,7 @@ const char *mo_rot_order_name(enum mo_rot_order order)
 
 int mo_rot_order_axis(enum mo_rot_order order, int i)
 {
+	assert((unsigned)order < 6 && (unsigned)i < 3);
 	return order_axes[order][i];
 }
 
