@@ -87,11 +87,11 @@ $(BUILD)/mocap: $(CLI_OBJS) $(LIBS)
 
 $(BUILD)/tests/%: tests/unit/%.c $(TEST_HELPER_OBJS) $(LIBS)
 	@mkdir -p $(dir $@)
-	$(LINK) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ $< $(TEST_HELPER_OBJS) $(LIBS) $(LDLIBS)
+	$(LINK) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(TEST_HELPER_OBJS) $(LIBS) $(LDLIBS)
 
 $(BUILD)/bench/%: bench/%.c $(LIBS)
 	@mkdir -p $(dir $@)
-	$(LINK) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ $< $(LIBS) $(LDLIBS)
+	$(LINK) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(LIBS) $(LDLIBS)
 
 test: all $(UNIT_BINS) $(TEST_EXTRA)
 	@BUILD=$(BUILD) SANITIZE=$(SANITIZE) tests/run.sh $(BUILD)
