@@ -1,0 +1,144 @@
+/* SPDX-License-Identifier: MIT */
+/* tracker: image pyramids and gradients, and the gradient-based affine tracker (thesis 2.2.2-2.2.3).
+ *
+ * Images are float planes with 64-byte aligned rows, so the per-pixel loops vectorize. Every
+ * buffer is made once per image size (trk_image_create, trk_affine_create); the per-frame
+ * calls never allocate.
+ *
+ * Coordinates: pixel (x, y) is the centre of column x, row y; (0, 0) is the top-left pixel.
+ * Pyramid level l+1 samples level l at its even pixels, so a point at x on level l is at x / 2
+ * on level l+1: an affine matrix keeps its linear part across levels and halves its shift. */
+#pragma once
+#include <stddef.h>
+#include <stdint.h>
+
+#include "common/frame.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- images -------------------------------------------------------------------------- */
+
+#define TRK_ALIGN 64 /* bytes; every row of a trk_image starts on this boundary */
+
+struct trk_image {
+	float *data;             /* row y at data + y * stride; owned by the image */
+	unsigned width, height;
+	size_t stride;           /* floats between rows: a multiple of TRK_ALIGN / sizeof(float) */
+};
+
+/* Allocates a width x height image (contents zero). Aborts on out of memory, like xcalloc.
+ * Returns 0 or -EINVAL (a zero or absurd size). */
+int trk_image_create(struct trk_image *img, unsigned width, unsigned height);
+void trk_image_destroy(struct trk_image *img); /* zeroes *img; a zeroed image is fine */
+
+/* Converts 8-bit luma (the frame's size must equal dst's) to float, values unchanged. */
+void trk_image_from_luma(struct trk_image *dst, const uint8_t *luma, size_t luma_stride);
+
+/* Separable binomial smoothing [1 4 6 4 1]/16 in x and y (a Gaussian of sigma 1), edges
+ * replicated. dst has src's size and may not alias it; scratch holds width + 4 floats. */
+void trk_smooth(const struct trk_image *src, struct trk_image *dst, float *scratch);
+/* One pyramid step: the binomial smoothing of src sampled at its even pixels, so dst is
+ * ceil(w/2) x ceil(h/2). scratch holds src->width + 4 floats. */
+void trk_pyr_down(const struct trk_image *src, struct trk_image *dst, float *scratch);
+/* Spatial gradients by central differences, (I(x+1) - I(x-1)) / 2, one-sided at the edges;
+ * gx, gy have src's size. */
+void trk_gradient(const struct trk_image *src, struct trk_image *gx, struct trk_image *gy);
+/* The temporal difference of eq 2.2, It = I(t) - I(t+1) (after warping I(t+1) back onto
+ * I(t)); with this sign Ix ux + Iy uy = It for the displacement u from t to t+1. */
+void trk_temporal_diff(const struct trk_image *i0, const struct trk_image *i1, struct trk_image *it);
+
+/* An affine map of the plane, x' = m[0] x + m[1] y + m[2], y' = m[3] x + m[4] y + m[5]. */
+struct trk_affine_map {
+	double m[6];
+};
+/* dst(x, y) = src(M (x, y)) by bilinear interpolation. Where M (x, y) falls outside src
+ * (beyond the outer pixel centres) dst gets `outside`. Returns the number of such pixels. */
+size_t trk_warp_affine(const struct trk_image *src, const struct trk_affine_map *map,
+		       struct trk_image *dst, float outside);
+
+/* ---- pyramids ------------------------------------------------------------------------ */
+
+#define TRK_MAX_LEVELS 8
+
+struct trk_pyramid; /* opaque: the levels and their scratch */
+
+/* levels: 0 picks enough levels that the coarsest is about 40 pixels on its short side,
+ * at least 3 (fewer only if the image is too small to halve). Returns 0 or -EINVAL. */
+int trk_pyramid_create(unsigned width, unsigned height, unsigned levels, struct trk_pyramid **out);
+void trk_pyramid_destroy(struct trk_pyramid *pyr); /* NULL is fine */
+unsigned trk_pyramid_levels(const struct trk_pyramid *pyr);
+/* Rebuilds every level from luma of the pyramid's size. Level 0 is the luma itself, or its
+ * binomial smoothing when smooth0 is non-zero; level l+1 = trk_pyr_down(level l). */
+void trk_pyramid_build(struct trk_pyramid *pyr, const uint8_t *luma, size_t luma_stride, int smooth0);
+/* Borrowed until the next build or destroy. */
+const struct trk_image *trk_pyramid_level(const struct trk_pyramid *pyr, unsigned level);
+
+/* ---- affine tracker (eq 2.3-2.8) ----------------------------------------------------- */
+
+/* Parameters phi = [a1 a2 a3 a4 dx dy] of eq 2.3 in full-resolution pixels: the point x of
+ * frame t is at W(x) = x + [a1 a2; a3 a4] x + [dx; dy] in frame t+1, so that
+ * I(W(x), t+1) = I(x, t) (eq 2.1). The same matrix as OpenCV's findTransformECC warp with
+ * frame t as the template: [[1+a1, a2, dx], [a3, 1+a4, dy]]. */
+enum trk_status {
+	TRK_CONVERGED = 0,    /* the last update moved no corner of the region more than min_step_px */
+	TRK_MAX_ITERATIONS,   /* still moving when the finest level ran out of iterations: phi is the last estimate */
+	TRK_DEGENERATE,       /* too little texture or too few pixels to fix 6 parameters (eq 2.8 singular) */
+	TRK_OUT_OF_VIEW,      /* the warped region left frame t+1 (under 1/4 of it still inside) */
+};
+const char *trk_status_name(enum trk_status status);
+
+struct trk_affine_config {
+	unsigned width, height;   /* frame size */
+	unsigned levels;          /* pyramid levels, 0: automatic (see trk_pyramid_create) */
+	unsigned max_iterations;  /* per level, 0: 30 */
+	double min_step_px;       /* converged when an update moves the region's corners less than
+				   * this many full-resolution pixels; 0: 0.001 */
+	int no_smoothing;         /* 1: level 0 is the raw luma (default: binomially smoothed, which
+				   * makes the gradients of real, noisy frames better behaved) */
+};
+
+struct trk_affine_result {
+	enum trk_status status;
+	unsigned iterations;        /* all levels */
+	unsigned finest_iterations; /* at level 0 */
+	double last_step_px;        /* the last update's largest corner move, full-resolution px */
+	double rms_residual;        /* of It over the region's pixels inside frame t+1, gray levels */
+	size_t pixels;              /* pixels of the region inside frame t+1 at level 0 */
+};
+
+struct trk_affine; /* opaque: both pyramids, gradients, and the template's normal matrices */
+
+/* Returns 0 and sets *out, or -EINVAL (logged). */
+int trk_affine_create(const struct trk_affine_config *cfg, struct trk_affine **out);
+void trk_affine_destroy(struct trk_affine *trk); /* NULL is fine */
+/* Takes frame t (the template) and its optional support map (mask: non-zero = the pixel
+ * belongs to the tracked region; NULL = the whole frame). Both are read during the call only.
+ * Returns 0, -EINVAL (wrong size; logged) or -ENODATA (the mask selects no pixel). */
+int trk_affine_set_template(struct trk_affine *trk, const struct frame *f0, const uint8_t *mask,
+			    size_t mask_stride);
+/* Aligns frame t+1 to the template, coarse to fine: at each level, warp I(t+1) by the current
+ * phi, form It and solve eq 2.8 for the update, combine, repeat until converged (the iteration
+ * after eq 2.8). phi is the starting guess on entry (zeros: identity; a prediction helps
+ * large motion) and the estimate on return, whatever the status. The gradients and B^T B of
+ * eq 2.8 come from frame t (the inverse-compositional form, Baker & Matthews 2004), so they
+ * are formed once per template, not once per iteration; the fixed point is the same.
+ * Returns 0 (see res->status: not converging is reported, not an error), -EINVAL (wrong
+ * size; logged) or -ENODATA (no template). */
+int trk_affine_track(struct trk_affine *trk, const struct frame *f1, double phi[6],
+		     struct trk_affine_result *res);
+/* set_template(f0, mask) then track(f1). */
+int trk_affine_pair(struct trk_affine *trk, const struct frame *f0, const struct frame *f1,
+		    const uint8_t *mask, size_t mask_stride, double phi[6], struct trk_affine_result *res);
+
+/* The map x -> W(x) of phi (for warping, comparing, drawing). */
+void trk_affine_phi_to_map(const double phi[6], struct trk_affine_map *map);
+/* The largest distance between W(c) and W'(c) over the four corners c of the rectangle
+ * [x0, x1] x [y0, y1]: how far apart two estimates put a region. */
+double trk_affine_corner_distance(const double phi_a[6], const double phi_b[6], double x0, double y0,
+				  double x1, double y1);
+
+#ifdef __cplusplus
+}
+#endif
