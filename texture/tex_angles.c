@@ -4,6 +4,9 @@
 #include "texture/texture.h"
 
 #include <math.h>
+#include <stdlib.h>
+
+#include "common/xalloc.h"
 
 bool tex_channel_is_rotation(const struct mo_motion *m, int ch)
 {
@@ -21,10 +24,10 @@ void tex_unwrap(double *x, size_t n, size_t stride)
 	for (size_t i = 1; i < n; i++) {
 		double raw_prev = x[(i - 1) * stride] - shift;   /* the file's value */
 		double step = x[i * stride] - raw_prev;
-		double k = floor((step + 180.0) / 360.0);
 
 		/* Shifts accumulate: after one wrap the whole rest of the curve moves. */
-		shift -= 360.0 * k;
+		if (step < -180.0 || step >= 180.0)
+			shift -= 360.0 * floor((step + 180.0) / 360.0);
 		x[i * stride] += shift;
 	}
 }
@@ -91,70 +94,94 @@ bool tex_has_reference_frame(const struct mo_motion *m)
 }
 
 /* Largest step between neighbouring samples. */
-static double max_step(const double *x, size_t n, size_t stride)
+static double max_step(const double *x, size_t n)
 {
 	double worst = 0;
 
 	for (size_t i = 1; i < n; i++)
-		worst = fmax(worst, fabs(x[i * stride] - x[(i - 1) * stride]));
+		worst = fmax(worst, fabs(x[i] - x[i - 1]));
 	return worst;
+}
+
+/* v shifted by whole turns to lie nearest ref. */
+static double nearest_turn(double v, double ref)
+{
+	return v - 360.0 * round((v - ref) / 360.0);
 }
 
 /* Re-picks a joint's Euler triples frame by frame as the solution nearest the previous
  * frame's: per-channel unwrapping cannot undo the other flavour of jump, the flip to the
- * equivalent (a + 180, 180 - b, c + 180) that files make near gimbal lock. */
-static void continuous_triple(struct mo_motion *m, const int ch[3], size_t first)
+ * equivalent solution that files make near gimbal lock. For every Tait-Bryan order
+ * R_i(a) R_j(b) R_k(c) = R_i(a + 180) R_j(180 - b) R_k(c + 180), so the two branches
+ * (each up to whole turns) are compared directly, without trigonometry. c[i] is the
+ * i-th listed rotation's curve of n samples. */
+static void continuous_triple(double *const c[3], size_t n)
 {
-	const double deg = M_PI / 180.0;
-	int axes[3], order;
-	double prev[3];
+	for (size_t f = 1; f < n; f++) {
+		double p[3] = { c[0][f - 1], c[1][f - 1], c[2][f - 1] };
+		double s1[3], s2[3], d1 = 0, d2 = 0;
 
-	for (int i = 0; i < 3; i++)
-		axes[i] = mo_channel_joint(m, ch[i]) >= 0 ?
-			  (int)(m->joints[mo_channel_joint(m, ch[i])].channels[ch[i] -
-			   m->joints[mo_channel_joint(m, ch[i])].first_channel]) - MO_XROT : -1;
-	order = mo_rot_order_from_axes(axes[0], axes[1], axes[2]);
-	if (order < 0)
-		return;
-	for (int i = 0; i < 3; i++)
-		prev[i] = mo_frame(m, first)[ch[i]] * deg;   /* start on the file's own values */
-	for (size_t f = first + 1; f < m->n_frames; f++) {
-		double *v = mo_frame(m, f), a[3], r[9];
-
-		for (int i = 0; i < 3; i++)
-			a[i] = v[ch[i]] * deg;
-		mo_euler_to_mat((enum mo_rot_order)order, a, r);
-		mo_mat_to_euler((enum mo_rot_order)order, r, prev, a);
 		for (int i = 0; i < 3; i++) {
-			v[ch[i]] = a[i] / deg;
-			prev[i] = a[i];
+			s1[i] = nearest_turn(c[i][f], p[i]);
+			s2[i] = nearest_turn(i == 1 ? 180.0 - c[i][f] : c[i][f] + 180.0, p[i]);
+			d1 += (s1[i] - p[i]) * (s1[i] - p[i]);
+			d2 += (s2[i] - p[i]) * (s2[i] - p[i]);
 		}
+		for (int i = 0; i < 3; i++)
+			c[i][f] = d2 < d1 ? s2[i] : s1[i];
 	}
+}
+
+void tex_continuous_columns(const struct mo_joint *jt, double *cols, size_t n)
+{
+	double *rot[3];
+	int n_rot = 0;
+	bool jumps = false;
+
+	for (int i = 0; i < jt->n_channels; i++) {
+		double *x = cols + (size_t)i * n;
+
+		if (jt->channels[i] < MO_XROT)
+			continue;
+		tex_unwrap(x, n, 1);
+		/* More than 90 degrees in one frame is no real motion: a flip. */
+		jumps |= max_step(x, n) > 90.0;
+		if (n_rot < 3)
+			rot[n_rot++] = x;
+	}
+	if (jumps && n_rot == 3)
+		continuous_triple(rot, n);
+}
+
+void tex_continuous_joint(const struct mo_motion *m, int joint, size_t first, double *out)
+{
+	const struct mo_joint *jt = &m->joints[joint];
+	size_t n = m->n_frames - first;
+
+	for (int i = 0; i < jt->n_channels; i++)
+		for (size_t f = 0; f < n; f++)
+			out[(size_t)i * n + f] = mo_frame(m, first + f)[jt->first_channel + i];
+	tex_continuous_columns(jt, out, n);
 }
 
 void tex_make_continuous(struct mo_motion *m, size_t first)
 {
-	size_t n, stride = (size_t)m->n_channels;
+	size_t n;
+	double *buf;
 
 	if (m->n_frames <= first + 1)
 		return;
 	n = m->n_frames - first;
+	buf = xmalloc((size_t)MO_MAX_CHANNELS_PER_JOINT * n * sizeof(*buf));
 	for (int j = 0; j < m->n_joints; j++) {
 		const struct mo_joint *jt = &m->joints[j];
-		int rot[3], n_rot = 0;
-		bool jumps = false;
 
+		if (!jt->n_channels)
+			continue;
+		tex_continuous_joint(m, j, first, buf);
 		for (int i = 0; i < jt->n_channels; i++)
-			if (jt->channels[i] >= MO_XROT && n_rot < 3)
-				rot[n_rot++] = jt->first_channel + i;
-		for (int i = 0; i < n_rot; i++) {
-			double *x = mo_frame(m, first) + rot[i];
-
-			tex_unwrap(x, n, stride);
-			/* More than 90 degrees in one frame is no real motion: a flip. */
-			jumps |= max_step(x, n, stride) > 90.0;
-		}
-		if (jumps && n_rot == 3)
-			continuous_triple(m, rot, first);
+			for (size_t f = 0; f < n; f++)
+				mo_frame(m, first + f)[jt->first_channel + i] = buf[(size_t)i * n + f];
 	}
+	free(buf);
 }

@@ -75,24 +75,67 @@ static size_t resampled_len(size_t n, double dt_in, double dt)
 	return (size_t)floor((double)(n - 1) * ratio + 1e-6) + 1;
 }
 
-/* Channel ch of m (already made continuous) from frame `first`, resampled to frame time dt, into a new
- * array of *n_out samples. */
-static double *extract(const struct mo_motion *m, int ch, size_t first, double dt,
-		       size_t *n_out)
-{
-	size_t n = m->n_frames - first, n2;
-	double *raw = xmalloc(n * sizeof(*raw)), *out;
-	double ratio = m->frame_time / dt;
+/* The continuous curves of the joints a motion's needed channels belong to, made once
+ * per joint and only for those joints. */
+struct joint_cache {
+	const struct mo_motion *m;
+	size_t first, n;
+	double **cols;         /* per joint: its channels' curves, n samples each */
+	bool *want;            /* per channel: needed, or a rotation of a needed joint */
+};
 
-	for (size_t f = 0; f < n; f++)
-		raw[f] = mo_frame(m, first + f)[ch];
-	n2 = resampled_len(n, m->frame_time, dt);
-	if (n2 == n && fabs(ratio - 1.0) < 1e-6) {
-		*n_out = n;
-		return raw;
+static void joint_cache_mark(struct joint_cache *jc, int ch)
+{
+	int j = mo_channel_joint(jc->m, ch);
+
+	const struct mo_joint *jt = &jc->m->joints[j];
+
+	if (!jc->cols[j])
+		jc->cols[j] = xmalloc((size_t)jt->n_channels * jc->n * sizeof(double));
+	jc->want[ch] = true;
+	for (int i = 0; i < jt->n_channels; i++)   /* continuity needs the whole triple */
+		jc->want[jt->first_channel + i] |= jt->channels[i] >= MO_XROT;
+}
+
+/* Gathers every marked joint's channels in one pass over the frames (a frame of a big
+ * rig is a kilobyte: one pass per channel would read the take a hundred times). */
+static void joint_cache_fill(struct joint_cache *jc)
+{
+	const struct mo_motion *m = jc->m;
+
+	for (size_t f = 0; f < jc->n; f++) {
+		const double *row = mo_frame(m, jc->first + f);
+
+		for (int j = 0; j < m->n_joints; j++)
+			for (int i = 0; jc->cols[j] && i < m->joints[j].n_channels; i++)
+				if (jc->want[m->joints[j].first_channel + i])
+					jc->cols[j][(size_t)i * jc->n + f] =
+						row[m->joints[j].first_channel + i];
 	}
-	out = xmalloc(n2 * sizeof(*out));
-	for (size_t i = 0; i < n2; i++) {
+	for (int j = 0; j < m->n_joints; j++)
+		if (jc->cols[j])
+			tex_continuous_columns(&m->joints[j], jc->cols[j], jc->n);
+}
+
+static const double *continuous_channel(struct joint_cache *jc, int ch)
+{
+	int j = mo_channel_joint(jc->m, ch);
+
+	return jc->cols[j] + (size_t)(ch - jc->m->joints[j].first_channel) * jc->n;
+}
+
+/* Channel ch, continuous, resampled from the motion's frame time to dt: n_out samples,
+ * borrowed from the cache or written to out. */
+static const double *extract(struct joint_cache *jc, int ch, double dt, size_t n_out,
+			     double *out)
+{
+	const double *raw = continuous_channel(jc, ch);
+	double ratio = jc->m->frame_time / dt;
+	size_t n = jc->n;
+
+	if (n_out == n && fabs(ratio - 1.0) < 1e-6)
+		return raw;
+	for (size_t i = 0; i < n_out; i++) {
 		double t = (double)i / ratio;
 		size_t k = (size_t)t;
 
@@ -103,8 +146,6 @@ static double *extract(const struct mo_motion *m, int ch, size_t first, double d
 		t -= (double)k;
 		out[i] = raw[k] + t * (raw[k + 1] - raw[k]);
 	}
-	free(raw);
-	*n_out = n2;
 	return out;
 }
 
@@ -128,8 +169,9 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 {
 	const struct mo_motion *sk = pb->sketch;
 	bool is_sketch = map == NULL;
-	double *x, *scratch;
-	struct mo_motion *m;
+	double *buf, *scratch;
+	const double *x;
+	struct joint_cache jc = { .m = file };
 	size_t n;
 
 	c->first = tex_has_reference_frame(file) ? 1 : 0;
@@ -139,27 +181,35 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	}
 	if (c->first)
 		log_info("%s: frame 0 is a reference pose; it is left out", what);
-	m = mo_motion_clone(file);
-	tex_make_continuous(m, c->first);
-	n = resampled_len(m->n_frames - c->first, m->frame_time, sk->frame_time);
+	jc.first = c->first;
+	jc.n = file->n_frames - c->first;
+	jc.cols = xcalloc((size_t)file->n_joints, sizeof(*jc.cols));
+	jc.want = xcalloc((size_t)file->n_channels, sizeof(*jc.want));
+	n = resampled_len(jc.n, file->frame_time, sk->frame_time);
 	c->n = n;
 	c->n_bands = tex_band_count(n, o->n_bands);
 	if (o->match_band >= c->n_bands) {
 		log_error("%s: %zu frames give %d bands; the match band (%d) must be below the "
 			  "last, which holds only the offset", what, n, c->n_bands, o->match_band);
-		mo_motion_destroy(m);
+		free(jc.cols);
+		free(jc.want);
 		return -EINVAL;
 	}
+	for (int i = 0; i < pb->n_match; i++)
+		joint_cache_mark(&jc, is_sketch ? pb->match[i] : map[pb->match[i]]);
+	for (int ch = 0; ch < sk->n_channels; ch++)
+		if (pb->role[ch] != TEX_UNTOUCHED)
+			joint_cache_mark(&jc, is_sketch ? ch : map[ch]);
+	joint_cache_fill(&jc);
 	scratch = xmalloc(2 * n * sizeof(*scratch));
+	buf = xmalloc(n * sizeof(*buf));
 	c->match = xmalloc((size_t)pb->n_match * n * sizeof(*c->match));
 	for (int i = 0; i < pb->n_match; i++) {
 		int ch = is_sketch ? pb->match[i] : map[pb->match[i]];
-		size_t got;
 
-		x = extract(m, ch, c->first, sk->frame_time, &got);
+		x = extract(&jc, ch, sk->frame_time, n, buf);
 		tex_band_range(x, n, c->n_bands, o->match_band, o->match_band,
 			       c->match + (size_t)i * n, scratch);
-		free(x);
 	}
 	c->b = xmalloc(n * sizeof(*c->b));
 	c->n_frags = tex_fragment_breaks(c->match, n, c->b);
@@ -168,11 +218,10 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	c->mean = xcalloc((size_t)sk->n_channels, sizeof(*c->mean));
 	for (int ch = 0; ch < sk->n_channels; ch++) {
 		int lo, hi;
-		size_t got;
 
-		if (pb->role[ch] == TEX_UNTOUCHED)
-			continue;
-		x = extract(m, is_sketch ? ch : map[ch], c->first, sk->frame_time, &got);
+		if (pb->role[ch] == TEX_UNTOUCHED || (is_sketch && pb->role[ch] != TEX_TEXTURED))
+			continue;   /* the sketch gives only the low bands of textured channels */
+		x = extract(&jc, is_sketch ? ch : map[ch], sk->frame_time, n, buf);
 		c->out[ch] = xmalloc(n * sizeof(double));
 		if (pb->role[ch] == TEX_SYNTHESIZED) {
 			lo = 2, hi = c->n_bands;      /* band 1 only adds noise (5.3.1) */
@@ -188,10 +237,13 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 		for (size_t i = 0; i < n; i++)
 			c->mean[ch] += c->out[ch][i];
 		c->mean[ch] /= (double)n;
-		free(x);
 	}
 	free(scratch);
-	mo_motion_destroy(m);
+	free(buf);
+	free(jc.want);
+	for (int j = 0; j < file->n_joints; j++)
+		free(jc.cols[j]);
+	free(jc.cols);
 	return 0;
 }
 

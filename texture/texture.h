@@ -35,6 +35,11 @@ bool tex_channel_is_wrapped(const struct mo_motion *m, int ch);
  * degrees), re-picked frame by frame as the solution nearest the previous frame. The
  * curves start on the file's own values of frame `first`. */
 void tex_make_continuous(struct mo_motion *m, size_t first);
+/* The same for one joint, without touching m: out[i * n + f] = channel i of the joint
+ * at frame first + f (n = frames - first; positions copied as they are). */
+void tex_continuous_joint(const struct mo_motion *m, int joint, size_t first, double *out);
+/* The same on a joint's curves already gathered as cols[i * n + f]. */
+void tex_continuous_columns(const struct mo_joint *jt, double *cols, size_t n);
 /* True if frame 0 is a reference pose rather than motion: all its rotation values are
  * whole numbers and it jumps into frame 1 by far more than frames move otherwise (the
  * T-pose of the CMU MotionBuilder files). Such a frame is left out of the analysis. */
