@@ -32,22 +32,22 @@ static inline void rotate_cols(double r[9], int axis, double angle_deg)
 
 void mo_fk(const struct mo_motion *m, const double *frame_values, struct mo_xform *world)
 {
-	static const struct mo_xform identity = { { 1, 0, 0, 0, 1, 0, 0, 0, 1 }, { 0, 0, 0 } };
+	static const struct mo_xform identity = {{1, 0, 0, 0, 1, 0, 0, 0, 1}, {0, 0, 0}};
 
 	for (int i = 0; i < m->n_joints; i++) {
 		const struct mo_joint *j = &m->joints[i];
 		const struct mo_xform *p = j->parent >= 0 ? &world[j->parent] : &identity;
 		const double *v = frame_values + j->first_channel;
 		struct mo_xform *w = &world[i];
-		double t[3] = { j->offset[0], j->offset[1], j->offset[2] };
+		double t[3] = {j->offset[0], j->offset[1], j->offset[2]};
 
 		for (int c = 0; c < j->n_channels; c++)
 			if (j->channels[c] <= MO_ZPOS)
 				t[j->channels[c]] = v[c];
 		/* t_world = R_parent t + t_parent; R_world = R_parent R_1 R_2 ... */
 		for (int k = 0; k < 3; k++)
-			w->t[k] = p->r[3 * k] * t[0] + p->r[3 * k + 1] * t[1] + p->r[3 * k + 2] * t[2] +
-				  p->t[k];
+			w->t[k] = p->r[3 * k] * t[0] + p->r[3 * k + 1] * t[1] +
+				  p->r[3 * k + 2] * t[2] + p->t[k];
 		memcpy(w->r, p->r, sizeof(w->r));
 		for (int c = 0; c < j->n_channels; c++)
 			if (j->channels[c] >= MO_XROT)

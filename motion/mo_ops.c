@@ -32,10 +32,10 @@
 
 /* A joint's rotation layout: the channel offsets of its rotations within the frame. */
 struct rot_layout {
-	int n;                    /* rotation channels */
-	int index[MO_MAX_CHANNELS_PER_JOINT];   /* channel indices in a frame's values */
+	int n;				      /* rotation channels */
+	int index[MO_MAX_CHANNELS_PER_JOINT]; /* channel indices in a frame's values */
 	int axis[MO_MAX_CHANNELS_PER_JOINT];
-	int order;                /* enum mo_rot_order when n == 3 on distinct axes, else -1 */
+	int order; /* enum mo_rot_order when n == 3 on distinct axes, else -1 */
 };
 
 static void rot_layout_of(const struct mo_joint *j, struct rot_layout *l)
@@ -138,7 +138,7 @@ struct mo_motion *mo_motion_resample(const struct mo_motion *m, double frame_tim
 		b = t > 0 ? mo_frame(m, i0 + 1) : a;
 
 		for (int c = 0; c < m->n_channels; c++)
-			o[c] = a[c] + t * (b[c] - a[c]);    /* positions; rotations below */
+			o[c] = a[c] + t * (b[c] - a[c]); /* positions; rotations below */
 		for (int i = 0; i < m->n_joints; i++) {
 			const struct rot_layout *l = &lay[i];
 
@@ -184,7 +184,7 @@ static bool keeps_position(const struct mo_joint *j, int c)
 
 struct mo_motion *mo_motion_reorder(const struct mo_motion *m, enum mo_rot_order order)
 {
-	uint8_t (*channels)[6];
+	uint8_t(*channels)[6];
 	int *n_channels;
 	struct rot_layout *lay;
 	struct mo_motion *out;
@@ -212,7 +212,7 @@ struct mo_motion *mo_motion_reorder(const struct mo_motion *m, enum mo_rot_order
 				channels[i][n++] = (uint8_t)(MO_XROT + mo_rot_order_axis(order, a));
 		n_channels[i] = n;
 	}
-	out = copy_skeleton(m, (const uint8_t (*)[6])channels, n_channels);
+	out = copy_skeleton(m, (const uint8_t(*)[6])channels, n_channels);
 	mo_motion_set_frames(out, m->n_frames);
 
 	for (size_t f = 0; f < m->n_frames; f++) {
@@ -237,7 +237,8 @@ struct mo_motion *mo_motion_reorder(const struct mo_motion *m, enum mo_rot_order
 					for (int a = 0; a < 3; a++)
 						near[a] = mo_frame(out, f - 1)[first + a] * RAD;
 				} else if (l->order == (int)order) {
-					/* Same order: keep the input's own angles (and unwrapping). */
+					/* Same order: keep the input's own angles (and unwrapping).
+					 */
 					for (int a = 0; a < 3; a++)
 						near[a] = in[l->index[a]] * RAD;
 				} else {

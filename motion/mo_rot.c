@@ -13,9 +13,9 @@
 #include <string.h>
 #include <strings.h>
 
-static const char *const order_names[] = { "XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX" };
+static const char *const order_names[] = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"};
 static const int order_axes[6][3] = {
-	{ 0, 1, 2 }, { 0, 2, 1 }, { 1, 0, 2 }, { 1, 2, 0 }, { 2, 0, 1 }, { 2, 1, 0 },
+    {0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0},
 };
 
 int mo_rot_order_parse(const char *s)
@@ -47,7 +47,7 @@ int mo_rot_order_from_axes(int a0, int a1, int a2)
 
 void mo_mat_identity(double r[9])
 {
-	static const double id[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 };
+	static const double id[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
 
 	memcpy(r, id, sizeof(id));
 }
@@ -58,13 +58,14 @@ void mo_mat_mul(const double a[9], const double b[9], double out[9])
 
 	for (int i = 0; i < 3; i++)
 		for (int j = 0; j < 3; j++)
-			o[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+			o[3 * i + j] =
+			    a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
 	memcpy(out, o, sizeof(o));
 }
 
 void mo_mat_transpose(const double a[9], double out[9])
 {
-	double o[9] = { a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8] };
+	double o[9] = {a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8]};
 
 	memcpy(out, o, sizeof(o));
 }
@@ -72,9 +73,9 @@ void mo_mat_transpose(const double a[9], double out[9])
 void mo_mat_vec(const double r[9], const double v[3], double out[3])
 {
 	double o[3] = {
-		r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
-		r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
-		r[6] * v[0] + r[7] * v[1] + r[8] * v[2],
+	    r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
+	    r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
+	    r[6] * v[0] + r[7] * v[1] + r[8] * v[2],
 	};
 
 	memcpy(out, o, sizeof(o));
@@ -114,21 +115,20 @@ static double unwrap_to(double x, double ref)
 /* With the first angle fixed, M = R_i(a)^T R = R_j(b) R_k(c) holds b and c exactly: the
  * j-th row of R_j(b) R_k(c) is the j-th row of R_k(c), and its k-th column is the k-th
  * column of R_j(b). This needs no division by cos(b), so it is exact at gimbal lock. */
-static void rest_from_first(int i, int j, int k, const double r[9], double a, double *b,
-			    double *c)
+static void rest_from_first(int i, int j, int k, const double r[9], double a, double *b, double *c)
 {
 	double ri[9], m[9];
 	int p, q;
 
 	mo_rot_axis(i, -a, ri);
 	mo_mat_mul(ri, r, m);
-	p = (k + 1) % 3;          /* R_k(c) turns the plane (p, q) */
+	p = (k + 1) % 3; /* R_k(c) turns the plane (p, q) */
 	q = (k + 2) % 3;
 	if (j == p)
 		*c = atan2(-m[3 * j + q], m[3 * j + p]);
 	else
 		*c = atan2(m[3 * j + p], m[3 * j + q]);
-	p = (j + 1) % 3;          /* R_j(b) turns the plane (p, q) */
+	p = (j + 1) % 3; /* R_j(b) turns the plane (p, q) */
 	q = (j + 2) % 3;
 	if (k == p)
 		*b = atan2(m[3 * q + k], m[3 * p + k]);
@@ -158,9 +158,9 @@ void mo_mat_to_euler(enum mo_rot_order order, const double r[9], const double *n
 	if (near && cb >= 1e-12) {
 		/* The other solution is (a + pi, pi - b, c + pi); take whichever, after its
 		 * 2*pi shifts, lies closest to near. */
-		double x[3] = { unwrap_to(a, near[0]), unwrap_to(b, near[1]), unwrap_to(c, near[2]) };
-		double y[3] = { unwrap_to(a + M_PI, near[0]), unwrap_to(M_PI - b, near[1]),
-				unwrap_to(c + M_PI, near[2]) };
+		double x[3] = {unwrap_to(a, near[0]), unwrap_to(b, near[1]), unwrap_to(c, near[2])};
+		double y[3] = {unwrap_to(a + M_PI, near[0]), unwrap_to(M_PI - b, near[1]),
+			       unwrap_to(c + M_PI, near[2])};
 		double dx = 0, dy = 0;
 
 		for (int n = 0; n < 3; n++) {
@@ -182,9 +182,15 @@ void mo_mat_to_euler(enum mo_rot_order order, const double r[9], const double *n
 /* Skew-symmetric matrix of w: hat(w) x = w x x. */
 static void hat(const double w[3], double m[9])
 {
-	m[0] = 0;     m[1] = -w[2]; m[2] = w[1];
-	m[3] = w[2];  m[4] = 0;     m[5] = -w[0];
-	m[6] = -w[1]; m[7] = w[0];  m[8] = 0;
+	m[0] = 0;
+	m[1] = -w[2];
+	m[2] = w[1];
+	m[3] = w[2];
+	m[4] = 0;
+	m[5] = -w[0];
+	m[6] = -w[1];
+	m[7] = w[0];
+	m[8] = 0;
 }
 
 /* R = I + A hat(w) + B hat(w)^2, the shape of Rodrigues' formula and of its relatives. */
@@ -213,7 +219,7 @@ void mo_rotvec_to_mat(const double rotvec[3], double r[9])
 		B = 0.5 - th2 / 24;
 	} else {
 		A = sin(th) / th;
-		B = 2 * sin(th / 2) * sin(th / 2) / th2;   /* 1 - cos th without cancellation */
+		B = 2 * sin(th / 2) * sin(th / 2) / th2; /* 1 - cos th without cancellation */
 	}
 	rodrigues_like(rotvec, A, B, r);
 }
@@ -221,7 +227,7 @@ void mo_rotvec_to_mat(const double rotvec[3], double r[9])
 void mo_axis_angle_to_mat(const double axis[3], double angle, double r[9])
 {
 	double n = sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
-	double v[3] = { 0, 0, 0 };
+	double v[3] = {0, 0, 0};
 
 	if (n > 0)
 		for (int i = 0; i < 3; i++)
@@ -320,7 +326,7 @@ void mo_mat_to_rotvec(const double r[9], double rotvec[3])
 {
 	double q[4], s, th, k;
 
-	mo_quat_from_mat(r, q);           /* w >= 0, so the angle is in [0, pi] */
+	mo_quat_from_mat(r, q); /* w >= 0, so the angle is in [0, pi] */
 	s = sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
 	th = 2 * atan2(s, q[0]);
 	/* rotvec = (x, y, z) * th / s; th/s -> 2/w as s -> 0 (w -> 1 there). */
@@ -336,8 +342,8 @@ void mo_mat_to_rotvec(const double r[9], double rotvec[3])
  * length of w, and w = 0 (t = v). */
 void mo_twist_exp(const double xi[6], double theta, double r[9], double t[3])
 {
-	double v[3] = { xi[0] * theta, xi[1] * theta, xi[2] * theta };
-	double w[3] = { xi[3] * theta, xi[4] * theta, xi[5] * theta };
+	double v[3] = {xi[0] * theta, xi[1] * theta, xi[2] * theta};
+	double w[3] = {xi[3] * theta, xi[4] * theta, xi[5] * theta};
 	double th2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
 	double th = sqrt(th2);
 	double A, B, C, V[9];

@@ -13,8 +13,8 @@
  * of unit-size terms. */
 #define EXACT 1e-14
 
-static const uint8_t rot_zxy[3] = { MO_ZROT, MO_XROT, MO_YROT };
-static const uint8_t rot_zyx[3] = { MO_ZROT, MO_YROT, MO_XROT };
+static const uint8_t rot_zxy[3] = {MO_ZROT, MO_XROT, MO_YROT};
+static const uint8_t rot_zyx[3] = {MO_ZROT, MO_YROT, MO_XROT};
 
 static void check_pos(const struct mo_xform *x, double a, double b, double c, double tol)
 {
@@ -27,8 +27,7 @@ static void test_identity_pose(void)
 {
 	struct mo_motion *m = mo_motion_create();
 	struct mo_xform w[4];
-	const double o0[3] = { 1, 2, 3 }, o1[3] = { 0, 10, 0 }, o2[3] = { -4, 0.5, 2 },
-		     o3[3] = { 0, 0, 7 };
+	const double o0[3] = {1, 2, 3}, o1[3] = {0, 10, 0}, o2[3] = {-4, 0.5, 2}, o3[3] = {0, 0, 7};
 
 	CHECK(mo_motion_add_joint(m, "Hips", -1, o0, rot_zxy, 3, false) == 0);
 	CHECK(mo_motion_add_joint(m, "Spine", 0, o1, rot_zyx, 3, false) == 1);
@@ -51,7 +50,7 @@ static void test_single_rotations(void)
 {
 	struct mo_motion *m = mo_motion_create();
 	struct mo_xform w[3];
-	const double zero[3] = { 0, 0, 0 }, ox[3] = { 1, 0, 0 }, oy[3] = { 0, 2, 0 };
+	const double zero[3] = {0, 0, 0}, ox[3] = {1, 0, 0}, oy[3] = {0, 2, 0};
 	double *v;
 
 	mo_motion_add_joint(m, "Root", -1, zero, rot_zxy, 3, false);
@@ -90,8 +89,8 @@ static void test_single_rotations(void)
 
 static void test_order_matters(void)
 {
-	const double zero[3] = { 0, 0, 0 }, ox[3] = { 1, 0, 0 }, oy[3] = { 0, 1, 0 };
-	const uint8_t *orders[2] = { rot_zxy, rot_zyx };
+	const double zero[3] = {0, 0, 0}, ox[3] = {1, 0, 0}, oy[3] = {0, 1, 0};
+	const uint8_t *orders[2] = {rot_zxy, rot_zyx};
 	struct mo_xform w[3];
 
 	for (int o = 0; o < 2; o++) {
@@ -124,9 +123,9 @@ static void test_position_channels(void)
 {
 	struct mo_motion *m = mo_motion_create();
 	struct mo_xform w[3];
-	const uint8_t xz_then_rot[3] = { MO_ZROT, MO_XPOS, MO_ZPOS };   /* rotation listed first */
-	const uint8_t ypos[1] = { MO_YPOS };
-	const double o0[3] = { 5, 5, 5 }, o1[3] = { 1, 2, 3 }, o2[3] = { 0, 0, 1 };
+	const uint8_t xz_then_rot[3] = {MO_ZROT, MO_XPOS, MO_ZPOS}; /* rotation listed first */
+	const uint8_t ypos[1] = {MO_YPOS};
+	const double o0[3] = {5, 5, 5}, o1[3] = {1, 2, 3}, o2[3] = {0, 0, 1};
 	double *v;
 
 	mo_motion_add_joint(m, "Root", -1, o0, xz_then_rot, 3, false);
@@ -140,7 +139,7 @@ static void test_position_channels(void)
 	v[0] = 90;
 	v[1] = -2;
 	v[2] = 7;
-	v[3] = 40;        /* Slide's Y replaces its OFFSET's 2 */
+	v[3] = 40; /* Slide's Y replaces its OFFSET's 2 */
 	mo_fk(m, v, w);
 	check_pos(&w[0], -2, 5, 7, EXACT);
 	/* Slide local (1, 40, 3) turned by Rz(90): (-40, 1, 3), plus the root. */
@@ -178,11 +177,23 @@ static void rot4(int axis, double deg, double o[16])
 	memset(o, 0, 16 * sizeof(double));
 	o[15] = 1;
 	if (axis == 0) {
-		o[0] = 1; o[5] = c; o[6] = -s; o[9] = s; o[10] = c;
+		o[0] = 1;
+		o[5] = c;
+		o[6] = -s;
+		o[9] = s;
+		o[10] = c;
 	} else if (axis == 1) {
-		o[0] = c; o[2] = s; o[5] = 1; o[8] = -s; o[10] = c;
+		o[0] = c;
+		o[2] = s;
+		o[5] = 1;
+		o[8] = -s;
+		o[10] = c;
 	} else {
-		o[0] = c; o[1] = -s; o[4] = s; o[5] = c; o[10] = 1;
+		o[0] = c;
+		o[1] = -s;
+		o[4] = s;
+		o[5] = c;
+		o[10] = 1;
 	}
 }
 
@@ -191,13 +202,13 @@ static void test_random_against_homogeneous(void)
 	for (int trial = 0; trial < 50; trial++) {
 		struct mo_motion *m = mo_motion_create();
 		int n = 2 + trial % 30;
-		double (*ref)[16];
+		double(*ref)[16];
 		struct mo_xform *w;
 
 		for (int i = 0; i < n; i++) {
 			uint8_t ch[6];
 			int nc = 0, parent = i ? (int)uniform(0, i) : -1;
-			double off[3] = { uniform(-10, 10), uniform(-10, 10), uniform(-10, 10) };
+			double off[3] = {uniform(-10, 10), uniform(-10, 10), uniform(-10, 10)};
 			char name[16];
 
 			/* Any mix: 0-3 position channels and 0-3 rotations, shuffled. */
@@ -212,7 +223,8 @@ static void test_random_against_homogeneous(void)
 				ch[k] = tmp;
 			}
 			snprintf(name, sizeof(name), "j%d", i);
-			mo_motion_add_joint(m, name, parent, off, ch, nc, nc == 0 && uniform(0, 1) < 0.5);
+			mo_motion_add_joint(m, name, parent, off, ch, nc,
+					    nc == 0 && uniform(0, 1) < 0.5);
 		}
 		mo_motion_set_frames(m, 1);
 		for (int c = 0; c < m->n_channels; c++)
@@ -223,13 +235,14 @@ static void test_random_against_homogeneous(void)
 		mo_fk(m, m->values, w);
 		for (int i = 0; i < n; i++) {
 			const struct mo_joint *j = &m->joints[i];
-			double local[16] = { 1, 0, 0, j->offset[0], 0, 1, 0, j->offset[1],
-					     0, 0, 1, j->offset[2], 0, 0, 0, 1 };
+			double local[16] = {1, 0, 0, j->offset[0], 0, 1, 0, j->offset[1],
+					    0, 0, 1, j->offset[2], 0, 0, 0, 1};
 			double tmp[16], r[16];
 
 			for (int c = 0; c < j->n_channels; c++)
 				if (j->channels[c] <= MO_ZPOS)
-					local[4 * j->channels[c] + 3] = m->values[j->first_channel + c];
+					local[4 * j->channels[c] + 3] =
+					    m->values[j->first_channel + c];
 			for (int c = 0; c < j->n_channels; c++) {
 				if (j->channels[c] < MO_XROT)
 					continue;

@@ -63,13 +63,13 @@ static double chan(const struct mo_motion *m, int joint, int channel, const doub
 static struct mo_motion *mixed_skeleton(void)
 {
 	struct mo_motion *m = mo_motion_create();
-	const uint8_t hips[6] = { MO_ZROT, MO_XROT, MO_YROT, MO_XPOS, MO_YPOS, MO_ZPOS };
-	const uint8_t yxz[3] = { MO_YROT, MO_XROT, MO_ZROT };
-	const uint8_t z1[1] = { MO_ZROT };
-	const uint8_t xy[2] = { MO_XROT, MO_YROT };
-	const uint8_t slide[2] = { MO_YPOS, MO_XPOS };
-	const double o0[3] = { 0, 90, 0 }, o1[3] = { 0, 10, 1 }, o2[3] = { 5, 0, 0 },
-		     o3[3] = { 0, 0, 7 }, o4[3] = { 1, 1, 1 }, oe[3] = { 0, 3, 0 };
+	const uint8_t hips[6] = {MO_ZROT, MO_XROT, MO_YROT, MO_XPOS, MO_YPOS, MO_ZPOS};
+	const uint8_t yxz[3] = {MO_YROT, MO_XROT, MO_ZROT};
+	const uint8_t z1[1] = {MO_ZROT};
+	const uint8_t xy[2] = {MO_XROT, MO_YROT};
+	const uint8_t slide[2] = {MO_YPOS, MO_XPOS};
+	const double o0[3] = {0, 90, 0}, o1[3] = {0, 10, 1}, o2[3] = {5, 0, 0}, o3[3] = {0, 0, 7},
+		     o4[3] = {1, 1, 1}, oe[3] = {0, 3, 0};
 
 	mo_motion_add_joint(m, "Hips", -1, o0, hips, 6, false);
 	mo_motion_add_joint(m, "Spine", 0, o1, yxz, 3, false);
@@ -88,7 +88,8 @@ static void fill_smooth(struct mo_motion *m, size_t n_frames, double amp)
 	mo_motion_set_frames(m, n_frames);
 	for (int c = 0; c < m->n_channels; c++) {
 		double a1 = uniform(-amp, amp), a2 = uniform(-amp, amp) / 3;
-		double w1 = uniform(0.5, 2), w2 = uniform(2, 5), p1 = uniform(0, 6), p2 = uniform(0, 6);
+		double w1 = uniform(0.5, 2), w2 = uniform(2, 5), p1 = uniform(0, 6),
+		       p2 = uniform(0, 6);
 
 		for (size_t f = 0; f < n_frames; f++) {
 			double t = (double)f * m->frame_time;
@@ -136,7 +137,7 @@ static void test_integer_factor(void)
 	 * rounded by up to 2e-5: the nominal ratio still picks exact input frames, and 317
 	 * frames at 120 fps are 80 at 30 fps, not 79. */
 	{
-		const double fts[2][2] = { { 0.0083333, 1.0 / 30 }, { 0.0333333, 0.016667 } };
+		const double fts[2][2] = {{0.0083333, 1.0 / 30}, {0.0333333, 0.016667}};
 
 		for (int i = 0; i < 2; i++) {
 			struct mo_motion *c = mo_motion_clone(m);
@@ -202,10 +203,10 @@ static void test_constant_rate(void)
 	/* The root turns at 100 deg/s about a skew body axis and moves at constant
 	 * velocity; recorded at 10 fps, resampled to 20 fps (the midpoints) and to 24 fps
 	 * (no common frames but the first): both are the same constant-rate motion. */
-	const double u[3] = { 0.3, -0.5, 0.8 }, a0[3] = { 0.4, -0.2, 1.1 }, vel[3] = { 3, -1, 0.5 };
-	const uint8_t ch[6] = { MO_XPOS, MO_YPOS, MO_ZPOS, MO_YROT, MO_ZROT, MO_XROT };
-	const double zero[3] = { 0, 0, 0 }, off[3] = { 0, 4, 0 };
-	const double rates[2] = { 20, 24 };
+	const double u[3] = {0.3, -0.5, 0.8}, a0[3] = {0.4, -0.2, 1.1}, vel[3] = {3, -1, 0.5};
+	const uint8_t ch[6] = {MO_XPOS, MO_YPOS, MO_ZPOS, MO_YROT, MO_ZROT, MO_XROT};
+	const double zero[3] = {0, 0, 0}, off[3] = {0, 4, 0};
+	const double rates[2] = {20, 24};
 	const double omega = 100 * DEG;
 	struct mo_motion *m = mo_motion_create();
 	double r0[9];
@@ -242,7 +243,7 @@ static void test_constant_rate(void)
 			CHECK(mat_diff(ref, got) < 1e-9);
 			for (int i = 0; i < 3; i++)
 				CHECK_NEAR(v[i], vel[i] * t, 1e-9);
-			if (f > 0)   /* 100 deg/s at >= 20 fps: no channel moves 30 deg per frame */
+			if (f > 0) /* 100 deg/s at >= 20 fps: no channel moves 30 deg per frame */
 				for (int i = 3; i < 6; i++)
 					CHECK(fabs(v[i] - mo_frame(r, f - 1)[i]) < 30);
 		}
@@ -256,8 +257,8 @@ static void test_wrapped_input(void)
 	/* Z turns at 8 degrees per frame from 170, stored wrapped into [-180, 180) on a
 	 * ZXY joint and on a Zrotation-only joint; resampled 4x finer the output climbs
 	 * 2 degrees per frame, unwrapped (170, 172, ..., 186, ...), with no 360 spin. */
-	const uint8_t zxy[3] = { MO_ZROT, MO_XROT, MO_YROT }, z1[1] = { MO_ZROT };
-	const double zero[3] = { 0, 0, 0 };
+	const uint8_t zxy[3] = {MO_ZROT, MO_XROT, MO_YROT}, z1[1] = {MO_ZROT};
+	const double zero[3] = {0, 0, 0};
 	struct mo_motion *m = mo_motion_create();
 	struct mo_motion *r, *orig;
 
@@ -272,9 +273,9 @@ static void test_wrapped_input(void)
 		mo_frame(m, f)[0] = z;
 		mo_frame(m, f)[3] = z;
 	}
-	CHECK(mo_frame(m, 2)[0] == -174);     /* the input does wrap */
+	CHECK(mo_frame(m, 2)[0] == -174); /* the input does wrap */
 	r = mo_motion_resample(m, 0.01);
-	CHECK(r && r->n_frames == 237);       /* 59 * 4 + 1 */
+	CHECK(r && r->n_frames == 237); /* 59 * 4 + 1 */
 	for (size_t f = 0; f < r->n_frames; f++) {
 		const double *v = mo_frame(r, f);
 
@@ -295,7 +296,7 @@ static void test_wrapped_input(void)
 	m = mixed_skeleton();
 	m->frame_time = 1.0 / 30;
 	fill_smooth(m, 300, 300);
-	for (int j = 0; j < 2; j++)           /* Hips and Spine: the middle rotation */
+	for (int j = 0; j < 2; j++) /* Hips and Spine: the middle rotation */
 		for (size_t f = 0; f < m->n_frames; f++)
 			mo_frame(m, f)[m->joints[j].first_channel + 1] *= 0.15;
 	orig = mo_motion_clone(m);
@@ -341,7 +342,8 @@ static void test_reorder(void)
 			int n_pos = 0, n_rot = 0;
 
 			CHECK(!strcmp(a->name, b->name) && a->parent == b->parent);
-			CHECK(a->end_site == b->end_site && !memcmp(a->offset, b->offset, sizeof(a->offset)));
+			CHECK(a->end_site == b->end_site &&
+			      !memcmp(a->offset, b->offset, sizeof(a->offset)));
 			for (int c = 0; c < a->n_channels; c++) {
 				if (a->channels[c] <= MO_ZPOS)
 					CHECK(b->channels[n_pos++] == a->channels[c]);
@@ -399,8 +401,8 @@ static void test_reorder_continuity(void)
 	 * each order: the angles stay continuous (no frame-to-frame jump beyond what the
 	 * motion itself does), the spin accumulates instead of wrapping, and the matrices
 	 * agree. Converting back to ZXY returns the input angles themselves. */
-	const uint8_t zxy[3] = { MO_ZROT, MO_XROT, MO_YROT }, x1[1] = { MO_XROT };
-	const double zero[3] = { 0, 0, 0 };
+	const uint8_t zxy[3] = {MO_ZROT, MO_XROT, MO_YROT}, x1[1] = {MO_XROT};
+	const double zero[3] = {0, 0, 0};
 
 	for (int o = 0; o < 6; o++) {
 		struct mo_motion *m = mo_motion_create();
@@ -412,10 +414,10 @@ static void test_reorder_continuity(void)
 		for (size_t f = 0; f < m->n_frames; f++) {
 			double *v = mo_frame(m, f);
 
-			v[0] = (double)f;                       /* 0 .. 720 degrees */
+			v[0] = (double)f; /* 0 .. 720 degrees */
 			v[1] = 20 * sin((double)f * 0.05);
 			v[2] = 15 * cos((double)f * 0.03) - 15;
-			v[3] = 30 + 200 * sin((double)f * 0.01);   /* beyond 180 */
+			v[3] = 30 + 200 * sin((double)f * 0.01); /* beyond 180 */
 		}
 		r = mo_motion_reorder(m, o);
 		for (size_t f = 0; f < r->n_frames; f++) {
@@ -470,8 +472,8 @@ static void test_odd_layouts(void)
 	 * FK) and a repeated rotation axis (Z X Z): reordering keeps one X position and
 	 * three rotations with the same world transform; resampling by 2 keeps the
 	 * input frames (those joints interpolate per channel). A bad order is refused. */
-	const uint8_t odd[5] = { MO_XPOS, MO_ZROT, MO_XPOS, MO_XROT, MO_ZROT };
-	const double off[3] = { 1, 2, 3 }, oe[3] = { 0, 5, 0 };
+	const uint8_t odd[5] = {MO_XPOS, MO_ZROT, MO_XPOS, MO_XROT, MO_ZROT};
+	const double off[3] = {1, 2, 3}, oe[3] = {0, 5, 0};
 	struct mo_motion *m = mo_motion_create();
 	struct mo_motion *r;
 	struct mo_xform wa[2], wb[2];

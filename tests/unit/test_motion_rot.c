@@ -28,9 +28,9 @@ static double uniform(double lo, double hi)
 static void ref_axis(int axis, double a, double r[9])
 {
 	double c = cos(a), s = sin(a);
-	double rx[9] = { 1, 0, 0, 0, c, -s, 0, s, c };
-	double ry[9] = { c, 0, s, 0, 1, 0, -s, 0, c };
-	double rz[9] = { c, -s, 0, s, c, 0, 0, 0, 1 };
+	double rx[9] = {1, 0, 0, 0, c, -s, 0, s, c};
+	double ry[9] = {c, 0, s, 0, 1, 0, -s, 0, c};
+	double rz[9] = {c, -s, 0, s, c, 0, 0, 0, 1};
 
 	memcpy(r, axis == 0 ? rx : axis == 1 ? ry : rz, sizeof(rx));
 }
@@ -56,7 +56,7 @@ static double mat_diff(const double a[9], const double b[9])
 
 static void check_rotation(const double r[9])
 {
-	double rt[9], p[9], id[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 };
+	double rt[9], p[9], id[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
 	double det = r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) +
 		     r[2] * (r[3] * r[7] - r[4] * r[6]);
 
@@ -80,7 +80,8 @@ static void test_orders(void)
 {
 	for (int o = 0; o < 6; o++) {
 		const char *name = mo_rot_order_name(o);
-		char lower[4] = { (char)(name[0] + 32), (char)(name[1] + 32), (char)(name[2] + 32), 0 };
+		char lower[4] = {(char)(name[0] + 32), (char)(name[1] + 32), (char)(name[2] + 32),
+				 0};
 
 		CHECK(mo_rot_order_parse(name) == o);
 		CHECK(mo_rot_order_parse(lower) == o);
@@ -97,8 +98,8 @@ static void test_orders(void)
 static void test_single_axis_by_hand(void)
 {
 	double r[9], v[3];
-	const double x[3] = { 1, 0, 0 }, y[3] = { 0, 1, 0 }, z[3] = { 0, 0, 1 };
-	const double a90[3] = { 90 * DEG, 0, 0 };
+	const double x[3] = {1, 0, 0}, y[3] = {0, 1, 0}, z[3] = {0, 0, 1};
+	const double a90[3] = {90 * DEG, 0, 0};
 
 	/* Right-handed quarter turns: Rz x = y, Rx y = z, Ry z = x. cos(pi/2) is 6e-17. */
 	mo_rot_axis(2, 90 * DEG, r);
@@ -123,7 +124,7 @@ static void test_single_axis_by_hand(void)
 	 * y goes to z under Rx, which Rz keeps. ZYX (90, 90, 0) = Rz(90) Ry(90): x goes to
 	 * -z under Ry, which Rz keeps; y stays y under Ry, then goes to -x. */
 	{
-		const double ang[3] = { 90 * DEG, 90 * DEG, 0 };
+		const double ang[3] = {90 * DEG, 90 * DEG, 0};
 
 		mo_euler_to_mat(MO_ORDER_ZXY, ang, r);
 		mo_mat_vec(r, x, v);
@@ -142,7 +143,7 @@ static void test_euler_vs_reference(void)
 {
 	for (int n = 0; n < 200; n++) {
 		for (int o = 0; o < 6; o++) {
-			double ang[3] = { uniform(-4, 4), uniform(-4, 4), uniform(-4, 4) };
+			double ang[3] = {uniform(-4, 4), uniform(-4, 4), uniform(-4, 4)};
 			double r[9], a[9], b[9], c[9], ab[9], ref[9];
 
 			mo_euler_to_mat(o, ang, r);
@@ -162,7 +163,8 @@ static void test_euler_round_trip(void)
 	for (int n = 0; n < 500; n++) {
 		for (int o = 0; o < 6; o++) {
 			/* Principal range: first/last in (-pi, pi), middle in (-pi/2, pi/2). */
-			double ang[3] = { uniform(-M_PI, M_PI), uniform(-1.5, 1.5), uniform(-M_PI, M_PI) };
+			double ang[3] = {uniform(-M_PI, M_PI), uniform(-1.5, 1.5),
+					 uniform(-M_PI, M_PI)};
 			double r[9], back[3], r2[9];
 
 			mo_euler_to_mat(o, ang, r);
@@ -184,10 +186,11 @@ static void test_gimbal_lock(void)
 			double sign = n % 2 ? -1 : 1;
 			/* Exactly at lock, and 1e-9 / 1e-13 rad short of it, where the first angle
 			 * is ill-conditioned but the matrix must still come back. */
-			double eps[] = { 0, 1e-13, 1e-9 };
+			double eps[] = {0, 1e-13, 1e-9};
 			double e = eps[n % 3];
-			double ang[3] = { uniform(-M_PI, M_PI), sign * (M_PI / 2 - e), uniform(-M_PI, M_PI) };
-			double r[9], back[3], r2[9], near[3] = { 0.3, 1.0, -2.0 };
+			double ang[3] = {uniform(-M_PI, M_PI), sign * (M_PI / 2 - e),
+					 uniform(-M_PI, M_PI)};
+			double r[9], back[3], r2[9], near[3] = {0.3, 1.0, -2.0};
 
 			mo_euler_to_mat(o, ang, r);
 			mo_mat_to_euler(o, r, NULL, back);
@@ -201,7 +204,7 @@ static void test_gimbal_lock(void)
 			mo_euler_to_mat(o, back, r2);
 			CHECK(mat_diff(r, r2) < 1e-12);
 			if (e == 0)
-				CHECK(back[0] == near[0]);     /* lock: first angle from near */
+				CHECK(back[0] == near[0]); /* lock: first angle from near */
 			for (int i = 1; i < 3; i++)
 				CHECK(fabs(back[i] - near[i]) <= M_PI + 1e-12);
 		}
@@ -212,8 +215,8 @@ static void test_near(void)
 {
 	for (int n = 0; n < 1000; n++) {
 		for (int o = 0; o < 6; o++) {
-			double ang[3] = { uniform(-10, 10), uniform(-10, 10), uniform(-10, 10) };
-			double near[3] = { uniform(-20, 20), uniform(-20, 20), uniform(-20, 20) };
+			double ang[3] = {uniform(-10, 10), uniform(-10, 10), uniform(-10, 10)};
+			double near[3] = {uniform(-20, 20), uniform(-20, 20), uniform(-20, 20)};
 			double r[9], back[3], r2[9];
 
 			mo_euler_to_mat(o, ang, r);
@@ -235,11 +238,11 @@ static void test_near(void)
 	 * the other two, decoded frame by frame with near = the previous frame: comes back
 	 * unwrapped (1260 degrees at the end), not folded into +-180. */
 	for (int o = 0; o < 6; o++) {
-		double prev[3] = { 0, 0, 0 };
+		double prev[3] = {0, 0, 0};
 
 		for (int f = 0; f <= 700; f++) {
 			double t = f / 700.0;
-			double ang[3] = { 1260 * DEG * t, 0.4 * sin(9 * t), -0.7 * cos(5 * t) + 0.7 };
+			double ang[3] = {1260 * DEG * t, 0.4 * sin(9 * t), -0.7 * cos(5 * t) + 0.7};
 			double r[9], back[3];
 
 			mo_euler_to_mat(o, ang, r);
@@ -254,9 +257,9 @@ static void test_near(void)
 
 static void test_axis_angle(void)
 {
-	const double diag[3] = { 2, 2, 2 }, zero[3] = { 0, 0, 0 };
-	const double x[3] = { 1, 0, 0 }, y[3] = { 0, 1, 0 };
-	double r[9], v[3], id[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 };
+	const double diag[3] = {2, 2, 2}, zero[3] = {0, 0, 0};
+	const double x[3] = {1, 0, 0}, y[3] = {0, 1, 0};
+	double r[9], v[3], id[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
 
 	/* 120 degrees about (1,1,1) (any length) permutes the axes: x -> y -> z -> x. */
 	mo_axis_angle_to_mat(diag, 120 * DEG, r);
@@ -270,7 +273,7 @@ static void test_axis_angle(void)
 
 	/* Any axis against the single-axis references. */
 	for (int axis = 0; axis < 3; axis++) {
-		double u[3] = { 0, 0, 0 }, ref[9];
+		double u[3] = {0, 0, 0}, ref[9];
 
 		u[axis] = 0.5;
 		mo_axis_angle_to_mat(u, 0.77, r);
@@ -295,12 +298,12 @@ static double angle_between(const double a[9], const double b[9])
 static void test_rotvec(void)
 {
 	/* Angles near 0 (down to 1e-12) and near pi (down to pi - 1e-10), and random. */
-	const double special[] = { 0, 1e-12, 1e-8, 1e-5, 1e-3, 0.5, 2, 3, M_PI - 1e-4,
-				   M_PI - 1e-7, M_PI - 1e-10 };
+	const double special[] = {0, 1e-12, 1e-8,	 1e-5,	      1e-3,	   0.5,
+				  2, 3,	    M_PI - 1e-4, M_PI - 1e-7, M_PI - 1e-10};
 	int n_special = (int)(sizeof(special) / sizeof(special[0]));
 
 	for (int n = 0; n < 2000; n++) {
-		double u[3] = { uniform(-1, 1), uniform(-1, 1), uniform(-1, 1) };
+		double u[3] = {uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)};
 		double len = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
 		double th = n < n_special * 20 ? special[n % n_special] : uniform(0, M_PI);
 		double rv[3], back[3], r[9], r2[9], ref[9];
@@ -331,7 +334,7 @@ static void test_rotvec(void)
 		CHECK(mat_diff(r, r2) < 1e-15);
 	}
 	{
-		const double u[3] = { 1, -2, 0.5 };
+		const double u[3] = {1, -2, 0.5};
 		double r[9], rv[3], r2[9];
 
 		mo_axis_angle_to_mat(u, M_PI, r);
@@ -354,7 +357,7 @@ static void ref_quat(const double u[3], double th, double q[4])
 
 static void test_quat(void)
 {
-	const double z[3] = { 0, 0, 1 };
+	const double z[3] = {0, 0, 1};
 	double q[4], r[9];
 
 	/* Rz(90) is (cos 45, 0, 0, sin 45). */
@@ -367,10 +370,10 @@ static void test_quat(void)
 	(void)z;
 
 	for (int n = 0; n < 2000; n++) {
-		double u[3] = { uniform(-1, 1), uniform(-1, 1), uniform(-1, 1) };
+		double u[3] = {uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)};
 		/* Angles in (0, 2pi): beyond pi the w >= 0 form is the negated quaternion.
 		 * A few near 0, pi and 2pi where the Shepperd branch changes. */
-		const double special[] = { 1e-9, M_PI - 1e-9, M_PI, M_PI + 1e-9, 2 * M_PI - 1e-9 };
+		const double special[] = {1e-9, M_PI - 1e-9, M_PI, M_PI + 1e-9, 2 * M_PI - 1e-9};
 		double th = n < 50 ? special[n % 5] : uniform(0, 2 * M_PI);
 		double ref[4], r2[9], rr[9];
 
@@ -381,7 +384,7 @@ static void test_quat(void)
 		mo_axis_angle_to_mat(u, th, rr);
 		mo_quat_from_mat(rr, q);
 		CHECK(q[0] >= 0);
-		if (ref[0] > 1e-6)    /* at w = 0 the sign is free */
+		if (ref[0] > 1e-6) /* at w = 0 the sign is free */
 			for (int i = 0; i < 4; i++)
 				CHECK_NEAR(q[i], ref[i], 1e-15);
 		mo_quat_to_mat(ref, r2);
@@ -395,8 +398,8 @@ static void test_quat(void)
 static void test_slerp(void)
 {
 	for (int n = 0; n < 1000; n++) {
-		double u[3] = { uniform(-1, 1), uniform(-1, 1), uniform(-1, 1) };
-		double w[3] = { uniform(-1, 1), uniform(-1, 1), uniform(-1, 1) };
+		double u[3] = {uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)};
+		double w[3] = {uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)};
 		double th = n < 100 ? 1e-9 * n : uniform(0, M_PI);
 		double a[4], d[4], b[4], mid[4], ref_mid[4], out[4], ra[9], rb[9], rm[9], rd[9];
 		double t = uniform(0, 1);
@@ -435,7 +438,7 @@ static void test_slerp(void)
 
 	/* Identity to 350 degrees about z goes the short way: midpoint is -5 degrees. */
 	{
-		const double id[4] = { 1, 0, 0, 0 }, zax[3] = { 0, 0, 1 };
+		const double id[4] = {1, 0, 0, 0}, zax[3] = {0, 0, 1};
 		double b[4], out[4], r[9], ref[9];
 
 		ref_quat(zax, 350 * DEG, b);
@@ -450,13 +453,19 @@ static void test_slerp(void)
  * back: independent of any closed form. */
 static void ref_twist_exp(const double xi[6], double theta, double r[9], double t[3])
 {
-	double x[16] = { 0 }, term[16], sum[16], tmp[16];
+	double x[16] = {0}, term[16], sum[16], tmp[16];
 	const double *v = xi, *w = xi + 3;
 	double s = theta / 256;
 
-	x[1] = -w[2] * s; x[2] = w[1] * s;  x[3] = v[0] * s;
-	x[4] = w[2] * s;  x[6] = -w[0] * s; x[7] = v[1] * s;
-	x[8] = -w[1] * s; x[9] = w[0] * s;  x[11] = v[2] * s;
+	x[1] = -w[2] * s;
+	x[2] = w[1] * s;
+	x[3] = v[0] * s;
+	x[4] = w[2] * s;
+	x[6] = -w[0] * s;
+	x[7] = v[1] * s;
+	x[8] = -w[1] * s;
+	x[9] = w[0] * s;
+	x[11] = v[2] * s;
 	memset(sum, 0, sizeof(sum));
 	memset(term, 0, sizeof(term));
 	for (int i = 0; i < 4; i++)
@@ -501,7 +510,7 @@ static void test_twist(void)
 	/* Rotation by 90 degrees about the z axis through q = (1, 2, 0): v = -w x q. The
 	 * point (2, 2, 0) is (1, 0, 0) from q, which turns to (0, 1, 0): (1, 3, 0). */
 	{
-		const double q[3] = { 1, 2, 0 }, w[3] = { 0, 0, 1 }, p[3] = { 2, 2, 0 };
+		const double q[3] = {1, 2, 0}, w[3] = {0, 0, 1}, p[3] = {2, 2, 0};
 		double xi[6], r[9], t[3], out[3];
 
 		cross(w, q, xi);
@@ -511,17 +520,17 @@ static void test_twist(void)
 		}
 		mo_twist_exp(xi, 90 * DEG, r, t);
 		mo_mat_vec(r, q, out);
-		check_vec((double[3]){ out[0] + t[0], out[1] + t[1], out[2] + t[2] }, 1, 2, 0, 1e-15);
+		check_vec((double[3]){out[0] + t[0], out[1] + t[1], out[2] + t[2]}, 1, 2, 0, 1e-15);
 		mo_mat_vec(r, p, out);
-		check_vec((double[3]){ out[0] + t[0], out[1] + t[1], out[2] + t[2] }, 1, 3, 0, 1e-15);
+		check_vec((double[3]){out[0] + t[0], out[1] + t[1], out[2] + t[2]}, 1, 3, 0, 1e-15);
 	}
 
 	/* Random axes through random points: q stays put, x goes to R(x - q) + q with R the
 	 * axis-angle rotation. */
 	for (int n = 0; n < 500; n++) {
-		double w[3] = { uniform(-1, 1), uniform(-1, 1), uniform(-1, 1) };
-		double q[3] = { uniform(-5, 5), uniform(-5, 5), uniform(-5, 5) };
-		double x[3] = { uniform(-5, 5), uniform(-5, 5), uniform(-5, 5) };
+		double w[3] = {uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)};
+		double q[3] = {uniform(-5, 5), uniform(-5, 5), uniform(-5, 5)};
+		double x[3] = {uniform(-5, 5), uniform(-5, 5), uniform(-5, 5)};
 		double len = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
 		double th = uniform(-4, 4), xi[6], r[9], t[3], ra[9], d[3], out[3], ref[3];
 
@@ -539,7 +548,8 @@ static void test_twist(void)
 		CHECK(mat_diff(r, ra) < 1e-14);
 		mo_mat_vec(r, q, out);
 		/* Coordinates up to 5: rounding of a few products of size 5. */
-		check_vec((double[3]){ out[0] + t[0], out[1] + t[1], out[2] + t[2] }, q[0], q[1], q[2], 1e-13);
+		check_vec((double[3]){out[0] + t[0], out[1] + t[1], out[2] + t[2]}, q[0], q[1],
+			  q[2], 1e-13);
 		mo_mat_vec(ra, d, ref);
 		mo_mat_vec(r, x, out);
 		for (int i = 0; i < 3; i++)
@@ -548,8 +558,8 @@ static void test_twist(void)
 
 	/* Pure translation (w = 0): R = I, t = v theta. */
 	{
-		const double xi[6] = { 1, -2, 3, 0, 0, 0 };
-		double r[9], t[3], id[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 }, back[6];
+		const double xi[6] = {1, -2, 3, 0, 0, 0};
+		double r[9], t[3], id[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, back[6];
 
 		mo_twist_exp(xi, 2.5, r, t);
 		CHECK(mat_diff(r, id) == 0);
@@ -572,16 +582,16 @@ static void test_twist(void)
 		double th = uniform(-1.5, 1.5);
 		mo_twist_exp(xi, th, r, t);
 		ref_twist_exp(xi, th, rr, tr);
-		CHECK(mat_diff(r, rr) < 1e-12);       /* series + 8 squarings: ~1e-13 */
+		CHECK(mat_diff(r, rr) < 1e-12); /* series + 8 squarings: ~1e-13 */
 		for (int i = 0; i < 3; i++)
 			CHECK_NEAR(t[i], tr[i], 1e-12);
 
 		double wl = sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5]);
-		double u[3] = { xi[3] / wl, xi[4] / wl, xi[5] / wl }, vu[3], wxv[3], im[9], tm[3];
+		double u[3] = {xi[3] / wl, xi[4] / wl, xi[5] / wl}, vu[3], wxv[3], im[9], tm[3];
 		double unit[6];
 
 		for (int i = 0; i < 3; i++) {
-			vu[i] = xi[i] / wl;      /* exp(xi th) = exp((xi/|w|) (|w| th)) */
+			vu[i] = xi[i] / wl; /* exp(xi th) = exp((xi/|w|) (|w| th)) */
 			unit[i] = vu[i];
 			unit[3 + i] = u[i];
 		}
@@ -597,10 +607,10 @@ static void test_twist(void)
 
 	/* exp(log(g)) = g for random rigid motions, including rotations near 0 and pi. */
 	for (int n = 0; n < 2000; n++) {
-		double u[3] = { uniform(-1, 1), uniform(-1, 1), uniform(-1, 1) };
-		const double special[] = { 0, 1e-12, 1e-6, 1e-4, M_PI - 1e-6, M_PI - 1e-9 };
+		double u[3] = {uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)};
+		const double special[] = {0, 1e-12, 1e-6, 1e-4, M_PI - 1e-6, M_PI - 1e-9};
 		double th = n < 60 ? special[n % 6] : uniform(0, M_PI);
-		double t[3] = { uniform(-10, 10), uniform(-10, 10), uniform(-10, 10) };
+		double t[3] = {uniform(-10, 10), uniform(-10, 10), uniform(-10, 10)};
 		double r[9], xi[6], r2[9], t2[3];
 
 		mo_axis_angle_to_mat(u, th, r);
