@@ -13,7 +13,12 @@ struct frame {
 	int64_t timestamp_ns;    /* CLOCK_MONOTONIC capture time, from the driver when it gives one */
 	uint64_t sequence;       /* frame number as the source counts it */
 	uint32_t dropped;        /* frames the source dropped just before this one */
+	uint32_t flags;          /* FRAME_* below */
 };
+
+/* The stream was interrupted before this frame (camera unplugged and back, clip looped):
+ * do not treat it as the successor of the previous frame. */
+#define FRAME_GAP 1u
 
 /* Bytes of the luma plane. */
 static inline size_t frame_luma_bytes(const struct frame *f)

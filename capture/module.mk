@@ -1,0 +1,37 @@
+# SPDX-License-Identifier: MIT
+# capture/: libjpeg-turbo (required), libcamera (optional C++ seam), the emulated V4L2 device.
+
+# Included before the top-level "all": keep it the default goal despite the rules below.
+.DEFAULT_GOAL := all
+
+TURBOJPEG_PC := $(firstword $(foreach p,libturbojpeg,$(if $(filter yes,$(call have,$(p))),$(p))))
+ifeq ($(TURBOJPEG_PC),)
+$(error capture: pkg-config cannot find libturbojpeg (Debian: libturbojpeg0-dev; scripts/deps.sh installs it))
+endif
+CPPFLAGS += $(shell $(PKG_CONFIG) --cflags libturbojpeg)
+LDLIBS   += $(shell $(PKG_CONFIG) --libs libturbojpeg)
+CONFIG_LINES += turbojpeg=$(shell $(PKG_CONFIG) --modversion libturbojpeg)
+
+WITH_LIBCAMERA ?= auto
+ifeq ($(WITH_LIBCAMERA)-$(call have,libcamera),yes-no)
+$(error WITH_LIBCAMERA=yes but pkg-config cannot find libcamera)
+endif
+ifeq ($(WITH_LIBCAMERA),auto)
+WITH_LIBCAMERA := $(call have,libcamera)
+endif
+ifeq ($(WITH_LIBCAMERA)-$(wildcard capture/cap_libcamera.cpp),yes-capture/cap_libcamera.cpp)
+CPPFLAGS += -DHAVE_LIBCAMERA
+CXXFLAGS += $(shell $(PKG_CONFIG) --cflags libcamera)
+LDLIBS   += $(shell $(PKG_CONFIG) --libs libcamera)
+CXX_SRCS += capture/cap_libcamera.cpp
+endif
+CONFIG_LINES += libcamera=$(WITH_LIBCAMERA)
+
+# The emulated V4L2 device: a preloaded library, never sanitized (it is loaded into
+# sanitized and unsanitized programs alike, and into real clients such as v4l2-ctl).
+EMU_SO := $(BUILD)/tests/emu/libv4l2emu.so
+TEST_EXTRA += $(EMU_SO)
+$(EMU_SO): $(wildcard tests/emu/*.c tests/emu/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) -std=c11 -O2 -g -fPIC -shared -Wall -Wextra -Werror -D_GNU_SOURCE -I. \
+		-o $@ $(filter %.c,$^) $(shell $(PKG_CONFIG) --cflags --libs libturbojpeg) -ldl -lpthread
