@@ -27,13 +27,13 @@ enum rnd_projection { RND_ORTHO, RND_PERSP };
 
 struct rnd_camera {
 	enum rnd_projection proj;
-	unsigned width, height;   /* pixels */
-	double r[9];              /* world -> camera rotation, row-major; rows = camera x, y, z */
-	double pos[3];            /* centre of projection (perspective); for orthographic a
-				   * point behind the scene on the optical axis (depth origin) */
-	double scale_px;          /* orthographic: pixels per world unit */
-	double focal_px;          /* perspective: focal length in pixels */
-	double cx, cy;            /* principal point, pixels */
+	unsigned width, height; /* pixels */
+	double r[9];		/* world -> camera rotation, row-major; rows = camera x, y, z */
+	double pos[3];		/* centre of projection (perspective); for orthographic a
+				 * point behind the scene on the optical axis (depth origin) */
+	double scale_px;	/* orthographic: pixels per world unit */
+	double focal_px;	/* perspective: focal length in pixels */
+	double cx, cy;		/* principal point, pixels */
 };
 
 /* Points the camera from eye towards target with up (world) projecting to image "up"
@@ -52,18 +52,18 @@ const char *rnd_projection_name(enum rnd_projection p);
 /* --- body --------------------------------------------------------------------------- */
 
 struct rnd_segment {
-	int joint;                /* owner: the capsule is rigid with this joint's frame */
-	int child;                /* the joint the bone ends at, or -1 (a synthetic cap) */
-	double a[3], b[3];        /* capsule axis ends in the owner's local frame */
-	double radius;            /* world units */
-	const char *part;         /* body-part class that chose the radius ("thigh", ...) */
+	int joint;	   /* owner: the capsule is rigid with this joint's frame */
+	int child;	   /* the joint the bone ends at, or -1 (a synthetic cap) */
+	double a[3], b[3]; /* capsule axis ends in the owner's local frame */
+	double radius;	   /* world units */
+	const char *part;  /* body-part class that chose the radius ("thigh", ...) */
 };
 
 struct rnd_body {
 	int n_segments;
 	struct rnd_segment *seg;
-	double stature;           /* size scale (world units) the radii and texture use */
-	int n_joints;             /* of the motion it was made for */
+	double stature; /* size scale (world units) the radii and texture use */
+	int n_joints;	/* of the motion it was made for */
 };
 
 /* Builds the capsules of a motion's skeleton: one per rigid bone of non-zero length
@@ -78,16 +78,16 @@ struct rnd_body {
  * line) or another negative errno (logged). */
 int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_path,
 		    struct rnd_body **out);
-void rnd_body_destroy(struct rnd_body *body);   /* NULL is fine */
+void rnd_body_destroy(struct rnd_body *body); /* NULL is fine */
 
 /* World end points of a segment for a pose (world has one entry per joint). */
-void rnd_segment_world(const struct rnd_segment *s, const struct mo_xform *world,
-		       double a[3], double b[3]);
+void rnd_segment_world(const struct rnd_segment *s, const struct mo_xform *world, double a[3],
+		       double b[3]);
 
 /* Nearest ray parameter t > 0 at which the ray o + t d (|d| = 1) enters the capsule
  * a-b of radius r, or -1 if it misses. Thread: any. */
-double rnd_ray_capsule(const double o[3], const double d[3], const double a[3],
-		       const double b[3], double r);
+double rnd_ray_capsule(const double o[3], const double d[3], const double a[3], const double b[3],
+		       double r);
 
 /* Whether joint j is visible in an image of the pose: it projects inside the image
  * and the nearest surface on its pixel's ray belongs to a segment that touches the
@@ -102,13 +102,13 @@ enum rnd_background { RND_BG_FLAT, RND_BG_TEXTURE, RND_BG_IMAGE };
 
 struct rnd_look {
 	enum rnd_texture texture;
-	double contrast;          /* 0..1: texture amplitude relative to the segment's albedo */
+	double contrast; /* 0..1: texture amplitude relative to the segment's albedo */
 	enum rnd_background background;
-	double bg_level;          /* 0..255: flat level, or mean of the textured background */
-	double bg_contrast;       /* 0..1 for the textured background */
-	double light[3];          /* direction towards the light, camera frame (normalized) */
-	double ambient;           /* 0..1 share of light that does not depend on the normal */
-	uint64_t seed;            /* appearance and noise */
+	double bg_level;    /* 0..255: flat level, or mean of the textured background */
+	double bg_contrast; /* 0..1 for the textured background */
+	double light[3];    /* direction towards the light, camera frame (normalized) */
+	double ambient;	    /* 0..1 share of light that does not depend on the normal */
+	uint64_t seed;	    /* appearance and noise */
 };
 
 /* Fills the defaults: noise texture contrast 0.5, flat background 90, a light from the
@@ -122,9 +122,9 @@ struct rnd_renderer;
 
 /* Buffers for images of width x height; keeps body and look borrowed (they must
  * outlive the renderer). Returns 0 or -EINVAL (size 0 or above 16384 a side). */
-int rnd_renderer_create(const struct rnd_body *body, const struct rnd_look *look,
-			unsigned width, unsigned height, struct rnd_renderer **out);
-void rnd_renderer_destroy(struct rnd_renderer *r);   /* NULL is fine */
+int rnd_renderer_create(const struct rnd_body *body, const struct rnd_look *look, unsigned width,
+			unsigned height, struct rnd_renderer **out);
+void rnd_renderer_destroy(struct rnd_renderer *r); /* NULL is fine */
 
 /* One sample of an image: a pose seen through a camera, with its pixel grid shifted by
  * (du, dv) pixels (sub-pixel jitter for anti-aliasing; 0, 0 samples pixel centres). */
@@ -134,10 +134,10 @@ struct rnd_sample {
 };
 
 struct rnd_exposure {
-	double gain;              /* multiplies the whole image (exposure drift), 1 = none */
-	double noise_sigma;       /* Gaussian-like sensor noise, grey levels */
-	uint64_t frame_key;       /* noise stream of this frame (e.g. the frame number) */
-	const uint8_t *background;/* RND_BG_IMAGE: width*height luma, stride width */
+	double gain;		   /* multiplies the whole image (exposure drift), 1 = none */
+	double noise_sigma;	   /* Gaussian-like sensor noise, grey levels */
+	uint64_t frame_key;	   /* noise stream of this frame (e.g. the frame number) */
+	const uint8_t *background; /* RND_BG_IMAGE: width*height luma, stride width */
 };
 
 /* Renders the average of n samples (motion blur, anti-aliasing), applies gain and noise
@@ -154,8 +154,8 @@ void rnd_render_labels(struct rnd_renderer *r, const struct rnd_camera *cam,
  * for the background, averaged over each 2x2 block using labels (width*height). cb and
  * cr get ((width+1)/2) * ((height+1)/2) bytes. bg_cb/bg_cr (NULL: neutral 128) give the
  * background's chroma at that resolution. */
-void rnd_render_chroma(const struct rnd_renderer *r, const uint8_t *labels,
-		       const uint8_t *bg_cb, const uint8_t *bg_cr, uint8_t *cb, uint8_t *cr);
+void rnd_render_chroma(const struct rnd_renderer *r, const uint8_t *labels, const uint8_t *bg_cb,
+		       const uint8_t *bg_cr, uint8_t *cb, uint8_t *cr);
 
 /* --- poses in time ------------------------------------------------------------------ */
 
@@ -179,8 +179,8 @@ void rnd_body_bounds(const struct rnd_body *body, const struct mo_motion *m, siz
  * azimuth az and elevation el (degrees; az 0 looks along -Z from the +Z side, +Y up,
  * positive az swings the camera towards +X) so the box fills the image but for a margin
  * (fraction of each side). Sets r, pos, cx, cy and (orthographic) scale_px. */
-void rnd_camera_frame_box(struct rnd_camera *cam, double az_deg, double el_deg,
-			  const double lo[3], const double hi[3], double margin);
+void rnd_camera_frame_box(struct rnd_camera *cam, double az_deg, double el_deg, const double lo[3],
+			  const double hi[3], double margin);
 
 /* --- ground truth ------------------------------------------------------------------- */
 
@@ -190,14 +190,14 @@ void rnd_camera_frame_box(struct rnd_camera *cam, double az_deg, double el_deg,
  * visibility of every joint and the frame's BVH channel values. Written in three calls
  * so frames stream out as they are rendered. fp is a FILE *. */
 struct rnd_truth_info {
-	const char *source;       /* the BVH path */
-	const char *video;        /* the y4m path */
-	const char *labels;       /* the label y4m path, or NULL */
+	const char *source; /* the BVH path */
+	const char *video;  /* the y4m path */
+	const char *labels; /* the label y4m path, or NULL */
 	unsigned fps_num, fps_den;
-	double frame_time;        /* seconds */
+	double frame_time; /* seconds */
 	size_t n_frames;
-	bool color;               /* 4:2:0 */
-	const char *settings_json;/* a JSON object with the render settings, or NULL */
+	bool color;		   /* 4:2:0 */
+	const char *settings_json; /* a JSON object with the render settings, or NULL */
 };
 void rnd_truth_write_camera(void *fp, const struct rnd_camera *cam);
 void rnd_truth_begin(void *fp, const struct rnd_truth_info *info, const struct mo_motion *m,

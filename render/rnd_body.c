@@ -19,8 +19,9 @@
 
 /* Body parts and their capsule radius as a fraction of stature. Stature is estimated
  * from the skeleton (see stature_of) so the table works for any unit. Fractions are
- * from adult proportions: thigh 7-8 cm, shin 5.5 cm, upper arm 5 cm, forearm 4 cm,
- * torso 15-17 cm half width for 1.75 m. length_frac > 0 instead scales with the bone. */
+ * adult proportions, rounded up a little (a capsule has no waist): thigh 9 cm, shin
+ * 7 cm, upper arm 6 cm, forearm 5 cm, torso 17 cm for a 1.6 m span of joints.
+ * length_frac > 0 instead scales with the bone. */
 struct part {
 	const char *name;
 	double stature_frac;
@@ -28,27 +29,29 @@ struct part {
 };
 
 static const struct part parts[] = {
-	{ "hidden", 0, 0 },
-	{ "head", 0.05, 0 },
-	{ "neck", 0.034, 0 },
-	{ "torso", 0.085, 0 },
-	{ "upper_torso", 0.08, 0 },
-	{ "pelvis", 0.05, 0 },
-	{ "clavicle", 0.035, 0 },
-	{ "upper_arm", 0.031, 0 },
-	{ "forearm", 0.025, 0 },
-	{ "hand", 0.022, 0 },
-	{ "finger", 0.010, 0 },
-	{ "thigh", 0.046, 0 },
-	{ "shin", 0.034, 0 },
-	{ "foot", 0.026, 0 },
-	{ "toe", 0.020, 0 },
-	{ "other", 0, 0.15 },
+    {"hidden", 0, 0},	      {"head", 0.063, 0},   {"neck", 0.043, 0},	    {"torso", 0.107, 0},
+    {"upper_torso", 0.10, 0}, {"pelvis", 0.063, 0}, {"clavicle", 0.044, 0}, {"upper_arm", 0.039, 0},
+    {"forearm", 0.0315, 0},   {"hand", 0.028, 0},   {"finger", 0.0126, 0},  {"thigh", 0.058, 0},
+    {"shin", 0.043, 0},	      {"foot", 0.033, 0},   {"toe", 0.025, 0},	    {"other", 0, 0.15},
 };
 
 enum {
-	P_HIDDEN, P_HEAD, P_NECK, P_TORSO, P_UPPER_TORSO, P_PELVIS, P_CLAVICLE, P_UPPER_ARM,
-	P_FOREARM, P_HAND, P_FINGER, P_THIGH, P_SHIN, P_FOOT, P_TOE, P_OTHER,
+	P_HIDDEN,
+	P_HEAD,
+	P_NECK,
+	P_TORSO,
+	P_UPPER_TORSO,
+	P_PELVIS,
+	P_CLAVICLE,
+	P_UPPER_ARM,
+	P_FOREARM,
+	P_HAND,
+	P_FINGER,
+	P_THIGH,
+	P_SHIN,
+	P_FOOT,
+	P_TOE,
+	P_OTHER,
 };
 
 static bool has(const char *lower, const char *const *words)
@@ -73,21 +76,21 @@ static void lowercase(const char *s, char *out, size_t size)
  * LeftUpLeg, Bandai UpperLeg_L, CC Thigh, 3dsMax LeftHip). */
 static int classify(const char *owner_name, const char *child_name)
 {
-	static const char *const helper[] = { "sharebone", "facial", "jaw", "tongue", "teeth",
-					      "eye", "breast", "ribs", NULL };
-	static const char *const fingerw[] = { "finger", "thumb", "index", "mid", "ring",
-					       "pinky", NULL };
-	static const char *const handw[] = { "hand", "wrist", NULL };
-	static const char *const toew[] = { "toe", NULL };
-	static const char *const kneew[] = { "knee", "calf", "lowerleg", NULL };
-	static const char *const anklew[] = { "foot", "ankle", NULL };
-	static const char *const elboww[] = { "forearm", "lowerarm", "elbow", NULL };
-	static const char *const armw[] = { "arm", "shoulder", NULL };
-	static const char *const headw[] = { "head", NULL };
-	static const char *const neckw[] = { "neck", NULL };
-	static const char *const hipw[] = { "upleg", "upperleg", "thigh", "hip", NULL };
-	static const char *const torsow[] = { "spine", "chest", "back", "waist", "hip",
-					      "pelvis", "abdomen", "torso", "root", NULL };
+	static const char *const helper[] = {"sharebone", "facial", "jaw",  "tongue", "teeth",
+					     "eye",	  "breast", "ribs", NULL};
+	static const char *const fingerw[] = {"finger", "thumb", "index", "mid",
+					      "ring",	"pinky", NULL};
+	static const char *const handw[] = {"hand", "wrist", NULL};
+	static const char *const toew[] = {"toe", NULL};
+	static const char *const kneew[] = {"knee", "calf", "lowerleg", NULL};
+	static const char *const anklew[] = {"foot", "ankle", NULL};
+	static const char *const elboww[] = {"forearm", "lowerarm", "elbow", NULL};
+	static const char *const armw[] = {"arm", "shoulder", NULL};
+	static const char *const headw[] = {"head", NULL};
+	static const char *const neckw[] = {"neck", NULL};
+	static const char *const hipw[] = {"upleg", "upperleg", "thigh", "hip", NULL};
+	static const char *const torsow[] = {"spine",  "chest",	  "back",  "waist", "hip",
+					     "pelvis", "abdomen", "torso", "root",  NULL};
 	char o[128], c[128];
 
 	lowercase(owner_name, o, sizeof(o));
@@ -149,13 +152,14 @@ static bool free_joint(const struct mo_motion *m, int j)
 	return false;
 }
 
-/* Stature estimate: the longest path through the skeleton's bones (fingertip to
- * fingertip or foot to fingertip), which for a human is 1.0-1.25 x height whatever the
- * rig's units and joint count; 1.15 is the middle. */
+/* Stature estimate: the longest path through the skeleton's bones (toe to fingertip),
+ * which for the human rigs here (CMU, 3dsMax CMU, Bandai, CC) is 1.35-1.55 x the
+ * height spanned by the joints of a standing pose, whatever the units and joint count;
+ * 1.45 is the middle. */
 static double stature_of(const struct mo_motion *m, const double *bone_len, const bool *bone)
 {
 	int n = m->n_joints;
-	double *down = xcalloc((size_t)n, sizeof(double));   /* longest path down from j */
+	double *down = xcalloc((size_t)n, sizeof(double)); /* longest path down from j */
 	double best = 0;
 
 	for (int j = n - 1; j >= 0; j--) {
@@ -166,7 +170,7 @@ static double stature_of(const struct mo_motion *m, const double *bone_len, cons
 
 			if (m->joints[c].parent != j || !bone[c])
 				continue;
-			len = down[c] + bone_len[c];
+			len = down[c] + fmax(0.0, bone_len[c]);
 			if (len > first) {
 				second = first;
 				first = len;
@@ -178,7 +182,7 @@ static double stature_of(const struct mo_motion *m, const double *bone_len, cons
 		best = fmax(best, first + second);
 	}
 	free(down);
-	return best / 1.15;
+	return best / 1.45;
 }
 
 struct shape_rule {
@@ -222,15 +226,15 @@ static int read_shape_file(const char *path, struct shape_rule **rules, int *n_r
 			break;
 		}
 		*rules = xreallocarray(*rules, (size_t)*n_rules + 1, sizeof(**rules));
-		(*rules)[*n_rules] = (struct shape_rule){ xstrdup(glob), radius, lineno };
+		(*rules)[*n_rules] = (struct shape_rule){xstrdup(glob), radius, lineno};
 		(*n_rules)++;
 	}
 	free(data);
 	return err;
 }
 
-static const struct shape_rule *match_rule(const struct shape_rule *rules, int n,
-					   const char *owner, const char *child)
+static const struct shape_rule *match_rule(const struct shape_rule *rules, int n, const char *owner,
+					   const char *child)
 {
 	char both[512];
 
@@ -284,7 +288,8 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 	struct mo_xform *world;
 	double *len;
 	bool *bone;
-	static const double zero[3] = { 0, 0, 0 };
+	int *part;
+	static const double zero[3] = {0, 0, 0};
 
 	*out = NULL;
 	if (n <= 0 || m->n_frames == 0 || frame0 >= m->n_frames) {
@@ -301,6 +306,9 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 	world = xcalloc((size_t)n, sizeof(*world));
 	len = xcalloc((size_t)n, sizeof(double));
 	bone = xcalloc((size_t)n, sizeof(bool));
+	part = xcalloc((size_t)n, sizeof(int));
+	for (int c = 0; c < n; c++)
+		len[c] = -1; /* no bone: a root or a free joint */
 	mo_fk(m, mo_frame(m, frame0), world);
 	for (int c = 0; c < n; c++) {
 		int p = m->joints[c].parent;
@@ -308,9 +316,15 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 
 		if (p < 0 || free_joint(m, c))
 			continue;
+		part[c] = classify(m->joints[p].name, m->joints[c].name);
+		/* A root named like CC's RL_BoneRoot is the character's ground reference,
+		 * not a body part: the "bone" from it to the hips is a stick to the floor. */
+		if (m->joints[p].parent < 0 && strcasestr(m->joints[p].name, "root"))
+			part[c] = P_HIDDEN;
 		to_local(&world[p], world[c].t, v);
 		len[c] = sqrt(v3_dot(v, v));
-		bone[c] = true;
+		/* Helper bones stay out of the stature too: they are not the body's size. */
+		bone[c] = part[c] != P_HIDDEN;
 	}
 	body->stature = stature_of(m, len, bone);
 	if (!(body->stature > 0))
@@ -318,25 +332,20 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 
 	for (int c = 0; c < n; c++) {
 		int p = m->joints[c].parent;
-		int part;
 		double v[3], radius;
 		const struct shape_rule *rule;
 
-		if (!bone[c] || len[c] < 1e-6 * body->stature)
+		if (len[c] < 1e-6 * body->stature)
 			continue;
-		part = classify(m->joints[p].name, m->joints[c].name);
-		/* A root named like CC's RL_BoneRoot is the character's ground reference,
-		 * not a body part: the "bone" from it to the hips is a stick to the floor. */
-		if (m->joints[p].parent < 0 && strcasestr(m->joints[p].name, "root"))
-			part = P_HIDDEN;
-		radius = parts[part].stature_frac * body->stature + parts[part].length_frac * len[c];
+		radius = parts[part[c]].stature_frac * body->stature +
+			 parts[part[c]].length_frac * len[c];
 		rule = match_rule(rules, n_rules, m->joints[p].name, m->joints[c].name);
 		if (rule)
 			radius = rule->radius;
 		if (!(radius > 0))
 			continue;
 		to_local(&world[p], world[c].t, v);
-		add_segment(body, p, c, zero, v, radius, parts[part].name);
+		add_segment(body, p, c, zero, v, radius, parts[part[c]].name);
 	}
 
 	/* Bandai's head End Site sits on the head joint and CC's head has only face bones:
@@ -344,7 +353,7 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 	 * head's own frame so it turns with the head. */
 	for (int j = 0; j < n; j++) {
 		int p = m->joints[j].parent;
-		double d[3] = { 0, 1, 0 }, a[3], b[3], h = body->stature, radius = 0.05 * h;
+		double d[3] = {0, 1, 0}, a[3], b[3], h = body->stature, radius = 0.063 * h;
 		bool capped = false;
 		const struct shape_rule *rule;
 
@@ -372,14 +381,15 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 		if (!(radius > 0))
 			continue;
 		for (int i = 0; i < 3; i++) {
-			a[i] = d[i] * 0.055 * h;
-			b[i] = d[i] * 0.075 * h;
+			a[i] = d[i] * 0.069 * h;
+			b[i] = d[i] * 0.095 * h;
 		}
 		add_segment(body, j, -1, a, b, radius, "head");
 	}
 	free(world);
 	free(len);
 	free(bone);
+	free(part);
 	if (body->n_segments == 0) {
 		log_error("the skeleton has no bone to draw");
 		rnd_body_destroy(body);
@@ -402,8 +412,8 @@ void rnd_body_destroy(struct rnd_body *body)
 	free(body);
 }
 
-void rnd_segment_world(const struct rnd_segment *s, const struct mo_xform *world,
-		       double a[3], double b[3])
+void rnd_segment_world(const struct rnd_segment *s, const struct mo_xform *world, double a[3],
+		       double b[3])
 {
 	const struct mo_xform *w = &world[s->joint];
 
@@ -413,8 +423,8 @@ void rnd_segment_world(const struct rnd_segment *s, const struct mo_xform *world
 
 /* After Inigo Quilez's capsule intersection: the infinite cylinder first, then the
  * sphere cap at the end the hit falls beyond. */
-double rnd_ray_capsule(const double o[3], const double d[3], const double a[3],
-		       const double b[3], double r)
+double rnd_ray_capsule(const double o[3], const double d[3], const double a[3], const double b[3],
+		       double r)
 {
 	double ba[3], oa[3], oc[3];
 	double baba, bard, baoa, rdoa, oaoa, qa, qb, qc, h, t, y;

@@ -26,7 +26,7 @@ int rnd_camera_look_at(struct rnd_camera *cam, const double eye[3], const double
 	/* Image y points down, so camera x = forward x up... as down = -up: x = y x z with
 	 * y = -up projected; x = z x (-up) normalised keeps a right-handed frame. */
 	{
-		double mup[3] = { -up[0], -up[1], -up[2] };
+		double mup[3] = {-up[0], -up[1], -up[2]};
 
 		v3_cross(mup, z, x);
 	}
@@ -91,14 +91,14 @@ void rnd_pixel_ray(const struct rnd_camera *cam, double u, double v, double o[3]
 	}
 }
 
-void rnd_camera_frame_box(struct rnd_camera *cam, double az_deg, double el_deg,
-			  const double lo[3], const double hi[3], double margin)
+void rnd_camera_frame_box(struct rnd_camera *cam, double az_deg, double el_deg, const double lo[3],
+			  const double hi[3], double margin)
 {
 	double az = az_deg * M_PI / 180.0, el = el_deg * M_PI / 180.0;
 	/* Direction from the target towards the camera. */
-	double back[3] = { sin(az) * cos(el), sin(el), cos(az) * cos(el) };
+	double back[3] = {sin(az) * cos(el), sin(el), cos(az) * cos(el)};
 	double centre[3], radius = 0, eye[3];
-	double up[3] = { 0, 1, 0 };
+	double up[3] = {0, 1, 0};
 	double half_w = 0.5 * cam->width * (1.0 - 2.0 * margin);
 	double half_h = 0.5 * cam->height * (1.0 - 2.0 * margin);
 
@@ -123,8 +123,8 @@ void rnd_camera_frame_box(struct rnd_camera *cam, double az_deg, double el_deg,
 		double ex = 0, ey = 0;
 
 		for (int k = 0; k < 8; k++) {
-			double p[3] = { k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1],
-					k & 4 ? hi[2] : lo[2] };
+			double p[3] = {k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1],
+				       k & 4 ? hi[2] : lo[2]};
 			double d[3];
 
 			v3_sub(p, centre, d);
@@ -140,8 +140,8 @@ void rnd_camera_frame_box(struct rnd_camera *cam, double az_deg, double el_deg,
 		double dist = radius * 1.01;
 
 		for (int k = 0; k < 8; k++) {
-			double p[3] = { k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1],
-					k & 4 ? hi[2] : lo[2] };
+			double p[3] = {k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1],
+				       k & 4 ? hi[2] : lo[2]};
 			double d[3], x, y, z;
 
 			v3_sub(p, centre, d);

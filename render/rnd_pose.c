@@ -68,9 +68,9 @@ double rnd_exposure_gain(uint64_t seed, double amplitude, double t)
 	if (amplitude == 0)
 		return 1.0;
 	k = mix64(k);
-	p1 = 3.0 + 3.0 * unit_double(k);     /* slow swing, 3-6 s */
+	p1 = 3.0 + 3.0 * unit_double(k); /* slow swing, 3-6 s */
 	k = mix64(k);
-	p2 = 0.9 + 0.8 * unit_double(k);     /* quicker flicker, 0.9-1.7 s */
+	p2 = 0.9 + 0.8 * unit_double(k); /* quicker flicker, 0.9-1.7 s */
 	k = mix64(k);
 	ph1 = 2.0 * M_PI * unit_double(k);
 	k = mix64(k);

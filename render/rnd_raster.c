@@ -18,18 +18,18 @@
 #include "render/rnd_private.h"
 
 struct seg_look {
-	double albedo;            /* 0..1 base reflectance */
-	double freq;              /* texture cycles per world unit */
-	double offset[3];         /* texture-space shift, so segments differ */
-	double dir[3];            /* stripe direction (unit) */
+	double albedo;	  /* 0..1 base reflectance */
+	double freq;	  /* texture cycles per world unit */
+	double offset[3]; /* texture-space shift, so segments differ */
+	double dir[3];	  /* stripe direction (unit) */
 	double phase;
-	uint8_t cb, cr;           /* 4:2:0 tint */
+	uint8_t cb, cr; /* 4:2:0 tint */
 };
 
-struct seg_frame {            /* one segment in the current sample */
+struct seg_frame { /* one segment in the current sample */
 	double a[3], b[3], ba[3], baba, radius;
 	const struct mo_xform *owner;
-	int x0, y0, x1, y1;       /* pixel box, inclusive; x0 > x1 when off screen */
+	int x0, y0, x1, y1; /* pixel box, inclusive; x0 > x1 when off screen */
 };
 
 struct rnd_renderer {
@@ -39,7 +39,7 @@ struct rnd_renderer {
 	float *depth;
 	int16_t *seg;
 	float *accum;
-	uint8_t *bg_texture;      /* RND_BG_TEXTURE: the static background */
+	uint8_t *bg_texture; /* RND_BG_TEXTURE: the static background */
 	struct seg_look *sl;
 	struct seg_frame *sf;
 	uint32_t noise_seed;
@@ -49,7 +49,7 @@ void rnd_look_default(struct rnd_look *look)
 {
 	/* Light from the camera's upper left, somewhat in front: camera x right, y down,
 	 * z forward, so "towards the light" is (-x, -y, -z). */
-	double l[3] = { -0.45, -0.6, -0.66 };
+	double l[3] = {-0.45, -0.6, -0.66};
 	double n = sqrt(v3_dot(l, l));
 
 	memset(look, 0, sizeof(*look));
@@ -64,7 +64,7 @@ void rnd_look_default(struct rnd_look *look)
 	look->seed = 1;
 }
 
-static const char *const texture_names[] = { "plain", "noise", "stripes", "checks" };
+static const char *const texture_names[] = {"plain", "noise", "stripes", "checks"};
 
 int rnd_texture_parse(const char *s)
 {
@@ -128,8 +128,7 @@ static double value_noise3(uint32_t seed, double x, double y, double z)
 }
 
 /* Texture value in about [-1, 1] at a point of a segment's local frame. */
-static double texture_at(const struct rnd_renderer *r, const struct seg_look *sl,
-			 const double p[3])
+static double texture_at(const struct rnd_renderer *r, const struct seg_look *sl, const double p[3])
 {
 	double x = (p[0] + sl->offset[0]) * sl->freq;
 	double y = (p[1] + sl->offset[1]) * sl->freq;
@@ -173,8 +172,8 @@ static void make_background_texture(struct rnd_renderer *r)
 		}
 }
 
-int rnd_renderer_create(const struct rnd_body *body, const struct rnd_look *look,
-			unsigned width, unsigned height, struct rnd_renderer **out)
+int rnd_renderer_create(const struct rnd_body *body, const struct rnd_look *look, unsigned width,
+			unsigned height, struct rnd_renderer **out)
 {
 	struct rnd_renderer *r;
 	size_t n = (size_t)width * height;
@@ -203,9 +202,10 @@ int rnd_renderer_create(const struct rnd_body *body, const struct rnd_look *look
 			u[i] = unit_double(k);
 		}
 		sl->albedo = 0.38 + 0.4 * u[0];
-		/* Features about a fifth of a thigh's width apart at the base frequency: the
-		 * tracker's gradients need several per limb at any image size. */
-		sl->freq = (0.8 + 0.45 * u[1]) / (0.032 * body->stature);
+		/* A base period of 3-5% of stature: about three features across a thigh
+		 * (0.116 stature wide), and the second octave doubles that; the tracker's
+		 * gradients need several per limb. */
+		sl->freq = (0.8 + 0.45 * u[1]) / (0.04 * body->stature);
 		for (int i = 0; i < 3; i++)
 			sl->offset[i] = (u[2 + i] - 0.5) * 97.0 * body->stature;
 		sl->dir[0] = u[2] - 0.5;
@@ -295,8 +295,7 @@ static void prepare_segments(struct rnd_renderer *r, const struct rnd_camera *ca
 }
 
 /* z-buffer pass: r->depth and r->seg for this sample. */
-static void visibility(struct rnd_renderer *r, const struct rnd_camera *cam, double du,
-		       double dv)
+static void visibility(struct rnd_renderer *r, const struct rnd_camera *cam, double du, double dv)
 {
 	size_t n = (size_t)r->w * r->h;
 
@@ -335,8 +334,8 @@ static double shade(const struct rnd_renderer *r, const struct rnd_camera *cam, 
 	for (int i = 0; i < 3; i++)
 		p[i] = o[i] + t * d[i];
 	/* Normal: from the nearest axis point, the capsule's defining property. */
-	h = f->baba > 0 ? fmax(0.0, fmin(1.0, (v3_dot(p, f->ba) - v3_dot(f->a, f->ba)) /
-						  f->baba)) : 0.0;
+	h = f->baba > 0 ? fmax(0.0, fmin(1.0, (v3_dot(p, f->ba) - v3_dot(f->a, f->ba)) / f->baba))
+			: 0.0;
 	for (int i = 0; i < 3; i++) {
 		q[i] = f->a[i] + h * f->ba[i];
 		nrm[i] = p[i] - q[i];
@@ -358,8 +357,8 @@ static double shade(const struct rnd_renderer *r, const struct rnd_camera *cam, 
 	return 255.0 * albedo * (lk->ambient + (1.0 - lk->ambient) * lambert);
 }
 
-static void shade_pass(struct rnd_renderer *r, const struct rnd_camera *cam, double du,
-		       double dv, const uint8_t *bg_image, bool first)
+static void shade_pass(struct rnd_renderer *r, const struct rnd_camera *cam, double du, double dv,
+		       const uint8_t *bg_image, bool first)
 {
 	const struct rnd_look *lk = r->look;
 	double light[3];
@@ -435,8 +434,8 @@ void rnd_render_labels(struct rnd_renderer *r, const struct rnd_camera *cam,
 	}
 }
 
-void rnd_render_chroma(const struct rnd_renderer *r, const uint8_t *labels,
-		       const uint8_t *bg_cb, const uint8_t *bg_cr, uint8_t *cb, uint8_t *cr)
+void rnd_render_chroma(const struct rnd_renderer *r, const uint8_t *labels, const uint8_t *bg_cb,
+		       const uint8_t *bg_cr, uint8_t *cb, uint8_t *cr)
 {
 	unsigned cw = (r->w + 1) / 2, ch = (r->h + 1) / 2;
 

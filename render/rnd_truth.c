@@ -53,12 +53,15 @@ void rnd_truth_write_camera(void *fpv, const struct rnd_camera *cam)
 	fputs("\"world_to_camera\":\"x_cam = R (X - position); x right, y down, z forward\",", fp);
 	if (cam->proj == RND_PERSP)
 		fputs("\"projection\":\"u = cx + focal_px * x_cam.x / x_cam.z, "
-		      "v = cy + focal_px * x_cam.y / x_cam.z\",", fp);
+		      "v = cy + focal_px * x_cam.y / x_cam.z\",",
+		      fp);
 	else
 		fputs("\"projection\":\"u = cx + scale_px * x_cam.x, v = cy + scale_px * x_cam.y "
-		      "(thesis eq 2.14)\",", fp);
+		      "(thesis eq 2.14)\",",
+		      fp);
 	fputs("\"pixels\":\"pixel centres at integer (u, v); (0, 0) is the top-left pixel's "
-	      "centre, v grows down\"}", fp);
+	      "centre, v grows down\"}",
+	      fp);
 }
 
 void rnd_truth_begin(void *fpv, const struct rnd_truth_info *info, const struct mo_motion *m,
@@ -70,7 +73,8 @@ void rnd_truth_begin(void *fpv, const struct rnd_truth_info *info, const struct 
 	fputs(",\n\"video\":{\"file\":", fp);
 	json_string(fp, info->video);
 	fprintf(fp, ",\"width\":%u,\"height\":%u,\"fps_num\":%u,\"fps_den\":%u,\"color\":\"%s\"",
-		cam->width, cam->height, info->fps_num, info->fps_den, info->color ? "420" : "mono");
+		cam->width, cam->height, info->fps_num, info->fps_den,
+		info->color ? "420" : "mono");
 	fprintf(fp, ",\"frame_time\":%.15g,\"frames\":%zu", info->frame_time, info->n_frames);
 	fputs(",\"labels\":", fp);
 	if (info->labels)
@@ -100,8 +104,10 @@ void rnd_truth_begin(void *fpv, const struct rnd_truth_info *info, const struct 
 	for (int s = 0; s < body->n_segments; s++) {
 		const struct rnd_segment *sg = &body->seg[s];
 
-		fprintf(fp, "%s{\"label\":%d,\"joint\":%d,\"child\":%d,\"part\":\"%s\",\"radius\":%.9g,"
-			"\"a\":", s ? ",\n " : "\n ", s + 1 < 255 ? s + 1 : 255, sg->joint, sg->child,
+		fprintf(fp,
+			"%s{\"label\":%d,\"joint\":%d,\"child\":%d,\"part\":\"%s\",\"radius\":%.9g,"
+			"\"a\":",
+			s ? ",\n " : "\n ", s + 1 < 255 ? s + 1 : 255, sg->joint, sg->child,
 			sg->part, sg->radius);
 		json_vec(fp, sg->a, 3, "%.9g");
 		fputs(",\"b\":", fp);

@@ -12,10 +12,14 @@ static void test_ortho_known_points(void)
 	/* Camera on +Z looking at the origin: x_cam = X, y_cam = -Y (image y is down),
 	 * z_cam = 10 - Z. With s = 20 px/unit and the centre at (319.5, 239.5):
 	 * (1, 2, 3) -> u = 319.5 + 20, v = 239.5 - 40, depth 7. */
-	struct rnd_camera cam = { .proj = RND_ORTHO, .width = 640, .height = 480,
-				  .scale_px = 20, .cx = 319.5, .cy = 239.5 };
-	double eye[3] = { 0, 0, 10 }, target[3] = { 0, 0, 0 }, up[3] = { 0, 1, 0 };
-	double x[3] = { 1, 2, 3 }, uv[2], depth;
+	struct rnd_camera cam = {.proj = RND_ORTHO,
+				 .width = 640,
+				 .height = 480,
+				 .scale_px = 20,
+				 .cx = 319.5,
+				 .cy = 239.5};
+	double eye[3] = {0, 0, 10}, target[3] = {0, 0, 0}, up[3] = {0, 1, 0};
+	double x[3] = {1, 2, 3}, uv[2], depth;
 
 	CHECK(rnd_camera_look_at(&cam, eye, target, up) == 0);
 	CHECK(rnd_project(&cam, x, uv, &depth));
@@ -36,10 +40,10 @@ static void test_persp_known_points(void)
 	 * hand: z = (-1, 0, 0); x = (-up) x z = (0,-1,0) x (-1,0,0) = (0, 0, -1);
 	 * y = z x x = (0, -1, 0). Point (2, 1, -3): d = (-8, 1, -3), x_cam = 3, y_cam = -1,
 	 * z_cam = 8; f = 500: u = 100 + 500 * 3 / 8, v = 80 - 500 / 8. */
-	struct rnd_camera cam = { .proj = RND_PERSP, .width = 200, .height = 160,
-				  .focal_px = 500, .cx = 100, .cy = 80 };
-	double eye[3] = { 10, 0, 0 }, target[3] = { 0, 0, 0 }, up[3] = { 0, 1, 0 };
-	double x[3] = { 2, 1, -3 }, behind[3] = { 12, 0, 0 }, uv[2], depth;
+	struct rnd_camera cam = {
+	    .proj = RND_PERSP, .width = 200, .height = 160, .focal_px = 500, .cx = 100, .cy = 80};
+	double eye[3] = {10, 0, 0}, target[3] = {0, 0, 0}, up[3] = {0, 1, 0};
+	double x[3] = {2, 1, -3}, behind[3] = {12, 0, 0}, uv[2], depth;
 
 	CHECK(rnd_camera_look_at(&cam, eye, target, up) == 0);
 	CHECK(rnd_project(&cam, x, uv, &depth));
@@ -52,9 +56,14 @@ static void test_persp_known_points(void)
 /* A pixel's ray passes through every point that projects to that pixel. */
 static void test_rays_invert_projection(enum rnd_projection proj)
 {
-	struct rnd_camera cam = { .proj = proj, .width = 320, .height = 240, .scale_px = 7.5,
-				  .focal_px = 300, .cx = 160.25, .cy = 118.5 };
-	double eye[3] = { 3, 4, 25 }, target[3] = { -1, 2, 0 }, up[3] = { 0, 1, 0 };
+	struct rnd_camera cam = {.proj = proj,
+				 .width = 320,
+				 .height = 240,
+				 .scale_px = 7.5,
+				 .focal_px = 300,
+				 .cx = 160.25,
+				 .cy = 118.5};
+	double eye[3] = {3, 4, 25}, target[3] = {-1, 2, 0}, up[3] = {0, 1, 0};
 
 	CHECK(rnd_camera_look_at(&cam, eye, target, up) == 0);
 	/* The rotation is orthonormal and right-handed. */
@@ -68,7 +77,8 @@ static void test_rays_invert_projection(enum rnd_projection proj)
 		}
 	{
 		const double *x = cam.r, *y = cam.r + 3, *z = cam.r + 6;
-		double det = x[0] * (y[1] * z[2] - y[2] * z[1]) - x[1] * (y[0] * z[2] - y[2] * z[0]) +
+		double det = x[0] * (y[1] * z[2] - y[2] * z[1]) -
+			     x[1] * (y[0] * z[2] - y[2] * z[0]) +
 			     x[2] * (y[0] * z[1] - y[1] * z[0]);
 
 		CHECK_NEAR(det, 1.0, 1e-12);
@@ -81,7 +91,7 @@ static void test_rays_invert_projection(enum rnd_projection proj)
 		rnd_pixel_ray(&cam, u, v, o, d);
 		CHECK_NEAR(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 1.0, 1e-12);
 		for (double t = 1; t < 40; t += 9.5) {
-			double p[3] = { o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2] };
+			double p[3] = {o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]};
 
 			CHECK(rnd_project(&cam, p, uv, &depth));
 			/* Round trip through doubles of size ~1e2. */
@@ -95,13 +105,13 @@ static void test_rays_invert_projection(enum rnd_projection proj)
  * touches the margin on at least one side (it is as large as it can be). */
 static void test_frame_box(enum rnd_projection proj, double az, double el)
 {
-	struct rnd_camera cam = { .proj = proj, .width = 320, .height = 240, .focal_px = 280 };
-	double lo[3] = { -3, 0, -1 }, hi[3] = { 5, 17, 2 }, margin = 0.1;
+	struct rnd_camera cam = {.proj = proj, .width = 320, .height = 240, .focal_px = 280};
+	double lo[3] = {-3, 0, -1}, hi[3] = {5, 17, 2}, margin = 0.1;
 	double umin = 1e9, umax = -1e9, vmin = 1e9, vmax = -1e9;
 
 	rnd_camera_frame_box(&cam, az, el, lo, hi, margin);
 	for (int k = 0; k < 8; k++) {
-		double p[3] = { k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1], k & 4 ? hi[2] : lo[2] };
+		double p[3] = {k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1], k & 4 ? hi[2] : lo[2]};
 		double uv[2], depth;
 
 		CHECK(rnd_project(&cam, p, uv, &depth));

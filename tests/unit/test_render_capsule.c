@@ -9,12 +9,12 @@
 
 #include "tests/check.h"
 
-static const uint8_t six[6] = { MO_XPOS, MO_YPOS, MO_ZPOS, MO_ZROT, MO_XROT, MO_YROT };
+static const uint8_t six[6] = {MO_XPOS, MO_YPOS, MO_ZPOS, MO_ZROT, MO_XROT, MO_YROT};
 
 /* A free bar: a root with six channels and a bone of length len along its local X. */
 static int add_bar(struct mo_motion *m, const char *name, double len)
 {
-	double zero[3] = { 0, 0, 0 }, end[3] = { len, 0, 0 };
+	double zero[3] = {0, 0, 0}, end[3] = {len, 0, 0};
 	char end_name[64];
 	int root = mo_motion_add_joint(m, name, -1, zero, six, 6, false);
 
@@ -51,7 +51,7 @@ static const char *write_shape(const char *text)
 
 static void ortho_front(struct rnd_camera *cam, unsigned w, unsigned h, double scale)
 {
-	double eye[3] = { 0, 0, 50 }, target[3] = { 0, 0, 0 }, up[3] = { 0, 1, 0 };
+	double eye[3] = {0, 0, 50}, target[3] = {0, 0, 0}, up[3] = {0, 1, 0};
 
 	memset(cam, 0, sizeof(*cam));
 	cam->proj = RND_ORTHO;
@@ -65,23 +65,23 @@ static void ortho_front(struct rnd_camera *cam, unsigned w, unsigned h, double s
 
 static void test_ray_capsule_analytic(void)
 {
-	double a[3] = { 0, 0, 0 }, b[3] = { 4, 0, 0 }, d[3] = { 0, 0, -1 };
+	double a[3] = {0, 0, 0}, b[3] = {4, 0, 0}, d[3] = {0, 0, -1};
 
 	/* Over the cylinder: the surface at z = sqrt(r^2 - y^2). */
 	{
-		double o[3] = { 1.5, 0.3, 10 };
+		double o[3] = {1.5, 0.3, 10};
 
 		CHECK_NEAR(rnd_ray_capsule(o, d, a, b, 0.5), 10 - sqrt(0.25 - 0.09), 1e-12);
 	}
 	/* Beyond the end: the cap sphere about b. */
 	{
-		double o[3] = { 4.2, 0.1, 10 };
+		double o[3] = {4.2, 0.1, 10};
 
 		CHECK_NEAR(rnd_ray_capsule(o, d, a, b, 0.5), 10 - sqrt(0.25 - 0.04 - 0.01), 1e-12);
 	}
 	/* Misses, and a ray along the axis meets the near cap. */
 	{
-		double o[3] = { 4.6, 0, 10 }, o2[3] = { 10, 0, 0 }, d2[3] = { -1, 0, 0 };
+		double o[3] = {4.6, 0, 10}, o2[3] = {10, 0, 0}, d2[3] = {-1, 0, 0};
 
 		CHECK(rnd_ray_capsule(o, d, a, b, 0.5) < 0);
 		CHECK_NEAR(rnd_ray_capsule(o2, d2, a, b, 0.5), 5.5, 1e-12);
@@ -114,7 +114,7 @@ static void test_ortho_silhouette(void)
 	rnd_look_default(&look);
 	look.texture = RND_TEX_PLAIN;
 	look.bg_level = 0;
-	look.ambient = 1.0;   /* flat shading: every body pixel has the same value */
+	look.ambient = 1.0; /* flat shading: every body pixel has the same value */
 	CHECK(rnd_renderer_create(body, &look, w, h, &r) == 0);
 	ortho_front(&cam, w, h, s);
 	mo_fk(m, mo_frame(m, 0), world);
@@ -142,7 +142,7 @@ static void test_ortho_silhouette(void)
 	 * over the flat value gives the area to rounding of the edge pixels. */
 	{
 		struct rnd_sample smp[16];
-		struct rnd_exposure ex = { .gain = 1 };
+		struct rnd_exposure ex = {.gain = 1};
 
 		for (int k = 0; k < 16; k++) {
 			smp[k].world = world;
@@ -174,11 +174,15 @@ static void test_persp_silhouette(void)
 	int bar = add_bar(m, "Bar", 4.0);
 	struct rnd_body *body;
 	struct rnd_renderer *r;
-	struct rnd_camera cam = { .proj = RND_PERSP, .width = 200, .height = 200, .focal_px = 200,
-				  .cx = 99.5, .cy = 99.5 };
+	struct rnd_camera cam = {.proj = RND_PERSP,
+				 .width = 200,
+				 .height = 200,
+				 .focal_px = 200,
+				 .cx = 99.5,
+				 .cy = 99.5};
 	struct rnd_look look;
 	struct mo_xform world[2];
-	double eye[3] = { 0, 0, 10 }, target[3] = { 0, 0, 0 }, up[3] = { 0, 1, 0 };
+	double eye[3] = {0, 0, 10}, target[3] = {0, 0, 0}, up[3] = {0, 1, 0};
 	uint8_t *labels = malloc(200 * 200);
 	double rimg = 200.0 * 1.0 / sqrt(64.0 - 1.0), area = M_PI * rimg * rimg, count = 0;
 
@@ -209,7 +213,7 @@ static void test_persp_silhouette(void)
 static void test_occlusion(void)
 {
 	struct mo_motion *m = mo_motion_create();
-	double zero[3] = { 0, 0, 0 }, two[3] = { 2, 0, 0 };
+	double zero[3] = {0, 0, 0}, two[3] = {2, 0, 0};
 	int front = add_bar(m, "Front", 4.0);
 	int back = mo_motion_add_joint(m, "Back", -1, zero, six, 6, false);
 	int mid = mo_motion_add_joint(m, "BackMid", back, two, NULL, 0, false);
@@ -227,8 +231,8 @@ static void test_occlusion(void)
 	mo_motion_add_joint(m, "BackMid_End", mid, two, NULL, 0, true);
 	mo_motion_set_frames(m, 1);
 	m->frame_time = 1.0 / 30;
-	set_root(m, 0, front, -2, 0, 1, 0, 0, 0);          /* x -2..2 at z = +1 (near) */
-	set_root(m, 0, back, 0, -2, -1, 90, 0, 0);         /* y -2..2 at z = -1 (far) */
+	set_root(m, 0, front, -2, 0, 1, 0, 0, 0);  /* x -2..2 at z = +1 (near) */
+	set_root(m, 0, back, 0, -2, -1, 90, 0, 0); /* y -2..2 at z = -1 (far) */
 	CHECK(rnd_body_create(m, 0, write_shape("Front 0.5\nBack* 0.4\n"), &body) == 0);
 	CHECK(body->n_segments == 3);
 	for (int s = 0; s < 3; s++) {
@@ -270,7 +274,8 @@ static void test_occlusion(void)
 			}
 			CHECK(labels[y * w + x] == who + 1);
 			if (who >= 0)
-				CHECK_NEAR(depth[y * w + x], best, 1e-4 * best); /* stored as float */
+				CHECK_NEAR(depth[y * w + x], best,
+					   1e-4 * best); /* stored as float */
 		}
 	/* The rear bar's middle joint lies under the front bar; its ends do not. */
 	CHECK(!rnd_joint_visible(body, &cam, world, mid));
@@ -281,7 +286,7 @@ static void test_occlusion(void)
 	/* Seen from behind the order flips: the front bar's middle is hidden then... it has
 	 * no joint there, but the rear bar's middle becomes visible. */
 	{
-		double eye[3] = { 0, 0, -50 }, target[3] = { 0, 0, 0 }, up[3] = { 0, 1, 0 };
+		double eye[3] = {0, 0, -50}, target[3] = {0, 0, 0}, up[3] = {0, 1, 0};
 
 		CHECK(rnd_camera_look_at(&cam, eye, target, up) == 0);
 		CHECK(rnd_joint_visible(body, &cam, world, mid));
@@ -298,14 +303,28 @@ static void test_occlusion(void)
 	free(depth);
 }
 
-/* A shape file with a bad line is refused with its line number (logged). */
-static void test_shape_file_errors(void)
+/* Shape files: "Owner/Child" and "Owner" globs, first match wins; a bad line is
+ * refused with its line number (logged). */
+static void test_shape_file(void)
 {
 	struct mo_motion *m = mo_motion_create();
 	struct rnd_body *body = NULL;
 
 	add_bar(m, "Bar", 1.0);
 	mo_motion_set_frames(m, 1);
+	CHECK(rnd_body_create(m, 0, write_shape("Bar/Bar_End 0.7\nBar 0.2\n"), &body) == 0);
+	CHECK_NEAR(body->seg[0].radius, 0.7, 0);
+	rnd_body_destroy(body);
+	CHECK(rnd_body_create(m, 0, write_shape("B?r/Other 0.9  # no such child\nB* 0.2\n"),
+			      &body) == 0);
+	CHECK_NEAR(body->seg[0].radius, 0.2, 0);
+	rnd_body_destroy(body);
+	/* No rule: the default for an unknown part is 0.15 x bone length. */
+	CHECK(rnd_body_create(m, 0, NULL, &body) == 0);
+	CHECK_NEAR(body->seg[0].radius, 0.15, 1e-12);
+	CHECK(!strcmp(body->seg[0].part, "other"));
+	rnd_body_destroy(body);
+	body = NULL;
 	CHECK(rnd_body_create(m, 0, write_shape("# ok\n\nBar\n"), &body) < 0 && !body);
 	CHECK(rnd_body_create(m, 0, write_shape("Bar -1\n"), &body) < 0 && !body);
 	CHECK(rnd_body_create(m, 0, write_shape("Bar 0\n"), &body) < 0 && !body); /* nothing left */
@@ -319,6 +338,6 @@ int main(void)
 	test_ortho_silhouette();
 	test_persp_silhouette();
 	test_occlusion();
-	test_shape_file_errors();
+	test_shape_file();
 	return 0;
 }

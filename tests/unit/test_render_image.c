@@ -10,18 +10,18 @@
 
 #include "tests/check.h"
 
-static const uint8_t six[6] = { MO_XPOS, MO_YPOS, MO_ZPOS, MO_ZROT, MO_XROT, MO_YROT };
+static const uint8_t six[6] = {MO_XPOS, MO_YPOS, MO_ZPOS, MO_ZROT, MO_XROT, MO_YROT};
 
 /* A bar of length 4 along the root's X; frames set by the caller. */
 static struct mo_motion *bar_motion(size_t n_frames)
 {
 	struct mo_motion *m = mo_motion_create();
-	double zero[3] = { 0, 0, 0 }, end[3] = { 4, 0, 0 };
+	double zero[3] = {0, 0, 0}, end[3] = {4, 0, 0};
 	/* Names outside the body-part table: radius 0.15 x bone length (0.6 and 0.15). */
 	int root = mo_motion_add_joint(m, "Rod", -1, zero, six, 6, false);
 
 	mo_motion_add_joint(m, "RodTip", root, end, NULL, 0, false);
-	mo_motion_add_joint(m, "RodTip_End", 1, (double[3]){ 1, 0, 0 }, NULL, 0, true);
+	mo_motion_add_joint(m, "RodTip_End", 1, (double[3]){1, 0, 0}, NULL, 0, true);
 	mo_motion_set_frames(m, n_frames);
 	m->frame_time = 1.0 / 30;
 	return m;
@@ -29,7 +29,7 @@ static struct mo_motion *bar_motion(size_t n_frames)
 
 static void camera(struct rnd_camera *cam, unsigned w, unsigned h)
 {
-	double eye[3] = { 0, 0, 50 }, target[3] = { 0, 0, 0 }, up[3] = { 0, 1, 0 };
+	double eye[3] = {0, 0, 50}, target[3] = {0, 0, 0}, up[3] = {0, 1, 0};
 
 	memset(cam, 0, sizeof(*cam));
 	cam->proj = RND_ORTHO;
@@ -50,7 +50,7 @@ static void render_once(const struct mo_motion *m, uint64_t seed, double noise, 
 	struct rnd_look look;
 	struct mo_xform world[3];
 	struct rnd_sample smp;
-	struct rnd_exposure ex = { .gain = 1, .noise_sigma = noise, .frame_key = key };
+	struct rnd_exposure ex = {.gain = 1, .noise_sigma = noise, .frame_key = key};
 
 	CHECK(rnd_body_create(m, 0, NULL, &body) == 0);
 	rnd_look_default(&look);
@@ -61,7 +61,7 @@ static void render_once(const struct mo_motion *m, uint64_t seed, double noise, 
 	CHECK(rnd_renderer_create(body, &look, 96, 64, &r) == 0);
 	camera(&cam, 96, 64);
 	mo_fk(m, mo_frame(m, 0), world);
-	smp = (struct rnd_sample){ .world = world };
+	smp = (struct rnd_sample){.world = world};
 	rnd_render_image(r, &cam, &smp, 1, &ex, out);
 	rnd_renderer_destroy(r);
 	rnd_body_destroy(body);
@@ -99,7 +99,7 @@ static void test_determinism(void)
 		double s = 0, s2 = 0;
 
 		for (size_t i = 0; i < n; i++)
-			if (b[i] > 0) {   /* the body, on a black background */
+			if (b[i] > 0) { /* the body, on a black background */
 				s += a[i];
 				s2 += (double)a[i] * a[i];
 				body_px++;
@@ -129,7 +129,7 @@ static void test_noise_statistics(void)
 	uint8_t *img = malloc((size_t)w * h);
 	double s = 0, s2 = 0, cnt = 0, sigma = 6.0;
 
-	mo_frame(m, 0)[1] = 1000;      /* the bar far off screen */
+	mo_frame(m, 0)[1] = 1000; /* the bar far off screen */
 	CHECK(rnd_body_create(m, 0, NULL, &body) == 0);
 	rnd_look_default(&look);
 	look.bg_level = 128;
@@ -137,8 +137,8 @@ static void test_noise_statistics(void)
 	camera(&cam, w, h);
 	mo_fk(m, mo_frame(m, 0), world);
 	{
-		struct rnd_sample smp = { .world = world };
-		struct rnd_exposure ex = { .gain = 1, .noise_sigma = sigma, .frame_key = 3 };
+		struct rnd_sample smp = {.world = world};
+		struct rnd_exposure ex = {.gain = 1, .noise_sigma = sigma, .frame_key = 3};
 
 		rnd_render_image(r, &cam, &smp, 1, &ex, img);
 	}
@@ -219,7 +219,7 @@ static void test_motion_blur(void)
 	enum { N = 16 };
 	struct mo_xform worlds[N][3], scratch[3], centre[3];
 	struct rnd_sample smp[N];
-	struct rnd_exposure ex = { .gain = 1 };
+	struct rnd_exposure ex = {.gain = 1};
 	unsigned w = 320, h = 80;
 	uint8_t *img = malloc((size_t)w * h), *sharp = malloc((size_t)w * h);
 	double cov_b = 0, mom_b = 0, cov_s = 0, mom_s = 0, spread_b = 0, spread_s = 0;
@@ -236,7 +236,7 @@ static void test_motion_blur(void)
 	camera(&cam, w, h);
 	for (int k = 0; k < N; k++) {
 		rnd_pose_at(m, 1.0 + ((k + 0.5) / N - 0.5), worlds[k], scratch);
-		smp[k] = (struct rnd_sample){ .world = worlds[k] };
+		smp[k] = (struct rnd_sample){.world = worlds[k]};
 	}
 	rnd_render_image(r, &cam, smp, N, &ex, img);
 	mo_fk(m, mo_frame(m, 1), centre);

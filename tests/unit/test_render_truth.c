@@ -29,7 +29,7 @@ static void check_file(const char *rel, size_t first, size_t step, enum rnd_proj
 	struct rnd_body *body;
 	struct rnd_renderer *r;
 	struct rnd_look look;
-	struct rnd_camera cam = { .proj = proj, .width = 320, .height = 240, .focal_px = 290 };
+	struct rnd_camera cam = {.proj = proj, .width = 320, .height = 240, .focal_px = 290};
 	struct mo_xform *world;
 	double lo[3], hi[3];
 	uint8_t *labels = malloc(320 * 240);
@@ -40,8 +40,19 @@ static void check_file(const char *rel, size_t first, size_t step, enum rnd_proj
 
 	CHECK(mo_bvh_read(test_data_path(rel), NULL, &m) == 0);
 	CHECK(rnd_body_create(m, first, NULL, &body) == 0);
-	/* Every rig gets a body: at least legs, arms, torso and head. */
+	/* Every rig gets a body: at least legs, arms, torso and a head (Bandai's head End
+	 * Site sits on the head joint and CC's head has only face bones: both get a cap). */
 	CHECK(body->n_segments >= 14);
+	{
+		int heads = 0, thighs = 0, forearms = 0;
+
+		for (int s = 0; s < body->n_segments; s++) {
+			heads += !strcmp(body->seg[s].part, "head");
+			thighs += !strcmp(body->seg[s].part, "thigh");
+			forearms += !strcmp(body->seg[s].part, "forearm");
+		}
+		CHECK(heads == 1 && thighs == 2 && forearms == 2);
+	}
 	rnd_look_default(&look);
 	CHECK(rnd_renderer_create(body, &look, 320, 240, &r) == 0);
 	solo = *body;
@@ -87,8 +98,9 @@ static void check_file(const char *rel, size_t first, size_t step, enum rnd_proj
 					}
 				}
 			/* The silhouette must be whole in the image and a few pixels big. */
-			if (n < 30 || fmin(ua[0], ub[0]) - rad_px < 1 || fmax(ua[0], ub[0]) + rad_px > 318 ||
-			    fmin(ua[1], ub[1]) - rad_px < 1 || fmax(ua[1], ub[1]) + rad_px > 238)
+			if (n < 30 || fmin(ua[0], ub[0]) - rad_px < 1 ||
+			    fmax(ua[0], ub[0]) + rad_px > 318 || fmin(ua[1], ub[1]) - rad_px < 1 ||
+			    fmax(ua[1], ub[1]) + rad_px > 238)
 				continue;
 			/* Pixel lattice: the about P boundary pixels (P = perimeter in px) are each
 			 * in or out by less than a pixel's area, moving the centroid by under
@@ -135,7 +147,8 @@ static void check_file(const char *rel, size_t first, size_t step, enum rnd_proj
 				w[i] = world[j].t[i] - o[i];
 			tj = w[0] * d[0] + w[1] * d[1] + w[2] * d[2];
 			l = labels[y * 320 + x];
-			expect = l == 0 || depth[y * 320 + x] >= tj || touches(&body->seg[l - 1], j);
+			expect =
+			    l == 0 || depth[y * 320 + x] >= tj || touches(&body->seg[l - 1], j);
 			if (!expect) {
 				/* Surfaces that meet on this ray (two capsules from one joint with
 				 * one radius, or crossing limbs) tie to the float precision of the
@@ -168,7 +181,7 @@ static void check_file(const char *rel, size_t first, size_t step, enum rnd_proj
 
 int main(void)
 {
-	struct stats st = { 0 };
+	struct stats st = {0};
 
 	/* CMU frame 0 is a reference T-pose: start at 1. */
 	check_file("bvh/cmu_07_01_walk.bvh", 1, 20, RND_ORTHO, 0, &st);
