@@ -25,8 +25,10 @@
 #include "tracker/tracker.h"
 #include "tracker/trk_cv.h"
 
-enum { OURS, ECC, LK, N_METHODS };
-static const char *const method_name[N_METHODS] = { "trk_affine", "ECC (OpenCV)", "PyrLK+estimateAffine2D" };
+enum { OURS, OURS_ROBUST, ECC, LK, N_METHODS };
+static const char *const method_name[N_METHODS] = { "trk_affine", "trk_affine robust k=20",
+						    "ECC (OpenCV)", "PyrLK+estimateAffine2D" };
+#define ROBUST_K 20.0 /* gray levels: above what inliers show at strong edges */
 
 static double now_s(void)
 {
@@ -180,11 +182,12 @@ static double mean_corner_error(const double a[6], const double b[6], unsigned w
 /* RMS of I(W(x), t+1) - I(x, t) over the pixels whose W(x) falls inside frame t+1: how well
  * an estimate explains a real pair, whatever method made it. */
 static struct trk_image img0, img1, warped;
-static double photometric_rms(const struct frame *f0, const struct frame *f1, const double phi[6])
+static double photometric_rms(const struct frame *f0, const struct frame *f1, const double phi[6],
+			      double *inlier_fraction)
 {
 	struct trk_affine_map map;
 	double sq = 0;
-	size_t n = 0;
+	size_t n = 0, close = 0;
 
 	if (img0.width != f0->width || img0.height != f0->height) {
 		trk_image_destroy(&img0);
@@ -206,8 +209,10 @@ static double photometric_rms(const struct frame *f0, const struct frame *f1, co
 				continue;
 			double e = v - img0.data[y * img0.stride + x];
 			sq += e * e;
+			close += fabs(e) <= 5;
 			n++;
 		}
+	*inlier_fraction = n ? (double)close / n : NAN;
 	return n ? sqrt(sq / n) : NAN;
 }
 
@@ -221,7 +226,7 @@ struct tally {
 	double track_only;    /* ours: time of trk_affine_track alone, summed */
 };
 
-static struct trk_affine *tracker;
+static struct trk_affine *tracker, *tracker_robust;
 static int verbose_global;
 
 /* Runs one method on (f0, f1) reps times; phi gets the estimate. Returns 0 or negative. */
@@ -239,12 +244,15 @@ static int run_method(int method, const struct frame *f0, const struct frame *f1
 		double t0 = now_s(), t1 = 0;
 
 		memset(phi, 0, 6 * sizeof(double));
+		struct trk_affine *trk = method == OURS ? tracker : tracker_robust;
+
 		switch (method) {
 		case OURS:
-			err = trk_affine_set_template(tracker, f0, NULL, 0);
+		case OURS_ROBUST:
+			err = trk_affine_set_template(trk, f0, NULL, 0);
 			t1 = now_s();
 			if (err == 0)
-				err = trk_affine_track(tracker, f1, phi, &res);
+				err = trk_affine_track(trk, f1, phi, &res);
 			*not_converged = err == 0 && res.status != TRK_CONVERGED;
 			last = res;
 			break;
@@ -258,12 +266,12 @@ static int run_method(int method, const struct frame *f0, const struct frame *f1
 		double t2 = now_s();
 
 		*best_s = t2 - t0 < *best_s ? t2 - t0 : *best_s;
-		if (method == OURS)
+		if (method == OURS || method == OURS_ROBUST)
 			*track_s = t2 - t1 < *track_s ? t2 - t1 : *track_s;
 		if (err < 0)
 			return err;
 	}
-	if (method == OURS && verbose_global)
+	if ((method == OURS || method == OURS_ROBUST) && verbose_global)
 		printf("  [%s, %u iterations, %u at level 0, last step %.4f px]\n", trk_status_name(last.status),
 		       last.iterations, last.finest_iterations, last.last_step_px);
 	return 0;
@@ -332,7 +340,7 @@ int main(int argc, char **argv)
 		reps = 1;
 
 	int have_cv = trk_cv_version() != NULL;
-	int n_methods = have_cv ? N_METHODS : 1;
+	int n_methods = have_cv ? N_METHODS : OURS_ROBUST + 1;
 	if (have_cv) {
 		trk_cv_set_threads(cv_threads);
 		printf("OpenCV %s, %s\n", trk_cv_version(),
@@ -349,7 +357,7 @@ int main(int argc, char **argv)
 		tally[m].err = xcalloc(max_pairs, sizeof(double));
 		tally[m].time = xcalloc(max_pairs, sizeof(double));
 	}
-	double rms_real[N_METHODS + 1] = { 0 }; /* last: identity */
+	double rms_real[N_METHODS + 1] = { 0 }, in_real[N_METHODS + 1] = { 0 }; /* last: identity */
 	size_t n_real = 0;
 	double *agree_ecc = xcalloc(max_pairs, sizeof(double)), *agree_lk = xcalloc(max_pairs, sizeof(double));
 	size_t n_agree_ecc = 0, n_agree_lk = 0;
@@ -365,7 +373,11 @@ int main(int argc, char **argv)
 			struct trk_affine_config cfg = { .width = c.width, .height = c.height };
 
 			trk_affine_destroy(tracker);
+			trk_affine_destroy(tracker_robust);
 			if (trk_affine_create(&cfg, &tracker) < 0)
+				return 1;
+			cfg.robust_k = ROBUST_K;
+			if (trk_affine_create(&cfg, &tracker_robust) < 0)
 				return 1;
 			width = c.width;
 			height = c.height;
@@ -400,7 +412,7 @@ int main(int argc, char **argv)
 					if (err < 0 || nc)
 						tl->failed++;
 					tl->time[tl->n_time++] = t;
-					if (m == OURS)
+					if (m == OURS || m == OURS_ROBUST)
 						tl->track_only += t_track;
 					if (wi < warps_per_frame)
 						tl->err[tl->n_err++] = err < 0 ? INFINITY : mean_corner_error(est[m], truth, width, height);
@@ -412,11 +424,14 @@ int main(int argc, char **argv)
 						       wi < warps_per_frame ? tl->err[tl->n_err - 1] : NAN);
 				}
 				if (wi == warps_per_frame) {
-					double zero[6] = { 0 };
+					double zero[6] = { 0 }, frac;
 
-					rms_real[N_METHODS] += photometric_rms(&f0, &f1, zero);
-					for (int m = 0; m < n_methods; m++)
-						rms_real[m] += ok[m] ? photometric_rms(&f0, &f1, est[m]) : NAN;
+					rms_real[N_METHODS] += photometric_rms(&f0, &f1, zero, &frac);
+					in_real[N_METHODS] += frac;
+					for (int m = 0; m < n_methods; m++) {
+						rms_real[m] += ok[m] ? photometric_rms(&f0, &f1, est[m], &frac) : NAN;
+						in_real[m] += ok[m] ? frac : NAN;
+					}
 					n_real++;
 				}
 				if (wi == warps_per_frame && have_cv) {
@@ -445,8 +460,9 @@ int main(int argc, char **argv)
 	printf("(errors: mean corner distance to the true map, px, over %zu synthetic pairs; "
 	       "time over all %zu pairs incl. real ones; fail: error or not converged)\n",
 	       tally[OURS].n_err, tally[OURS].n_time);
-	printf("trk_affine track only (template pyramid and B^T B already made): %.2f ms/pair\n",
-	       1e3 * tally[OURS].track_only / tally[OURS].n_time);
+	printf("trk_affine track only (template pyramid and B^T B already made): %.2f ms/pair, "
+	       "robust: %.2f ms/pair\n", 1e3 * tally[OURS].track_only / tally[OURS].n_time,
+	       1e3 * tally[OURS_ROBUST].track_only / tally[OURS_ROBUST].n_time);
 	if (have_cv) {
 		double t_ours = mean(tally[OURS].time, tally[OURS].n_time);
 		printf("speed-up over ECC: %.1fx (mean time per pair); over PyrLK: %.1fx\n",
@@ -457,15 +473,17 @@ int main(int argc, char **argv)
 		       mean(agree_ecc, n_agree_ecc), percentile(agree_ecc, n_agree_ecc, 1.0),
 		       mean(agree_lk, n_agree_lk), percentile(agree_lk, n_agree_lk, 1.0));
 	}
-	printf("real pairs: rms of I(W(x), t+1) - I(x, t) over the overlap, gray levels (lower fits "
-	       "better): identity %.3f", rms_real[N_METHODS] / n_real);
+	printf("real pairs, e = I(W(x), t+1) - I(x, t) over the overlap (no truth: how well each estimate "
+	       "explains the pair):\n  %-24s rms e %.3f, |e| <= 5 for %.1f %% of pixels\n", "identity",
+	       rms_real[N_METHODS] / n_real, 100 * in_real[N_METHODS] / n_real);
 	for (int m = 0; m < n_methods; m++)
-		printf(", %s %.3f", method_name[m], rms_real[m] / n_real);
-	printf("\n");
+		printf("  %-24s rms e %.3f, |e| <= 5 for %.1f %% of pixels\n", method_name[m],
+		       rms_real[m] / n_real, 100 * in_real[m] / n_real);
 	trk_image_destroy(&img0);
 	trk_image_destroy(&img1);
 	trk_image_destroy(&warped);
 	trk_affine_destroy(tracker);
+	trk_affine_destroy(tracker_robust);
 	for (int m = 0; m < N_METHODS; m++) {
 		free(tally[m].err);
 		free(tally[m].time);

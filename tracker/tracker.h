@@ -97,6 +97,12 @@ struct trk_affine_config {
 				   * this many full-resolution pixels; 0: 0.001 */
 	int no_smoothing;         /* 1: level 0 is the raw luma (default: binomially smoothed, which
 				   * makes the gradients of real, noisy frames better behaved) */
+	double robust_k;          /* > 0: robust fit, Tukey's biweight with cut-off robust_k gray levels:
+				   * pixels whose It exceeds it (occluders, a moving person, loose
+				   * clothing) stop pulling. It must stay above what inliers show at
+				   * strong edges (20 suits webcam frames; 10 already costs accuracy).
+				   * B^T B is then formed every iteration (about 1.5-2x the time).
+				   * 0: least squares */
 };
 
 struct trk_affine_result {

@@ -17,8 +17,9 @@
  * a row maps to a segment, so its inside part is one span found by clipping, and the moments
  * of the pixels outside it are subtracted from B^T B for that iteration.
  *
- * Gauss-Newton can overshoot where the scene is not affine; an update that raises the mean
- * squared residual is halved back towards the best map so far.
+ * Gauss-Newton can overshoot where the scene is not affine: an update that raises the cost
+ * is undone and solved again with Levenberg-Marquardt damping. An optional robust mode
+ * (Tukey weights, re-formed every iteration) stops occluders and non-rigid parts pulling.
  *
  * The support map zeroes the gradients outside the region (so those pixels contribute
  * nothing) and is kept as a 0/1 weight for the residual. Level l+1 of the map samples
@@ -377,8 +378,69 @@ struct iter_sums {
 	double rhs[6];
 	double mom_out[3][3][3]; /* minus the moments of the support pixels outside frame t+1 */
 	double sq;               /* sum of squared residuals */
+	double cost;             /* sum of the robust cost (Tukey), or of squares / 2 */
 	size_t inside;           /* support pixels inside frame t+1 */
+	double mom_w[3][3][3];   /* robust mode: the weighted moments of the pixels inside */
 };
+
+/* Robust mode (Tukey's biweight, cut-off k gray levels): row y, columns [xa, xb), all
+ * inside. Its IRLS weight (1 - (z/k)^2)^2, zero beyond k, scales each pixel's row of B on both
+ * sides of eq 2.8, so B^T B is summed here, per iteration, instead of once per template. The
+ * cost, for the step control, is k^2/6 (1 - (1 - (z/k)^2)^3), and k^2/6 beyond k. */
+TRK_HOT static void add_row_span_robust(const struct level_data *d, unsigned y, unsigned xa,
+					unsigned xb, const float *restrict warped,
+					const float *restrict tpl, float k, struct iter_sums *acc)
+{
+	const float *restrict gx = d->gx.data + y * d->gx.stride + xa;
+	const float *restrict gy = d->gy.data + y * d->gy.stride + xa;
+	const float *restrict wt = d->weight.data + y * d->weight.stride + xa;
+	const float *restrict xc = d->xc + xa;
+	const float *restrict t = tpl + xa;
+	float s0 = 0, s1 = 0, s2 = 0, s3 = 0, sq = 0, cost = 0, cnt = 0;
+	float m00 = 0, m01 = 0, m02 = 0, m10 = 0, m11 = 0, m12 = 0, m20 = 0, m21 = 0, m22 = 0;
+	unsigned n = xb - xa;
+	double yc = y - d->cy, yb[3] = { 1, yc, yc * yc };
+	float k2 = k * k, ik2 = 1.0f / k2;
+
+	for (unsigned i = 0; i < n; i++) {
+		float z = (warped[i] - t[i]) * wt[i], z2 = z * z, u = 1.0f - z2 * ik2;
+		float w = u > 0 ? u * u : 0.0f;
+		float wz = w * z, wgx = w * gx[i], wgy = w * gy[i], x1 = xc[i], x2 = x1 * x1;
+		float pxx = wgx * gx[i], pxy = wgx * gy[i], pyy = wgy * gy[i];
+
+		s0 += gx[i] * wz;
+		s1 += x1 * gx[i] * wz;
+		s2 += gy[i] * wz;
+		s3 += x1 * gy[i] * wz;
+		sq += z * z;
+		cost += u > 0 ? k2 * (1.0f - u * u * u) * (1.0f / 6) : k2 * (1.0f / 6);
+		cnt += wt[i];
+		m00 += pxx;
+		m01 += pxy;
+		m02 += pyy;
+		m10 += x1 * pxx;
+		m11 += x1 * pxy;
+		m12 += x1 * pyy;
+		m20 += x2 * pxx;
+		m21 += x2 * pxy;
+		m22 += x2 * pyy;
+	}
+	float sum[3][3] = { { m00, m01, m02 }, { m10, m11, m12 }, { m20, m21, m22 } };
+
+	for (int a = 0; a < 3; a++)
+		for (int b = 0; a + b < 3; b++)
+			for (int p = 0; p < 3; p++)
+				acc->mom_w[a][b][p] += yb[b] * sum[a][p];
+	acc->rhs[0] += s1;
+	acc->rhs[1] += yc * s0;
+	acc->rhs[2] += s0;
+	acc->rhs[3] += s3;
+	acc->rhs[4] += yc * s2;
+	acc->rhs[5] += s2;
+	acc->sq += sq;
+	acc->cost += cost;
+	acc->inside += (size_t)cnt;
+}
 
 /* Adds the contributions of row y, columns [xa, xb), whose warped pixels (warped[0] is
  * column xa) all fall inside frame t+1. */
@@ -412,6 +474,7 @@ TRK_HOT static void add_row_span(const struct level_data *d, unsigned y, unsigne
 	acc->rhs[4] += yc * s2;
 	acc->rhs[5] += s2;
 	acc->sq += sq;
+	acc->cost += 0.5 * sq;
 	acc->inside += (size_t)cnt;
 }
 
@@ -457,7 +520,9 @@ static enum trk_status track_level(struct trk_affine *t, unsigned l, double m[6]
 
 	if (d->count < 6)
 		return TRK_DEGENERATE;
-	double best[6], best_msq = INFINITY;
+	double best[6], best_cost = INFINITY, best_h[6][6], best_rhs[6], lambda = 0;
+	int robust = t->cfg.robust_k > 0;
+	float k = (float)t->cfg.robust_k;
 
 	memcpy(best, m, sizeof(best));
 	for (unsigned it = 0; it < t->cfg.max_iterations; it++) {
@@ -478,15 +543,20 @@ static enum trk_status track_level(struct trk_affine *t, unsigned l, double m[6]
 			 * B^T B: their moments are subtracted for this iteration. */
 			clip_axis(sx, m[0], INSIDE_EPS, img->width - 1 - INSIDE_EPS, n, &i0, &i1);
 			clip_axis(sy, m[3], INSIDE_EPS, img->height - 1 - INSIDE_EPS, n, &i0, &i1);
-			if (i0 > 0)
+			if (i0 > 0 && !robust)
 				add_row_moments(d, y, d->bx0, d->bx0 + (unsigned)i0, -1.0, acc.mom_out);
-			if (i1 < (long)n)
+			if (i1 < (long)n && !robust)
 				add_row_moments(d, y, d->bx0 + (unsigned)i1, d->bx1 + 1, -1.0, acc.mom_out);
 			if (i1 <= i0)
 				continue;
 			trk_warp_row(img, sx + i0 * m[0], sy + i0 * m[3], m[0], m[3], (unsigned)(i1 - i0),
 				     t->row, 0.0f, NULL);
-			add_row_span(d, y, d->bx0 + (unsigned)i0, d->bx0 + (unsigned)i1, t->row, trow, &acc);
+			if (robust)
+				add_row_span_robust(d, y, d->bx0 + (unsigned)i0, d->bx0 + (unsigned)i1,
+						    t->row, trow, k, &acc);
+			else
+				add_row_span(d, y, d->bx0 + (unsigned)i0, d->bx0 + (unsigned)i1, t->row,
+					     trow, &acc);
 		}
 		res->iterations++;
 		if (l == 0)
@@ -496,39 +566,53 @@ static enum trk_status track_level(struct trk_affine *t, unsigned l, double m[6]
 		if (acc.inside * 4 < d->count)
 			return TRK_OUT_OF_VIEW;
 		/* Gauss-Newton can overshoot where the scene is not affine (a dancer before a
-		 * plain wall): if the residual grew, go back halfway towards the last better map
-		 * instead of solving from the worse one. */
-		double msq = acc.inside ? acc.sq / acc.inside : INFINITY, prev[6], step;
+		 * plain wall). Levenberg-Marquardt: if the cost grew, go back to the best map
+		 * and solve again from its normal equations with more damping; after a success,
+		 * damp less. The slack keeps the float rounding of the cost (near the optimum it
+		 * changes less than that) from looking like an overshoot. */
+		double cost = acc.inside ? acc.cost / acc.inside : INFINITY, prev[6], step;
+		int worse = cost > best_cost * (1 + 1e-4);
 
 		memcpy(prev, m, sizeof(prev));
-		if (msq > best_msq) {
-			for (int i = 0; i < 6; i++)
-				m[i] = 0.5 * (m[i] + best[i]);
+		if (worse) {
+			lambda = lambda > 0 ? 10 * lambda : 1e-3;
+			memcpy(m, best, sizeof(best));
 		} else {
-			best_msq = msq;
+			if (cost < best_cost)
+				best_cost = cost;
 			memcpy(best, m, sizeof(best));
 			for (int a = 0; a < 3; a++)
 				for (int b = 0; b < 3; b++)
-					for (int k = 0; k < 3; k++)
-						mom[a][b][k] = d->mom[a][b][k] + acc.mom_out[a][b][k];
-			assemble_normal(mom, h);
-			if (solve6(h, acc.rhs, dp) < 0)
-				return TRK_DEGENERATE;
-			/* dp is about centred coordinates: x -> x + A (x - c) + d, as a map of pixels. */
-			dm[0] = 1 + dp[0];
-			dm[1] = dp[1];
-			dm[2] = dp[2] - dp[0] * d->cx - dp[1] * d->cy;
-			dm[3] = dp[3];
-			dm[4] = 1 + dp[4];
-			dm[5] = dp[5] - dp[3] * d->cx - dp[4] * d->cy;
-			if (map_invert(dm, inv) < 0)
-				return TRK_DEGENERATE;
-			map_compose(m, inv, m);
+					for (int p = 0; p < 3; p++)
+						mom[a][b][p] = robust ? acc.mom_w[a][b][p]
+								      : d->mom[a][b][p] + acc.mom_out[a][b][p];
+			assemble_normal(mom, best_h);
+			memcpy(best_rhs, acc.rhs, sizeof(best_rhs));
+			lambda = lambda > 1e-6 ? 0.1 * lambda : 0;
 		}
+		memcpy(h, best_h, sizeof(h));
+		for (int i = 0; i < 6; i++)
+			h[i][i] *= 1 + lambda;
+		if (solve6(h, best_rhs, dp) < 0)
+			return TRK_DEGENERATE;
+		/* dp is about centred coordinates: x -> x + A (x - c) + d, as a map of pixels. */
+		dm[0] = 1 + dp[0];
+		dm[1] = dp[1];
+		dm[2] = dp[2] - dp[0] * d->cx - dp[1] * d->cy;
+		dm[3] = dp[3];
+		dm[4] = 1 + dp[4];
+		dm[5] = dp[5] - dp[3] * d->cx - dp[4] * d->cy;
+		if (map_invert(dm, inv) < 0)
+			return TRK_DEGENERATE;
+		map_compose(m, inv, m);
 		step = max_corner_move(m, prev, d->bx0, d->by0, d->bx1, d->by1);
 		res->last_step_px = step * scale;
 		if (!isfinite(step))
 			return TRK_DEGENERATE;
+		/* Converged when the update moves little. The step is measured from the best map,
+		 * so a tiny step after growing damping means no nearby map does better: at this
+		 * level's noise floor, that is the minimum. */
+		step = max_corner_move(m, best, d->bx0, d->by0, d->bx1, d->by1);
 		if (step < tol) {
 			status = TRK_CONVERGED;
 			break;

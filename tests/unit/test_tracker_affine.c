@@ -152,15 +152,19 @@ static void test_known_warps(const struct image8 *f0)
 		{ 0, 0, 0, 0, 11.0, 7.5 },                            /* large: 13 px, 1.7 px at the top level */
 	};
 
-	CHECK(trk_affine_create(&cfg, &trk) == 0);
-	for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
-		double err = recover(trk, f0, cases[i], NULL, box, &res);
+	/* Least squares, then the robust fit, which must not cost accuracy on clean pairs. */
+	for (int robust = 0; robust < 2; robust++) {
+		cfg.robust_k = robust ? 20 : 0;
+		CHECK(trk_affine_create(&cfg, &trk) == 0);
+		for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+			double err = recover(trk, f0, cases[i], NULL, box, &res);
 
-		CHECK(res.status == TRK_CONVERGED);
-		/* The goal in issue 5: 0.01 px on real frames. */
-		CHECK(err < 0.01);
+			CHECK(res.status == TRK_CONVERGED);
+			/* The goal in issue 5: 0.01 px on real frames. */
+			CHECK(err < 0.01);
+		}
+		trk_affine_destroy(trk);
 	}
-	trk_affine_destroy(trk);
 }
 
 /* A support map: only a box is tracked, and outside it frame t+1 is replaced by noise that
@@ -210,6 +214,42 @@ static void test_mask(const struct image8 *f0)
 	CHECK(trk_affine_track(trk, &b, phi, &res) == -ENODATA);
 	trk_affine_destroy(trk);
 	free(mask);
+	free(f1.px);
+}
+
+/* An occluder in frame t+1 that no mask describes (a quarter of the frame, like a hand in
+ * front of the tracked region): least squares is pulled off, robust
+ * (Tukey) weights keep the fit on the rest. */
+static void test_robust(const struct image8 *f0)
+{
+	unsigned w = f0->w, h = f0->h;
+	const double truth[6] = { 0.008, 0.012, -0.01, 0.005, 3.1, -2.4 };
+	struct image8 f1 = warp_true(f0, truth);
+	struct trk_affine_config cfg = { .width = w, .height = h };
+	struct trk_affine *ls, *rob;
+	struct trk_affine_result res;
+	/* The occluder has texture that fights the true motion: the negative of the scene. */
+	for (unsigned y = h / 4; y < h / 4 + h / 2; y++)
+		for (unsigned x = w / 3; x < w / 3 + w / 2; x++)
+			f1.px[y * w + x] = (uint8_t)(255 - f1.px[y * w + x]);
+	struct frame a = as_frame(f0), b = as_frame(&f1);
+	double phi_ls[6] = { 0 }, phi_rob[6] = { 0 };
+
+	CHECK(trk_affine_create(&cfg, &ls) == 0);
+	cfg.robust_k = 20;
+	CHECK(trk_affine_create(&cfg, &rob) == 0);
+	CHECK(trk_affine_pair(ls, &a, &b, NULL, 0, phi_ls, &res) == 0);
+	double err_ls = mean_corner_error(phi_ls, truth, 0, 0, w - 1, h - 1);
+	CHECK(trk_affine_pair(rob, &a, &b, NULL, 0, phi_rob, &res) == 0);
+	double err_rob = mean_corner_error(phi_rob, truth, 0, 0, w - 1, h - 1);
+	fprintf(stderr, "occluded: least squares %.4f px, robust %.4f px (%s, %u iterations)\n", err_ls,
+		err_rob, trk_status_name(res.status), res.iterations);
+	CHECK(res.status == TRK_CONVERGED);
+	/* The goal for clean pairs, with a quarter of the frame occluded. */
+	CHECK(err_rob < 0.01);
+	CHECK(err_ls > 5 * err_rob);
+	trk_affine_destroy(ls);
+	trk_affine_destroy(rob);
 	free(f1.px);
 }
 
@@ -315,6 +355,7 @@ int main(void)
 
 	test_known_warps(&f0);
 	test_mask(&f0);
+	test_robust(&f0);
 	test_statuses(&f0);
 	test_forward_backward(&f0, &f1);
 	free(f0.px);
