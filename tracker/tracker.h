@@ -13,6 +13,7 @@
 #include <stdint.h>
 
 #include "common/frame.h"
+#include "motion/motion.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -144,6 +145,38 @@ void trk_affine_phi_to_map(const double phi[6], struct trk_affine_map *map);
  * [x0, x1] x [y0, y1]: how far apart two estimates put a region. */
 double trk_affine_corner_distance(const double phi_a[6], const double phi_b[6], double x0, double y0,
 				  double x1, double y1);
+
+/* ---- kinematic chain (eq 2.9-2.13) -------------------------------------------------- */
+
+/* A skeleton as a product of exponentials (eq 2.13). Every channel of a joint is one 1-DOF
+ * twist defined in the rest pose (all channels zero), where every joint frame is aligned
+ * with the world: a rotation channel about the joint's rest axis through its rest position,
+ * a position channel a translation along its rest axis. The twists' parameters are then the
+ * BVH channel values themselves (DESIGN.md "Twists and BVH agree exactly"); rotations are
+ * taken in degrees, as in the file, and converted here. */
+struct trk_body; /* opaque */
+
+/* Builds the chain of a skeleton (its frames are not used). Keeps nothing of skel.
+ * Returns 0 and sets *out, or -EINVAL (logged: no joints). */
+int trk_body_create(const struct mo_motion *skel, struct trk_body **out);
+void trk_body_destroy(struct trk_body *body); /* NULL is fine */
+int trk_body_n_joints(const struct trk_body *body);
+int trk_body_n_dofs(const struct trk_body *body); /* = the skeleton's channel count */
+/* The joint that DOF k (= channel k) moves. */
+int trk_body_dof_joint(const struct trk_body *body, int k);
+
+/* World transform of every joint for one frame's channel values, by the product of
+ * exponentials: the same numbers as mo_fk, computed the tracker's way. world has
+ * trk_body_n_joints entries. Does not allocate. */
+void trk_body_pose(const struct trk_body *body, const double *values, struct mo_xform *world);
+/* The same, plus the current spatial twist of every DOF (eq 2.18): twist[k] = (v, w), so that
+ * a point p rigidly attached to a joint that DOF k moves has velocity w x p + v per radian
+ * (rotation channels) or per unit (position channels) of that DOF; a DOF not on the point's
+ * chain does not move it. twist has trk_body_n_dofs entries. */
+void trk_body_twists(const struct trk_body *body, const double *values, struct mo_xform *world,
+		     double (*twist)[6]);
+/* Whether DOF k is on the chain from the root to joint j (moves joint j's segment). */
+int trk_body_dof_moves(const struct trk_body *body, int k, int j);
 
 #ifdef __cplusplus
 }
