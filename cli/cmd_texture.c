@@ -41,6 +41,9 @@ static const char usage_text[] =
 	"  --scale              scale matched data by the s minimizing |M s - A|\n"
 	"  --cost consecutive|distance   path cost: consecutive fragments (default) or the\n"
 	"                       distance between fragment ends\n"
+	"  --rotations vector|euler   a joint whose three rotations share a role is analysed\n"
+	"                       as its rotation vector about its mean rotation (default), or\n"
+	"                       every channel as a continuous Euler curve\n"
 	"  --max-stretch X      reject data fragments more than X times as long, default 4\n"
 	"  --deriv-weight W     weight of the derivative term of the distance, default 1\n"
 	"  --demean             compare fragments with their means removed\n"
@@ -153,6 +156,13 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 			a->o.cost = TEX_COST_DISTANCE;
 		else
 			return cli_usage_error("texture", "--cost: consecutive or distance, not '%s'", val);
+	} else if (!strcmp(name, "rotations")) {
+		if (!strcmp(val, "vector"))
+			a->o.rotations = TEX_ROT_VECTOR;
+		else if (!strcmp(val, "euler"))
+			a->o.rotations = TEX_ROT_EULER;
+		else
+			return cli_usage_error("texture", "--rotations: vector or euler, not '%s'", val);
 	} else if (!strcmp(name, "max-stretch")) {
 		if (cli_parse_double("--max-stretch", val, &d) || d < 1)
 			return cli_usage_error("texture", "--max-stretch: a number >= 1");

@@ -138,16 +138,27 @@ void tex_continuous_columns(const struct mo_joint *jt, double *cols, size_t n)
 	int n_rot = 0;
 	bool jumps = false;
 
-	for (int i = 0; i < jt->n_channels; i++) {
-		double *x = cols + (size_t)i * n;
+	for (int i = 0; i < jt->n_channels; i++)
+		if (jt->channels[i] >= MO_XROT && n_rot < 3)
+			rot[n_rot++] = cols + (size_t)i * n;
+	/* Start every take on the same representative of its first rotation: the branch
+	 * whose middle angle lies within +-90, each angle within [-180, 180). Otherwise a
+	 * sketch and a take could describe the same pose on different branches, and their
+	 * channels could not be compared one by one. */
+	if (n_rot == 3 && fabs(nearest_turn(rot[1][0], 0)) > 90.0)
+		for (size_t f = 0; f < n; f++) {
+			rot[0][f] += 180.0;
+			rot[1][f] = 180.0 - rot[1][f];
+			rot[2][f] += 180.0;
+		}
+	for (int i = 0; i < n_rot; i++) {
+		double shift = nearest_turn(rot[i][0], 0) - rot[i][0];
 
-		if (jt->channels[i] < MO_XROT)
-			continue;
-		tex_unwrap(x, n, 1);
+		for (size_t f = 0; f < n && shift != 0; f++)
+			rot[i][f] += shift;
+		tex_unwrap(rot[i], n, 1);
 		/* More than 90 degrees in one frame is no real motion: a flip. */
-		jumps |= max_step(x, n) > 90.0;
-		if (n_rot < 3)
-			rot[n_rot++] = x;
+		jumps |= max_step(rot[i], n) > 90.0;
 	}
 	if (jumps && n_rot == 3)
 		continuous_triple(rot, n);

@@ -31,6 +31,10 @@ struct curves {                /* one motion's analysed channels */
 	size_t *b;                 /* n_frags + 1 breaks */
 	double **out;              /* per sketch channel with a role: the bands it gives */
 	double *mean;              /* per sketch channel: mean of out (for scaling) */
+	double *ref;               /* per joint of this motion, 9: the rotation rotation
+				    * vectors are taken about (joints in TEX_ROT_VECTOR use) */
+	int n_joints;
+	double **cols;             /* sketch only: per joint, the analysed continuous curves */
 };
 
 struct cand {
@@ -50,6 +54,7 @@ void tex_options_default(struct tex_options *o)
 		.n_bands = 8, .match_band = 4, .matches = 10, .paths = 1, .scale = false,
 		.blend = 10, .texture_lo = 2, .texture_hi = 3, .max_stretch = 4.0,
 		.deriv_weight = 1.0, .demean = false, .cost = TEX_COST_CONSECUTIVE,
+		.rotations = TEX_ROT_VECTOR,
 	};
 }
 
@@ -149,6 +154,97 @@ static const double *extract(struct joint_cache *jc, int ch, double dt, size_t n
 	return out;
 }
 
+/* The rotation channels of joint j in listed order, and their axes; 3 or returns false. */
+static bool rot_triple(const struct mo_motion *m, int j, int ch[3], int axes[3])
+{
+	const struct mo_joint *jt = &m->joints[j];
+	int k = 0;
+
+	for (int i = 0; i < jt->n_channels; i++)
+		if (jt->channels[i] >= MO_XROT) {
+			if (k == 3)
+				return false;
+			axes[k] = jt->channels[i] - MO_XROT;
+			ch[k++] = jt->first_channel + i;
+		}
+	return k == 3 && mo_rot_order_from_axes(axes[0], axes[1], axes[2]) >= 0;
+}
+
+/* Hamilton product out = a * b (out may not alias). Quaternions are (w, x, y, z). */
+static void quat_mul(const double a[4], const double b[4], double out[4])
+{
+	out[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
+	out[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
+	out[2] = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1];
+	out[3] = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
+}
+
+/* The rotation R_axes[0](a0) R_axes[1](a1) R_axes[2](a2) (radians) as a quaternion:
+ * three half-angle sine/cosine pairs instead of three matrices. */
+static void euler_to_quat(const int axes[3], const double a[3], double q[4])
+{
+	double t[4], e[3][4];
+
+	for (int i = 0; i < 3; i++) {
+		e[i][0] = cos(0.5 * a[i]);
+		e[i][1] = e[i][2] = e[i][3] = 0;
+		e[i][1 + axes[i]] = sin(0.5 * a[i]);
+	}
+	quat_mul(e[0], e[1], t);
+	quat_mul(t, e[2], q);
+}
+
+/* Rotation vector (radians) of a unit quaternion, the short way round. */
+static void quat_to_rotvec(const double q[4], double v[3])
+{
+	double s = sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3]), sign = q[0] < 0 ? -1 : 1;
+	double k = s > 1e-12 ? 2.0 * atan2(s, sign * q[0]) / s : 2.0;
+
+	for (int i = 0; i < 3; i++)
+		v[i] = sign * k * q[1 + i];
+}
+
+/* Replaces a joint's continuous Euler curves (degrees, in cols) by the rotation vector
+ * of each frame about the joint's mean rotation (degrees, component x into the X
+ * channel and so on), and writes that mean to ref (as a quaternion in ref[0..3]).
+ * Rotation vectors do not wind up or flip near gimbal lock, where Euler curves of the
+ * same motion can run through turns. qbuf: 4 * n doubles. */
+static void to_rotation_vectors(const struct mo_motion *m, int j, double *cols, size_t n,
+				double ref[9], double *qbuf)
+{
+	const double deg = M_PI / 180.0;
+	int ch[3], axes[3], idx[3];
+	double sum[4] = { 0 }, inv[4];
+
+	rot_triple(m, j, ch, axes);
+	for (int i = 0; i < 3; i++)
+		idx[i] = ch[i] - m->joints[j].first_channel;
+	/* The mean: quaternions on one hemisphere, summed and normalized. */
+	for (size_t f = 0; f < n; f++) {
+		double a[3], *q = qbuf + 4 * f, dot = 0;
+
+		for (int i = 0; i < 3; i++)
+			a[i] = cols[(size_t)idx[i] * n + f] * deg;
+		euler_to_quat(axes, a, q);
+		for (int i = 0; i < 4; i++)
+			dot += q[i] * qbuf[i];
+		for (int i = 0; i < 4; i++)
+			sum[i] += dot < 0 ? -q[i] : q[i];
+	}
+	double len = sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2] + sum[3] * sum[3]);
+	for (int i = 0; i < 4; i++)
+		ref[i] = len > 0 ? sum[i] / len : (i == 0);
+	inv[0] = ref[0], inv[1] = -ref[1], inv[2] = -ref[2], inv[3] = -ref[3];
+	for (size_t f = 0; f < n; f++) {
+		double rel[4], v[3];
+
+		quat_mul(inv, qbuf + 4 * f, rel);
+		quat_to_rotvec(rel, v);
+		for (int i = 0; i < 3; i++)
+			cols[(size_t)idx[i] * n + f] = v[axes[i]] / deg;
+	}
+}
+
 static void curves_free(struct curves *c, int n_ch)
 {
 	if (c->out)
@@ -156,6 +252,10 @@ static void curves_free(struct curves *c, int n_ch)
 			free(c->out[i]);
 	free(c->out);
 	free(c->mean);
+	free(c->ref);
+	for (int j = 0; c->cols && j < c->n_joints; j++)
+		free(c->cols[j]);
+	free(c->cols);
 	free(c->match);
 	free(c->b);
 }
@@ -164,12 +264,12 @@ static void curves_free(struct curves *c, int n_ch)
  * of m for each sketch channel. For the sketch, textured channels hold the kept low
  * bands; for data, the bands the role takes. */
 static int prepare(const struct tex_problem *pb, const struct tex_options *o,
-		   const struct mo_motion *file, const int *map, const char *what,
-		   struct curves *c)
+		   const struct mo_motion *file, const int *map, const bool *vec_joint,
+		   const char *what, struct curves *c)
 {
 	const struct mo_motion *sk = pb->sketch;
 	bool is_sketch = map == NULL;
-	double *buf, *scratch;
+	double *buf, *scratch, *qbuf = NULL;
 	const double *x;
 	struct joint_cache jc = { .m = file };
 	size_t n;
@@ -201,6 +301,18 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 		if (pb->role[ch] != TEX_UNTOUCHED)
 			joint_cache_mark(&jc, is_sketch ? ch : map[ch]);
 	joint_cache_fill(&jc);
+	c->ref = xcalloc((size_t)file->n_joints * 9, sizeof(*c->ref));
+	for (int j = 0; j < sk->n_joints; j++) {
+		int ch[3], axes[3], fj;
+
+		if (!vec_joint[j] || !rot_triple(sk, j, ch, axes))
+			continue;
+		fj = mo_channel_joint(file, is_sketch ? ch[0] : map[ch[0]]);
+		if (!qbuf)
+			qbuf = xmalloc(4 * jc.n * sizeof(*qbuf));
+		to_rotation_vectors(file, fj, jc.cols[fj], jc.n, c->ref + (size_t)fj * 9, qbuf);
+	}
+	free(qbuf);
 	scratch = xmalloc(2 * n * sizeof(*scratch));
 	buf = xmalloc(n * sizeof(*buf));
 	c->match = xmalloc((size_t)pb->n_match * n * sizeof(*c->match));
@@ -241,6 +353,11 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	free(scratch);
 	free(buf);
 	free(jc.want);
+	c->n_joints = file->n_joints;
+	if (is_sketch) {    /* kept: results go back onto the file's own branch and turn */
+		c->cols = jc.cols;
+		return 0;
+	}
 	for (int j = 0; j < file->n_joints; j++)
 		free(jc.cols[j]);
 	free(jc.cols);
@@ -324,17 +441,112 @@ static bool consecutive(const struct cand *x, const struct cand *y)
 	return x->take >= 0 && x->take == y->take && y->frag == x->frag + 1;
 }
 
+/* Turns a vector joint's joined curves back into Euler angles of the sketch's order:
+ * R = ref * exp(v), ref the sketch's mean rotation for a textured joint (its low bands
+ * are the sketch's own) and the first take's for a synthesized one, each frame's angles
+ * the solution nearest the previous frame's, starting near the sketch file's. */
+static void from_rotation_vectors(const struct tex_problem *pb, const struct curves *sk,
+				  const struct curves *data, int j, double **out, size_t n)
+{
+	const struct mo_motion *s = pb->sketch;
+	const double deg = M_PI / 180.0;
+	int ch[3], axes[3];
+	const double *ref;
+	double prev[3];
+	enum mo_rot_order order;
+
+	rot_triple(s, j, ch, axes);
+	order = (enum mo_rot_order)mo_rot_order_from_axes(axes[0], axes[1], axes[2]);
+	if (pb->role[ch[0]] == TEX_TEXTURED)
+		ref = sk->ref + (size_t)j * 9;
+	else
+		ref = data[0].ref + (size_t)mo_channel_joint(pb->data[0], pb->map[0][ch[0]]) * 9;
+	for (int i = 0; i < 3; i++)
+		prev[i] = mo_frame(s, sk->first)[ch[i]] * deg;
+	for (size_t f = 0; f < n; f++) {
+		double v[3], e[4], q[4], w[9], a[3], ang, k;
+
+		for (int i = 0; i < 3; i++)
+			v[axes[i]] = out[ch[i]][f] * deg;
+		ang = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+		k = ang > 1e-12 ? sin(0.5 * ang) / ang : 0.5;
+		e[0] = cos(0.5 * ang), e[1] = k * v[0], e[2] = k * v[1], e[3] = k * v[2];
+		quat_mul(ref, e, q);
+		mo_quat_to_mat(q, w);
+		mo_mat_to_euler(order, w, prev, a);
+		for (int i = 0; i < 3; i++) {
+			out[ch[i]][f] = a[i] / deg;
+			prev[i] = a[i];
+		}
+	}
+}
+
+/* Puts the changed rotation channels of joint j (analysed on one continuous branch and
+ * turn) back on the branch and turn the sketch file uses at each frame, so they combine
+ * with its untouched channels into the intended rotation. For a triple the file's frame
+ * is either the analysed angles or their equivalent (a + 180, 180 - b, c + 180), up to
+ * whole turns; the output takes the same map. */
+static void to_file_branch(const struct mo_motion *s, const struct curves *sk, int j,
+			   double **out, size_t n)
+{
+	const struct mo_joint *jt = &s->joints[j];
+	const double *cols = sk->cols[j];
+	int rot[3], idx[3], n_rot = 0;
+	bool any = false;
+
+	if (!cols)
+		return;
+	for (int i = 0; i < jt->n_channels; i++)
+		if (jt->channels[i] >= MO_XROT && n_rot < 3) {
+			idx[n_rot] = i;
+			rot[n_rot++] = jt->first_channel + i;
+			any |= out[jt->first_channel + i] != NULL;
+		}
+	if (!any)
+		return;
+	for (size_t f = 0; f < n; f++) {
+		const double *file = mo_frame(s, sk->first + f);
+		double a[3], fl[3];
+		bool flipped = false;
+
+		for (int i = 0; i < n_rot; i++)
+			a[i] = cols[(size_t)idx[i] * n + f];
+		if (n_rot == 3) {
+			double d_same = 0, d_flip = 0;
+
+			fl[0] = a[0] + 180.0, fl[1] = 180.0 - a[1], fl[2] = a[2] + 180.0;
+			for (int i = 0; i < 3; i++) {
+				double e1 = file[rot[i]] - a[i], e2 = file[rot[i]] - fl[i];
+
+				e1 -= 360.0 * round(e1 / 360.0);
+				e2 -= 360.0 * round(e2 / 360.0);
+				d_same += e1 * e1, d_flip += e2 * e2;
+			}
+			flipped = d_flip < d_same;
+		}
+		for (int i = 0; i < n_rot; i++) {
+			double *o = out[rot[i]], v, ref;
+
+			if (!o)
+				continue;
+			v = !flipped ? o[f] : i == 1 ? 180.0 - o[f] : o[f] + 180.0;
+			ref = flipped ? fl[i] : a[i];
+			o[f] = v + 360.0 * round((file[rot[i]] - ref) / 360.0);
+		}
+	}
+}
+
 /* Builds one result motion along path (ranks per sketch fragment). */
 static struct mo_motion *assemble(const struct tex_problem *pb, const struct tex_options *o,
 				  const struct curves *sk, const struct curves *data,
-				  const struct cand *cands, const int *path,
+				  const bool *vec_joint, const struct cand *cands, const int *path,
 				  struct tex_path_info *info)
 {
 	const struct mo_motion *s = pb->sketch;
 	struct mo_motion *res = mo_motion_clone(s);
 	size_t n = sk->n, m = sk->n_frags;
 	double *frags = xmalloc((n + m) * sizeof(*frags));
-	double *joined = xmalloc(n * sizeof(*joined));
+	double **out = xcalloc((size_t)s->n_channels, sizeof(*out));
 	bool *consec = xcalloc(m, sizeof(*consec));
 	bool *in_run = xcalloc(m, sizeof(*in_run));
 	size_t run_frames = 0;
@@ -355,10 +567,11 @@ static struct mo_motion *assemble(const struct tex_problem *pb, const struct tex
 	info->consecutive_frac = (double)run_frames / (double)n;
 
 	for (int ch = 0; ch < s->n_channels; ch++) {
-		double *fr = frags;
+		double *fr = frags, *joined;
 
 		if (pb->role[ch] == TEX_UNTOUCHED)
 			continue;
+		joined = out[ch] = xmalloc(n * sizeof(double));
 		for (size_t f = 0; f < m; f++) {
 			const struct cand *c = &cands[f * o->matches + path[f]];
 			const struct curves *d = &data[c->take];
@@ -375,16 +588,70 @@ static struct mo_motion *assemble(const struct tex_problem *pb, const struct tex
 		if (pb->role[ch] == TEX_TEXTURED)
 			for (size_t i = 0; i < n; i++)
 				joined[i] += sk->out[ch][i];
-		if (tex_channel_is_rotation(s, ch) && tex_channel_is_wrapped(s, ch))
+	}
+	for (int j = 0; j < s->n_joints; j++)
+		if (vec_joint[j])
+			from_rotation_vectors(pb, sk, data, j, out, n);
+	for (int j = 0; j < s->n_joints; j++)
+		if (!vec_joint[j])
+			to_file_branch(s, sk, j, out, n);
+	for (int ch = 0; ch < s->n_channels; ch++) {
+		double *joined = out[ch];
+
+		if (!joined)
+			continue;
+		if (tex_channel_is_rotation(s, ch) && tex_channel_is_wrapped(s, ch)) {
 			tex_wrap180(joined, n, 1);
+		} else if (tex_channel_is_rotation(s, ch) && vec_joint[mo_channel_joint(s, ch)]) {
+			/* A free-running file: stay on the sketch's own turn. */
+			double k = round((mo_frame(s, sk->first)[ch] - joined[0]) / 360.0);
+
+			for (size_t i = 0; i < n; i++)
+				joined[i] += 360.0 * k;
+		}
 		for (size_t i = 0; i < n; i++)
 			mo_frame(res, sk->first + i)[ch] = joined[i];
+		free(joined);
 	}
+	free(out);
 	free(frags);
-	free(joined);
 	free(consec);
 	free(in_run);
 	return res;
+}
+
+/* Sketch joints analysed as rotation vectors: three rotations sharing one role, none
+ * of them matching, paired in every take with the three rotations of one joint. */
+static bool *vector_joints(const struct tex_problem *pb, const struct tex_options *o)
+{
+	const struct mo_motion *s = pb->sketch;
+	bool *v = xcalloc((size_t)s->n_joints, sizeof(*v));
+
+	if (o->rotations != TEX_ROT_VECTOR)
+		return v;
+	for (int j = 0; j < s->n_joints; j++) {
+		int ch[3], axes[3];
+		bool ok = rot_triple(s, j, ch, axes) && pb->role[ch[0]] != TEX_UNTOUCHED &&
+			  pb->role[ch[1]] == pb->role[ch[0]] && pb->role[ch[2]] == pb->role[ch[0]];
+
+		for (int i = 0; ok && i < pb->n_match; i++)
+			ok = pb->match[i] != ch[0] && pb->match[i] != ch[1] && pb->match[i] != ch[2];
+		for (int t = 0; ok && t < pb->n_data; t++) {
+			const struct mo_motion *d = pb->data[t];
+			int dj = mo_channel_joint(d, pb->map[t][ch[0]]), dch[3], dax[3];
+
+			ok = rot_triple(d, dj, dch, dax);
+			for (int i = 0; ok && i < 3; i++) {
+				int dc = pb->map[t][ch[i]], k;
+
+				for (k = 0; k < 3 && dch[k] != dc; k++)
+					;
+				ok = k < 3 && dax[k] == axes[i];   /* X with X: vectors share axes */
+			}
+		}
+		v[j] = ok;
+	}
+	return v;
 }
 
 static int check_problem(const struct tex_problem *pb, const struct tex_options *o)
@@ -430,6 +697,7 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	struct cand *cands = NULL;
 	int *take = NULL, *frag = NULL, *paths = NULL;
 	double *gap = NULL;
+	bool *vec_joint = NULL;
 	int err, k = o->matches, found;
 	size_t m;
 
@@ -437,12 +705,13 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	if (err)
 		return err;
 	data = xcalloc((size_t)pb->n_data, sizeof(*data));
-	err = prepare(pb, o, s, NULL, "sketch", &sk);
+	vec_joint = vector_joints(pb, o);
+	err = prepare(pb, o, s, NULL, vec_joint, "sketch", &sk);
 	for (int t = 0; !err && t < pb->n_data; t++) {
 		char what[32];
 
 		snprintf(what, sizeof(what), "data take %d", t + 1);
-		err = prepare(pb, o, pb->data[t], pb->map[t], what, &data[t]);
+		err = prepare(pb, o, pb->data[t], pb->map[t], vec_joint, what, &data[t]);
 	}
 	if (err)
 		goto done;
@@ -507,8 +776,8 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	res->motions = xcalloc((size_t)found, sizeof(*res->motions));
 	res->info = xcalloc((size_t)found, sizeof(*res->info));
 	for (int i = 0; i < found; i++)
-		res->motions[i] = assemble(pb, o, &sk, data, cands, paths + (size_t)i * m,
-					   &res->info[i]);
+		res->motions[i] = assemble(pb, o, &sk, data, vec_joint, cands,
+					   paths + (size_t)i * m, &res->info[i]);
 	*out = res;
 done:
 	curves_free(&sk, s->n_channels);
@@ -520,6 +789,7 @@ done:
 	free(frag);
 	free(gap);
 	free(paths);
+	free(vec_joint);
 	return err;
 }
 

@@ -32,8 +32,10 @@ void tex_wrap180(double *x, size_t n, size_t stride);
 bool tex_channel_is_wrapped(const struct mo_motion *m, int ch);
 /* Makes every joint's rotation curves continuous from frame `first` on: unwrapped, and
  * where a file flips a joint's Euler triple to its equivalent solution (steps over 90
- * degrees), re-picked frame by frame as the solution nearest the previous frame. The
- * curves start on the file's own values of frame `first`. */
+ * degrees), re-picked frame by frame as the solution nearest the previous frame. Every
+ * curve starts on the same representative of its first rotation (middle angle within
+ * +-90, angles within [-180, 180)), whatever branch or turn the file started on, so two
+ * takes can be compared channel by channel. The rotations are unchanged. */
 void tex_make_continuous(struct mo_motion *m, size_t first);
 /* The same for one joint, without touching m: out[i * n + f] = channel i of the joint
  * at frame first + f (n = frames - first; positions copied as they are). */
@@ -112,6 +114,12 @@ void tex_join(const double *frags, const size_t *b, size_t m, const bool *consec
 
 /* --- the engine ----------------------------------------------------------------------- */
 
+enum tex_rotations {
+	TEX_ROT_VECTOR,        /* joints whose 3 rotations share a role are analysed as the
+				* rotation vector about their mean rotation (default) */
+	TEX_ROT_EULER,         /* every channel on its own, as continuous Euler angles */
+};
+
 struct tex_options {
 	int n_bands;           /* pyramid depth, default 8 (fewer if the signals are short) */
 	int match_band;        /* band of the matching channels, default 4 */
@@ -124,6 +132,7 @@ struct tex_options {
 	double deriv_weight;   /* weight of the derivative term of the distance, 1 */
 	bool demean;           /* remove each fragment's mean before comparing, off */
 	enum tex_path_cost cost;
+	enum tex_rotations rotations;
 };
 void tex_options_default(struct tex_options *o);
 
