@@ -44,6 +44,8 @@ static const char usage_text[] =
     "      --eye X,Y,Z --look-at X,Y,Z   place the camera (orthographic also needs --scale)\n"
     "appearance:\n"
     "      --texture KIND[:C]    plain, noise, stripes, checks; contrast C in 0..1 (noise:0.5)\n"
+    "      --texture-period P    base pattern period in BVH units (default: 4%% of stature,\n"
+    "                            at least 7 px at the body's scale so nothing aliases)\n"
     "      --background B        flat[:LEVEL], texture[:LEVEL[:CONTRAST]] or y4m:FILE (flat:90)\n"
     "      --shape FILE          radius overrides: lines 'GLOB RADIUS' (joint or joint/child)\n"
     "      --noise S             sensor noise, standard deviation in grey levels (0)\n"
@@ -63,7 +65,7 @@ struct options {
 	enum rnd_projection proj;
 	double az, el, margin, scale, focal, eye[3], look[3];
 	struct rnd_look look_cfg;
-	double noise, drift, shutter;
+	double noise, drift, shutter, texture_period;
 	long blur, aa;
 };
 
@@ -207,6 +209,7 @@ enum {
 	OPT_TEXTURE,
 	OPT_BACKGROUND,
 	OPT_SHAPE,
+	OPT_TEXTURE_PERIOD,
 	OPT_NOISE,
 	OPT_DRIFT,
 	OPT_BLUR,
@@ -231,6 +234,7 @@ static const struct option long_opts[] = {
     {"eye", required_argument, NULL, OPT_EYE},
     {"look-at", required_argument, NULL, OPT_LOOK},
     {"texture", required_argument, NULL, OPT_TEXTURE},
+    {"texture-period", required_argument, NULL, OPT_TEXTURE_PERIOD},
     {"background", required_argument, NULL, OPT_BACKGROUND},
     {"shape", required_argument, NULL, OPT_SHAPE},
     {"noise", required_argument, NULL, OPT_NOISE},
@@ -366,6 +370,13 @@ static int parse_args(int argc, char **argv, struct options *o)
 				    "texture[:LEVEL[:CONTRAST]] or y4m:FILE, got '%s'",
 				    a);
 			break;
+		case OPT_TEXTURE_PERIOD:
+			if (cli_parse_double("--texture-period", a, &o->texture_period) < 0 ||
+			    !(o->texture_period > 0))
+				return cli_usage_error(
+				    "render",
+				    "--texture-period: expected a positive length, got '%s'", a);
+			break;
 		case OPT_NOISE:
 			if (cli_parse_double("--noise", a, &o->noise) < 0 ||
 			    !(o->noise >= 0 && o->noise <= 100))
@@ -429,7 +440,7 @@ struct background {
 	const uint8_t **frames;
 	long n;
 	unsigned width, height;
-	bool chroma420;         /* planes hold 4:2:0 chroma after the luma */
+	bool chroma420; /* planes hold 4:2:0 chroma after the luma */
 };
 
 static int collect_frame(void *ctx, const struct cap_y4m_header *hdr, const uint8_t *planes,
@@ -505,23 +516,25 @@ static double now_s(void)
 	return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-static char *settings_json(const struct options *o, size_t first, size_t last)
+static char *settings_json(const struct options *o, const struct rnd_look *lk, size_t first,
+			   size_t last)
 {
 	char *s = xmalloc(1024);
-	const struct rnd_look *lk = &o->look_cfg;
 	static const char *const bg_names[] = {"flat", "texture", "y4m"};
 
 	snprintf(
 	    s, 1024,
-	    "{\"texture\":\"%s\",\"contrast\":%g,\"background\":\"%s\",\"background_level\":%g,"
+	    "{\"texture\":\"%s\",\"contrast\":%g,\"texture_period\":%.9g,\"background\":\"%s\","
+	    "\"background_level\":%g,"
 	    "\"background_contrast\":%g,\"background_file\":%s%s%s,\"noise\":%g,"
 	    "\"exposure_drift\":%g,\"blur\":%ld,\"shutter\":%g,\"aa\":%ld,\"seed\":%llu,"
 	    "\"frames\":[%zu,%zu],\"view\":[%g,%g],\"ambient\":%g,\"light_camera\":[%g,%g,%g]}",
-	    rnd_texture_name(lk->texture), lk->contrast, bg_names[lk->background], lk->bg_level,
-	    lk->bg_contrast, o->background_path ? "\"" : "",
-	    o->background_path ? o->background_path : "null", o->background_path ? "\"" : "",
-	    o->noise, o->drift, o->blur, o->shutter, o->aa, (unsigned long long)lk->seed, first,
-	    last, o->az, o->el, lk->ambient, lk->light[0], lk->light[1], lk->light[2]);
+	    rnd_texture_name(lk->texture), lk->contrast, lk->texture_period,
+	    bg_names[lk->background], lk->bg_level, lk->bg_contrast, o->background_path ? "\"" : "",
+	    o->background_path ? base_name(o->background_path) : "null",
+	    o->background_path ? "\"" : "", o->noise, o->drift, o->blur, o->shutter, o->aa,
+	    (unsigned long long)lk->seed, first, last, o->az, o->el, lk->ambient, lk->light[0],
+	    lk->light[1], lk->light[2]);
 	return s;
 }
 
@@ -541,6 +554,26 @@ static void abort_outputs(struct outputs *out)
 	out->truth_open = false;
 }
 
+/* The default texture period: 4% of stature, but at least 7 px where the body is
+ * (orthographic: the scale; perspective: at the motion's centre), so the finer octave
+ * (2.8 px at the shortest) stays above the pixel grid's 2 px limit. */
+static double texture_period(const struct rnd_body *body, const struct rnd_camera *cam,
+			     const double lo[3], const double hi[3])
+{
+	double px_per_unit = cam->scale_px;
+
+	if (cam->proj == RND_PERSP) {
+		double c[3], uv[2], depth;
+
+		for (int i = 0; i < 3; i++)
+			c[i] = 0.5 * (lo[i] + hi[i]);
+		px_per_unit =
+		    rnd_project(cam, c, uv, &depth) && depth > 0 ? cam->focal_px / depth : 0;
+	}
+	return px_per_unit > 0 ? fmax(0.04 * body->stature, 7.0 / px_per_unit)
+			       : 0.04 * body->stature;
+}
+
 static int render(const struct options *o, const struct mo_motion *m, size_t first, size_t last)
 {
 	struct rnd_body *body = NULL;
@@ -557,7 +590,8 @@ static int render(const struct options *o, const struct mo_motion *m, size_t fir
 	char *settings = NULL;
 	unsigned fps_num, fps_den;
 	bool tty = !o->quiet && isatty(2);
-	double t0 = now_s(), last_report = 0;
+	double t0 = now_s(), last_report = 0, lo[3], hi[3];
+	struct rnd_look look;
 
 	if (rnd_body_create(m, first, o->shape, &body) < 0)
 		goto done;
@@ -573,18 +607,21 @@ static int render(const struct options *o, const struct mo_motion *m, size_t fir
 		}
 		cam.cx = 0.5 * (o->width - 1.0);
 		cam.cy = 0.5 * (o->height - 1.0);
-	} else {
-		double lo[3], hi[3];
+	}
+	rnd_body_bounds(body, m, first, last, 1, lo, hi);
+	if (!o->have_eye) {
 		double keep_scale = cam.scale_px;
 
-		rnd_body_bounds(body, m, first, last, 1, lo, hi);
 		rnd_camera_frame_box(&cam, o->az, o->el, lo, hi, o->margin);
 		if (o->have_scale)
 			cam.scale_px = keep_scale;
 	}
+	look = o->look_cfg;
+	look.texture_period =
+	    o->texture_period > 0 ? o->texture_period : texture_period(body, &cam, lo, hi);
 	if (o->background_path && load_background(o->background_path, o->width, o->height, &bg) < 0)
 		goto done;
-	if (rnd_renderer_create(body, &o->look_cfg, o->width, o->height, &rr) < 0) {
+	if (rnd_renderer_create(body, &look, o->width, o->height, &rr) < 0) {
 		fprintf(stderr, "mocap render: cannot render at %ux%u\n", o->width, o->height);
 		goto done;
 	}
@@ -633,7 +670,7 @@ static int render(const struct options *o, const struct mo_motion *m, size_t fir
 		if (atomic_file_open(&out.truth, o->truth) < 0)
 			goto done;
 		out.truth_open = true;
-		settings = settings_json(o, first, last);
+		settings = settings_json(o, &look, first, last);
 		info.settings_json = settings;
 		rnd_truth_begin(out.truth.fp, &info, m, body, &cam);
 	}
@@ -674,7 +711,8 @@ static int render(const struct options *o, const struct mo_motion *m, size_t fir
 			rnd_render_labels(rr, &cam, centre, labels, NULL);
 		if (o->color) {
 			/* A 4:2:0 background keeps its colour where no segment is. */
-			const uint8_t *bcb = ex.background && bg.chroma420 ? ex.background + np : NULL;
+			const uint8_t *bcb =
+			    ex.background && bg.chroma420 ? ex.background + np : NULL;
 
 			rnd_render_chroma(rr, labels, bcb, bcb ? bcb + cnp : NULL, cb, cr);
 			fr.cb = cb;

@@ -104,11 +104,12 @@ struct rnd_look {
 	enum rnd_texture texture;
 	double contrast; /* 0..1: texture amplitude relative to the segment's albedo */
 	enum rnd_background background;
-	double bg_level;    /* 0..255: flat level, or mean of the textured background */
-	double bg_contrast; /* 0..1 for the textured background */
-	double light[3];    /* direction towards the light, camera frame (normalized) */
-	double ambient;	    /* 0..1 share of light that does not depend on the normal */
-	uint64_t seed;	    /* appearance and noise */
+	double bg_level;       /* 0..255: flat level, or mean of the textured background */
+	double bg_contrast;    /* 0..1 for the textured background */
+	double light[3];       /* direction towards the light, camera frame (normalized) */
+	double ambient;	       /* 0..1 share of light that does not depend on the normal */
+	uint64_t seed;	       /* appearance and noise */
+	double texture_period; /* world units of the base pattern; 0: 4% of stature */
 };
 
 /* Fills the defaults: noise texture contrast 0.5, flat background 90, a light from the

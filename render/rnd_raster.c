@@ -136,9 +136,14 @@ static double texture_at(const struct rnd_renderer *r, const struct seg_look *sl
 	uint32_t seed = r->noise_seed;
 
 	switch (r->look->texture) {
-	case RND_TEX_NOISE:
-		return 0.7 * value_noise3(seed, x, y, z) +
-		       0.45 * value_noise3(seed + 1, 2.03 * x + 17.1, 2.03 * y, 2.03 * z);
+	case RND_TEX_NOISE: {
+		/* Interpolated value noise has a standard deviation near 0.35: scaled by 1.6
+		 * the sum of two octaves spans about [-1, 1] like the other patterns. */
+		double v = 1.6 * (0.7 * value_noise3(seed, x, y, z) +
+				  0.45 * value_noise3(seed + 1, 2.03 * x + 17.1, 2.03 * y, 2.03 * z));
+
+		return fmax(-1.0, fmin(1.0, v));
+	}
 	case RND_TEX_STRIPES: {
 		double s = (sl->dir[0] * x + sl->dir[1] * y + sl->dir[2] * z) * 2.0 * M_PI;
 
@@ -202,10 +207,12 @@ int rnd_renderer_create(const struct rnd_body *body, const struct rnd_look *look
 			u[i] = unit_double(k);
 		}
 		sl->albedo = 0.38 + 0.4 * u[0];
-		/* A base period of 3-5% of stature: about three features across a thigh
-		 * (0.116 stature wide), and the second octave doubles that; the tracker's
-		 * gradients need several per limb. */
-		sl->freq = (0.8 + 0.45 * u[1]) / (0.04 * body->stature);
+		/* A base period of 3-5% of stature by default: about three features across
+		 * a thigh (0.116 stature wide), and the second octave doubles that; the
+		 * tracker's gradients need several per limb. The caller may make it coarser
+		 * so the finest octave stays above the pixel grid (no aliasing). */
+		sl->freq = (0.8 + 0.45 * u[1]) /
+			   (look->texture_period > 0 ? look->texture_period : 0.04 * body->stature);
 		for (int i = 0; i < 3; i++)
 			sl->offset[i] = (u[2 + i] - 0.5) * 97.0 * body->stature;
 		sl->dir[0] = u[2] - 0.5;
