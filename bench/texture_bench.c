@@ -122,10 +122,13 @@ int main(int argc, char **argv)
 	       s.n_roles, s.n_match, o.matches, o.paths);
 	printf("reference: Bandai dance tiled to N data frames; sketch = 1000 frames of it, "
 	       "offset by 777 frames\n");
-	printf("%10s %10s %10s %10s %14s\n", "data", "median ms", "best ms", "us/frame",
-	       "consec joins");
 	struct mo_motion *sketch = tile(dance, 1000, 777);
 	static const size_t lens[] = { 1250, 2500, 5000, 10000, 20000, 40000 };
+	for (int mode = 0; mode < 2; mode++) {
+	o.rotations = mode ? TEX_ROT_EULER : TEX_ROT_VECTOR;
+	printf("\n--rotations %s\n", mode ? "euler" : "vector (default)");
+	printf("%10s %10s %10s %10s %14s\n", "data", "median ms", "best ms", "us/frame",
+	       "consec joins");
 	for (size_t i = 0; i < sizeof(lens) / sizeof(lens[0]); i++) {
 		struct mo_motion *data = tile(dance, lens[i], 0);
 		double best, t = time_run(sketch, data, &s, &o, 9, &info, &best);
@@ -135,6 +138,8 @@ int main(int argc, char **argv)
 		       lens[i] == 10000 ? "   <- reference size (target < 50 ms)" : "");
 		mo_motion_destroy(data);
 	}
+	}
+	o.rotations = TEX_ROT_VECTOR;
 	mo_motion_destroy(sketch);
 
 	/* Real files as they are: the dance as data for a walk sketch, and the reverse. */
