@@ -453,14 +453,14 @@ int syn_model_create(const struct mo_motion *data, const struct syn_options *o,
 	}
 	if (o->order < 1 || o->order > 8 || o->future < 0 || o->future > 12 || o->n_bands < 1 ||
 	    o->n_bands > TEX_MAX_BANDS || !(o->sigma_frac > 0) || o->rounds < 0) {
-		log_error("synth: bad options (order %d, future %d, bands %d, sigma %g)",
+		log_error("bad options (order %d, future %d, bands %d, sigma %g)",
 			  o->order, o->future, o->n_bands, o->sigma_frac);
 		return -EINVAL;
 	}
 	size_t first = tex_has_reference_frame(data) ? 1 : 0;
 	size_t need = (size_t)(o->order + o->future) + 16;
 	if (data->n_frames < first + need) {
-		log_error("synth: the data has %zu frames, need at least %zu", data->n_frames,
+		log_error("the data has %zu frames, need at least %zu", data->n_frames,
 			  first + need);
 		return -EINVAL;
 	}
@@ -576,7 +576,7 @@ int syn_continue_steps(const struct syn_model *m, size_t n_frames, struct syn_st
 		prev[f] = s;
 	}
 	if (cnt[0] < 2 || cnt[1] < 2) {
-		log_error("synth: the data has %d left and %d right footsteps, need 2 of each to "
+		log_error("the data has %d left and %d right footsteps, need 2 of each to "
 			  "continue its stride (check the phases, or pass --steps)", cnt[0], cnt[1]);
 		return -EINVAL;
 	}
@@ -975,13 +975,13 @@ int syn_synthesize(struct syn_model *m, const struct syn_step *st, int ns, size_
 		   uint64_t seed, struct mo_motion **out, struct syn_report *rep)
 {
 	if (n < 2 || ns < 0) {
-		log_error("synth: asked for %zu frames, need 2", n);
+		log_error("asked for %zu frames, need 2", n);
 		return -EINVAL;
 	}
 	for (int s = 0; s < ns; s++)
 		if (st[s].foot < 0 || st[s].foot > 1 || st[s].end <= st[s].start ||
 		    (s > 0 && st[s].start < st[s - 1].start)) {
-			log_error("synth: footstep %d is not a left/right contact of positive "
+			log_error("footstep %d is not a left/right contact of positive "
 				  "length in time order", s + 1);
 			return -EINVAL;
 		}
@@ -1025,7 +1025,7 @@ int syn_synthesize(struct syn_model *m, const struct syn_step *st, int ns, size_
 				rp.unmet_frames++;
 		}
 	if (rp.unmet_frames)
-		log_warn("synth: %zu of %zu constrained frames keep the foot more than %g from "
+		log_warn("%zu of %zu constrained frames keep the foot more than %g from "
 			 "its step (unreachable; worst %g)", rp.unmet_frames, rp.constrained_frames,
 			 m->o.hard_tol, rp.max_foot_error);
 	for (int ci = 0; ci < m->n_chan; ci++)
