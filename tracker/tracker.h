@@ -162,8 +162,9 @@ int trk_body_create(const struct mo_motion *skel, struct trk_body **out);
 void trk_body_destroy(struct trk_body *body); /* NULL is fine */
 int trk_body_n_joints(const struct trk_body *body);
 int trk_body_n_dofs(const struct trk_body *body); /* = the skeleton's channel count */
-/* The joint that DOF k (= channel k) moves. */
+/* The joint that DOF k (= channel k) moves, and whether it is a rotation (else a position). */
 int trk_body_dof_joint(const struct trk_body *body, int k);
+int trk_body_dof_rotation(const struct trk_body *body, int k);
 
 /* World transform of every joint for one frame's channel values, by the product of
  * exponentials: the same numbers as mo_fk, computed the tracker's way. world has
@@ -177,6 +178,49 @@ void trk_body_twists(const struct trk_body *body, const double *values, struct m
 		     double (*twist)[6]);
 /* Whether DOF k is on the chain from the root to joint j (moves joint j's segment). */
 int trk_body_dof_moves(const struct trk_body *body, int k, int j);
+
+/* ---- the chain's linear system (eq 2.19-2.26) ---------------------------------------- */
+
+/* Scaled orthographic camera (eq 2.14): a world point X goes to camera coordinates
+ * Q = r X + t, and to the image at (scale Q_x + cx, scale Q_y + cy) pixels (image y down
+ * when the camera's y points down). depth = scale Q_z, in the same units as the image. */
+struct trk_camera {
+	double r[9], t[3];
+	double scale;     /* pixels per world unit */
+	double cx, cy;    /* image position of the camera axis */
+};
+void trk_camera_project(const struct trk_camera *cam, const double x[3], double img[2], double *depth);
+
+/* The normal equations B^T B phi = B^T z of eq 2.8 for the body's motion between two frames,
+ * with B_i = [H_i J_i] (eq 2.23): phi[0] = ds/s (the pose's scale, eq 2.20), phi[1 + k] the
+ * change of DOF k (radians for rotation channels, units for position channels). The body's
+ * own root channels carry the rest of the pose (rotation and image-plane translation), so
+ * the BVH root gets the dancer's motion; under this camera a translation along its axis
+ * is unobservable and stays put (its column is zero). Made once per body; no allocation
+ * after trk_chain_create. */
+struct trk_chain;
+int trk_chain_create(const struct trk_body *body, struct trk_chain **out);
+void trk_chain_destroy(struct trk_chain *chain); /* NULL is fine */
+int trk_chain_n_unknowns(const struct trk_chain *chain); /* 1 + DOFs */
+/* Clears the sums and sets the linearization point: the channel values and camera at frame
+ * t. Forms the world transforms and every DOF's twist in the camera frame. */
+void trk_chain_begin(struct trk_chain *chain, const struct trk_camera *cam, const double *values);
+/* World transforms at the linearization point (borrowed until the next begin). */
+const struct mo_xform *trk_chain_world(const struct trk_chain *chain);
+/* Adds one pixel of joint j's segment: its image position img (pixels) and depth (as from
+ * trk_camera_project of the surface point), gradients ix, iy, and it = I(t) - I(t+1) after
+ * warping (eq 2.2), with weight w (robust weights, support-map boundaries). Row (eq 2.24,
+ * 2.26): [ix (x - cx) + iy (y - cy), for each DOF k on j's chain: ix (w_y z - w_z y + v_x) +
+ * iy (w_z x - w_x z + v_y)] with (v, w) DOF k's twist in the camera frame at image scale. */
+void trk_chain_add(struct trk_chain *chain, int joint, const double img[2], double depth, double ix,
+		   double iy, double it, double w);
+/* Solves (B^T B + damping diag(B^T B)) phi = B^T z (Cholesky); DOFs no pixel constrains get 0.
+ * phi has trk_chain_n_unknowns entries. Returns 0 or -EDOM (not positive definite). */
+int trk_chain_solve(struct trk_chain *chain, double damping, double *phi);
+/* values += phi (in the channels' units: degrees for rotations), cam->scale *= 1 + phi[0]:
+ * the exponential-map update, since exp(xi t) exp(xi dt) = exp(xi (t + dt)) for one twist. */
+void trk_chain_apply(const struct trk_chain *chain, const double *phi, double *values,
+		     struct trk_camera *cam);
 
 #ifdef __cplusplus
 }

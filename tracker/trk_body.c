@@ -132,6 +132,11 @@ int trk_body_dof_joint(const struct trk_body *b, int k)
 	return b->dofs[b->dof_of_channel[k]].joint;
 }
 
+int trk_body_dof_rotation(const struct trk_body *b, int k)
+{
+	return b->dofs[b->dof_of_channel[k]].rotation;
+}
+
 int trk_body_dof_moves(const struct trk_body *b, int k, int j)
 {
 	int owner = trk_body_dof_joint(b, k);
