@@ -208,3 +208,29 @@ void rnd_truth_frame(void *fp, const struct mo_motion *m, const struct rnd_body 
 		     const struct rnd_camera *cam, const struct mo_xform *world, size_t index,
 		     size_t source_frame, double time_s, bool first);
 void rnd_truth_end(void *fp);
+
+/* A truth file read back, for tests and measurements. Arrays are row-major by frame:
+ * uv[(f * n_joints + j) * 2 + k] (NaN for a joint behind a perspective camera),
+ * xyz[(f * n_joints + j) * 3 + k], visible[f * n_joints + j] (0/1),
+ * channels[f * n_channels + c]. */
+struct rnd_truth {
+	struct rnd_camera camera;
+	double frame_time;
+	int n_joints;
+	char **names;
+	int *parent;
+	size_t n_frames;
+	int n_channels;
+	size_t *source_frame;
+	double *time;
+	double *uv, *xyz;
+	uint8_t *visible;
+	double *channels;
+};
+/* Parses a truth file held in data[0..len). Returns 0 and sets *out, or -EINVAL with a
+ * message in err (never logs). Numbers are read in the C locale. */
+int rnd_truth_parse(const uint8_t *data, size_t len, struct rnd_truth **out, char *err,
+		    size_t err_len);
+/* Reads a file; on failure logs "path: reason" and returns a negative errno. */
+int rnd_truth_read(const char *path, struct rnd_truth **out);
+void rnd_truth_destroy(struct rnd_truth *t); /* NULL is fine */
