@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "common/file.h"
 #include "common/xalloc.h"
@@ -49,6 +50,8 @@ static const char usage_text[] =
 	"  --demean             compare fragments with their means removed\n"
 	"  --map FILE           pairs sketch and data joints: lines 'SKETCH DATA' or\n"
 	"                       'SKETCH.Xrotation DATA.Zrotation'; same names by default\n"
+	"  --plot DIR           draw the figures of chapter 5 for this run as SVG files in\n"
+	"                       DIR (bands, fragments, matches, path, joining, texturing)\n"
 	"  --config FILE        the same settings, one 'name value' per line ('#' comments);\n"
 	"                       applied where it stands, so later options override it\n"
 	"Takes may come from different rigs (--map) and frame rates (resampled to the\n"
@@ -59,7 +62,7 @@ static const char usage_text[] =
 struct args {
 	const char *data[MAX_TAKES];
 	int n_data;
-	const char *sketch, *out, *map, *match, *synth, *tex;
+	const char *sketch, *out, *map, *match, *synth, *tex, *plot;
 	struct tex_options o;
 	uint8_t *config_text[8];   /* config files read; the settings point into them */
 	int n_config;
@@ -119,6 +122,8 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 		a->out = val;
 	} else if (!strcmp(name, "map")) {
 		a->map = val;
+	} else if (!strcmp(name, "plot")) {
+		a->plot = val;
 	} else if (!strcmp(name, "match")) {
 		a->match = val;
 	} else if (!strcmp(name, "synthesize")) {
@@ -375,8 +380,18 @@ int cmd_texture(int argc, char **argv)
 		.data = (const struct mo_motion *const *)data, .map = (const int *const *)maps,
 		.match = match, .n_match = n_match, .role = role,
 	};
+	a.o.keep_analysis = a.plot != NULL;
 	if (tex_run(&pb, &a.o, &res))
 		goto done;
+	if (a.plot) {
+		if (mkdir(a.plot, 0777) && errno != EEXIST) {
+			fprintf(stderr, "mocap texture: --plot %s: %s\n", a.plot, strerror(errno));
+			goto done;
+		}
+		if (tex_plot(res, &pb, a.plot))
+			goto done;
+		fprintf(stderr, "mocap texture: figures in %s/\n", a.plot);
+	}
 	for (int i = 0; i < tex_result_count(res); i++) {
 		struct tex_path_info info;
 		char *name = output_name(a.out, i, tex_result_count(res));

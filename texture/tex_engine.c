@@ -21,32 +21,7 @@
 
 #include "common/log.h"
 #include "common/xalloc.h"
-
-struct curves {                /* one motion's analysed channels */
-	size_t first;              /* first frame analysed (1 after a reference frame) */
-	size_t n;                  /* samples after resampling */
-	int n_bands;
-	double *match;             /* n_match * n: matching band */
-	size_t n_frags;
-	size_t *b;                 /* n_frags + 1 breaks */
-	double **out;              /* per sketch channel with a role: the bands it gives */
-	double *mean;              /* per sketch channel: mean of out (for scaling) */
-	double *ref;               /* per joint of this motion, 9: the rotation rotation
-				    * vectors are taken about (joints in TEX_ROT_VECTOR use) */
-	int n_joints;
-	double **cols;             /* sketch only: per joint, the analysed continuous curves */
-};
-
-struct cand {
-	int take, frag;
-	double dist, scale;
-};
-
-struct tex_result {
-	int n;
-	struct mo_motion **motions;
-	struct tex_path_info *info;
-};
+#include "texture/tex_internal.h"
 
 void tex_options_default(struct tex_options *o)
 {
@@ -245,7 +220,7 @@ static void to_rotation_vectors(const struct mo_motion *m, int j, double *cols, 
 	}
 }
 
-static void curves_free(struct curves *c, int n_ch)
+void tex_curves_free(struct curves *c, int n_ch)
 {
 	if (c->out)
 		for (int i = 0; i < n_ch; i++)
@@ -253,6 +228,7 @@ static void curves_free(struct curves *c, int n_ch)
 	free(c->out);
 	free(c->mean);
 	free(c->ref);
+	free(c->match_raw);
 	for (int j = 0; c->cols && j < c->n_joints; j++)
 		free(c->cols[j]);
 	free(c->cols);
@@ -316,12 +292,16 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	scratch = xmalloc(2 * n * sizeof(*scratch));
 	buf = xmalloc(n * sizeof(*buf));
 	c->match = xmalloc((size_t)pb->n_match * n * sizeof(*c->match));
+	if (o->keep_analysis)
+		c->match_raw = xmalloc((size_t)pb->n_match * n * sizeof(*c->match_raw));
 	for (int i = 0; i < pb->n_match; i++) {
 		int ch = is_sketch ? pb->match[i] : map[pb->match[i]];
 
 		x = extract(&jc, ch, sk->frame_time, n, buf);
 		tex_band_range(x, n, c->n_bands, o->match_band, o->match_band,
 			       c->match + (size_t)i * n, scratch);
+		if (c->match_raw)
+			memcpy(c->match_raw + (size_t)i * n, x, n * sizeof(*x));
 	}
 	c->b = xmalloc(n * sizeof(*c->b));
 	c->n_frags = tex_fragment_breaks(c->match, n, c->b);
@@ -778,11 +758,25 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	for (int i = 0; i < found; i++)
 		res->motions[i] = assemble(pb, o, &sk, data, vec_joint, cands,
 					   paths + (size_t)i * m, &res->info[i]);
+	if (o->keep_analysis) {    /* handed to the result, for tex_plot */
+		res->kept = true;
+		res->o = *o;
+		res->n_data = pb->n_data;
+		res->n_channels = s->n_channels;
+		res->sk = sk;
+		res->data = data;
+		res->cands = cands;
+		res->m = m;
+		res->paths = paths;
+		res->vec_joint = vec_joint;
+		memset(&sk, 0, sizeof(sk));
+		data = NULL, cands = NULL, paths = NULL, vec_joint = NULL;
+	}
 	*out = res;
 done:
-	curves_free(&sk, s->n_channels);
-	for (int t = 0; t < pb->n_data; t++)
-		curves_free(&data[t], s->n_channels);
+	tex_curves_free(&sk, s->n_channels);
+	for (int t = 0; data && t < pb->n_data; t++)
+		tex_curves_free(&data[t], s->n_channels);
 	free(data);
 	free(cands);
 	free(take);
@@ -801,6 +795,15 @@ void tex_result_destroy(struct tex_result *r)
 		mo_motion_destroy(r->motions[i]);
 	free(r->motions);
 	free(r->info);
+	if (r->kept) {
+		tex_curves_free(&r->sk, r->n_channels);
+		for (int t = 0; t < r->n_data; t++)
+			tex_curves_free(&r->data[t], r->n_channels);
+		free(r->data);
+		free(r->cands);
+		free(r->paths);
+		free(r->vec_joint);
+	}
 	free(r);
 }
 
