@@ -3,12 +3,29 @@
 # Installs the Debian 12 packages the project needs: the union of scripts/deps.d/*.txt
 # (one package a line, '#' comments; each module keeps its own list). Idempotent and
 # quick when everything is there: it asks apt only for what dpkg does not have.
-# Usage: scripts/deps.sh [--print]
+# Lists named bench-*.txt hold what only benchmarks need (OpenCV as a yardstick, ...):
+# they are installed with --bench, not for building and testing.
+# Usage: scripts/deps.sh [--bench] [--print]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-mapfile -t wanted < <(sed -e 's/#.*//' -e 's/[[:space:]]//g' scripts/deps.d/*.txt | grep -v '^$' | sort -u)
-if [ "${1:-}" = "--print" ]; then
+bench=no print=no
+for arg in "$@"; do
+	case $arg in
+	--bench) bench=yes ;;
+	--print) print=yes ;;
+	*) echo "usage: scripts/deps.sh [--bench] [--print]" >&2; exit 2 ;;
+	esac
+done
+lists=()
+for f in scripts/deps.d/*.txt; do
+	case $(basename "$f") in
+	bench-*) [ $bench = yes ] && lists+=("$f") ;;
+	*) lists+=("$f") ;;
+	esac
+done
+mapfile -t wanted < <(sed -e 's/#.*//' -e 's/[[:space:]]//g' "${lists[@]}" | grep -v '^$' | sort -u)
+if [ $print = yes ]; then
 	printf '%s\n' "${wanted[@]}"
 	exit 0
 fi
