@@ -1,0 +1,151 @@
+/* SPDX-License-Identifier: MIT */
+/* config: mocapd's settings, from /etc/mocapd.conf (INI, read by Debian's libinih) and the
+ * command line, which knows the same keys as flags (--record-frames=no ...). */
+#define LOG_TAG "mocapd"
+#include "daemon/mocapd.h"
+
+#include <errno.h>
+#include <stddef.h>
+#include <ini.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#include "common/log.h"
+
+void config_defaults(struct mocapd_config *c)
+{
+	memset(c, 0, sizeof(*c));
+	snprintf(c->source, sizeof(c->source), "auto");
+	snprintf(c->takes, sizeof(c->takes), "/var/lib/mocapd/takes");
+	snprintf(c->control, sizeof(c->control), "/run/mocapd/control");
+	/* The default sketch's channels (CMU names): match on the left leg, give the legs the
+	 * take's detail, build arms and spine from the take. */
+	snprintf(c->match, sizeof(c->match), "LeftUpLeg.Xrotation,LeftLeg.Xrotation");
+	snprintf(c->texture, sizeof(c->texture), "LeftUpLeg.?rotation,RightUpLeg.?rotation,"
+		 "LeftLeg.?rotation,RightLeg.?rotation");
+	snprintf(c->synthesize, sizeof(c->synthesize), "LeftArm.?rotation,RightArm.?rotation,"
+		 "LeftForeArm.?rotation,RightForeArm.?rotation,Spine,LowerBack");
+	c->paths = 3;
+	c->record_frames = true;
+	c->global_motion = true;
+	c->max_width = 1280;
+	c->max_height = 720;
+	c->ring_frames = 8;
+	c->watchdog_stale_s = 5;
+}
+
+static int parse_bool(const char *v, bool *out)
+{
+	if (!strcasecmp(v, "yes") || !strcasecmp(v, "true") || !strcasecmp(v, "on") || !strcmp(v, "1"))
+		*out = true;
+	else if (!strcasecmp(v, "no") || !strcasecmp(v, "false") || !strcasecmp(v, "off") || !strcmp(v, "0"))
+		*out = false;
+	else
+		return -EINVAL;
+	return 0;
+}
+
+static int parse_uint(const char *v, unsigned lo, unsigned hi, unsigned *out)
+{
+	char *end;
+	unsigned long x = strtoul(v, &end, 10);
+
+	if (end == v || *end || x < lo || x > hi)
+		return -EINVAL;
+	*out = (unsigned)x;
+	return 0;
+}
+
+#define STR(field) { #field, sizeof(((struct mocapd_config *)0)->field), offsetof(struct mocapd_config, field) }
+
+int config_set(struct mocapd_config *c, const char *key_in, const char *v, char *err, size_t err_len)
+{
+	static const struct { const char *key; size_t size, off; } strs[] = {
+		STR(source), STR(takes), STR(control), STR(control_group), STR(sketch),
+		STR(match), STR(texture), STR(synthesize),
+	};
+	char key[64];
+	unsigned u = 0;
+	int rc = 0;
+
+	snprintf(key, sizeof(key), "%s", key_in);
+	for (char *p = key; *p; p++)
+		if (*p == '-')
+			*p = '_';
+	for (size_t i = 0; i < sizeof(strs) / sizeof(*strs); i++)
+		if (!strcmp(key, strs[i].key)) {
+			if (strlen(v) >= strs[i].size) {
+				snprintf(err, err_len, "%s: value too long", key);
+				return -EINVAL;
+			}
+			memcpy((char *)c + strs[i].off, v, strlen(v) + 1);
+			return 0;
+		}
+	if (!strcmp(key, "headless"))
+		rc = parse_bool(v, &c->headless);
+	else if (!strcmp(key, "record_frames"))
+		rc = parse_bool(v, &c->record_frames);
+	else if (!strcmp(key, "global_motion"))
+		rc = parse_bool(v, &c->global_motion);
+	else if (!strcmp(key, "paths"))
+		rc = parse_uint(v, 1, 20, (unsigned *)&c->paths);
+	else if (!strcmp(key, "ring_frames"))
+		rc = parse_uint(v, 2, 256, &c->ring_frames);
+	else if (!strcmp(key, "watchdog_stale_s")) {
+		rc = parse_uint(v, 1, 3600, &u);
+		c->watchdog_stale_s = u;
+	} else if (!strcmp(key, "max_size")) {
+		unsigned w, h;
+		char tail;
+
+		if (sscanf(v, "%ux%u%c", &w, &h, &tail) != 2 || w < 16 || h < 16 || w > 8192 || h > 8192)
+			rc = -EINVAL;
+		else
+			c->max_width = w, c->max_height = h;
+	} else {
+		snprintf(err, err_len, "unknown key '%s'", key_in);
+		return -EINVAL;
+	}
+	if (rc)
+		snprintf(err, err_len, "%s: bad value '%s'", key_in, v);
+	return rc;
+}
+
+struct ini_ctx {
+	struct mocapd_config *c;
+	const char *path;
+	int failed;
+};
+
+static int on_key(void *user, const char *section, const char *name, const char *value)
+{
+	struct ini_ctx *x = user;
+	char err[160];
+
+	if (*section && strcmp(section, "mocapd"))
+		return 1;  /* other programs' sections are theirs */
+	if (config_set(x->c, name, value, err, sizeof(err))) {
+		log_error("%s: %s", x->path, err);
+		x->failed = 1;
+		return 0;
+	}
+	return 1;
+}
+
+int config_load(struct mocapd_config *c, const char *path)
+{
+	struct ini_ctx x = { .c = c, .path = path };
+	int rc = ini_parse(path, on_key, &x);
+
+	if (rc == -1)
+		return -ENOENT;
+	if (rc) {
+		if (!x.failed)
+			log_error("%s:%d: not an INI line", path, rc);
+		else
+			log_error("%s:%d: configuration not used", path, rc);
+		return -EINVAL;
+	}
+	return 0;
+}

@@ -1,0 +1,128 @@
+/* SPDX-License-Identifier: MIT */
+/* mocapd: what the daemon's files share: configuration, the pipeline state, the take. */
+#pragma once
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "capture/capture.h"
+#include "daemon/stages.h"
+
+#define MOCAPD_NAME_MAX 64
+
+struct mocapd_config {
+	char source[1024];        /* "" or "auto": first camera, else the bundled clip */
+	char takes[1024];         /* take directories go here */
+	char control[512];        /* control socket path */
+	char control_group[64];   /* group of the control socket, "" = the daemon's */
+	char sketch[1024];        /* "" = the shipped default sketch */
+	char match[512], texture[512], synthesize[512];   /* texture channel selections */
+	int paths;                /* P textured results */
+	bool headless;
+	bool record_frames;       /* frames.y4m in each take */
+	bool global_motion;       /* the affine global-motion stage (else no per-frame tracking) */
+	unsigned max_width, max_height;  /* largest frame the rings hold */
+	unsigned ring_frames;     /* frames between capture and tracking */
+	double watchdog_stale_s;  /* a stage silent this long stops the watchdog pings */
+};
+
+void config_defaults(struct mocapd_config *c);
+/* Sets one key ("source", "record_frames", ...; '-' and '_' alike). Returns 0 or -EINVAL
+ * with a reason in err. */
+int config_set(struct mocapd_config *c, const char *key, const char *value, char *err, size_t err_len);
+/* Reads an INI file (keys at the top or under [mocapd]). Returns 0, -ENOENT, or -EINVAL
+ * (logged with file and line). */
+int config_load(struct mocapd_config *c, const char *path);
+
+/* A take being recorded. Created by the main thread on `start`; the track and write threads
+ * each open their file on their first frame and close it when `stopping` is set, then set
+ * their *_done flag. The main thread frees it after both are done. */
+struct take {
+	char name[MOCAPD_NAME_MAX + 1];
+	char dir[2048];            /* <takes>/.<name>.partial until processed, then <takes>/<name> */
+	char final_dir[2048];
+	int64_t start_ns;          /* CLOCK_MONOTONIC */
+	int64_t start_wall_s;
+	int64_t stop_ns;
+	atomic_bool stopping;
+	atomic_bool track_done, write_done;
+	atomic_uint_fast64_t frames_tracked, frames_written, dropped, gaps;
+	atomic_int error;          /* first write error (-ENOSPC ...): recording stopped */
+	char error_what[64];       /* which file, set before error */
+	unsigned width, height;
+	double fps;
+};
+
+struct daemon {
+	struct mocapd_config cfg;
+	const char *config_path;
+	int argc;
+	char **argv;
+	atomic_bool quit;
+
+	/* source */
+	char source_uri[1100];
+	char source_why[256];
+	char source_desc[256];
+	struct cap_ring *track_ring, *write_ring;
+	atomic_bool source_ok;
+	atomic_bool camera_lost;
+	atomic_uint_fast64_t frames, dropped, gaps, disconnects;
+	atomic_uint fps_milli;
+	atomic_int_fast64_t last_gap_ts; /* timestamp of the last frame after a gap */
+	atomic_int_fast64_t capture_beat_ns, track_beat_ns, write_beat_ns;
+
+	/* take */
+	pthread_mutex_t mu;        /* guards take, last_take, state_note */
+	pthread_cond_t cond;       /* take threads acknowledge a stop */
+	struct take *take;
+	char last_take[MOCAPD_NAME_MAX + 1];
+	char state_note[256];      /* why the last take ended as it did (disk full, ...) */
+	unsigned take_counter;
+	atomic_int quality_milli;  /* last frame's stage quality x 1000, -1 none */
+	const struct tracking_stage *stage;
+
+	/* texture worker */
+	pthread_mutex_t job_mu;
+	pthread_cond_t job_cond;
+	struct job *jobs;
+	atomic_int jobs_pending;
+	char job_note[256];        /* the last job's outcome, for status */
+};
+
+int64_t now_ns(void);
+
+/* pipeline.c: the capture, track and write threads. */
+int pipeline_start(struct daemon *d);
+void pipeline_stop(struct daemon *d);
+/* Picks the source as the config says, logging which and why. */
+void pipeline_choose_source(struct daemon *d);
+
+/* take.c: take directories, meta.json, recovery, processing and texturing. */
+int take_name_ok(const char *name);
+/* Creates the partial directory and the first meta.json. Returns 0 or a negative errno,
+ * with a reason in why. */
+int take_begin(struct daemon *d, struct take *t, char *why, size_t why_len);
+/* Once both threads are done: the process step, meta.json, rename to the final name.
+ * Runs on the texture worker. */
+void take_finish(struct daemon *d, struct take *t);
+/* Every ".<name>.partial" under takes/ left by a crash becomes a take marked recovered. */
+void take_recover_all(struct daemon *d);
+/* Writes textured-<n>.bvh from take.bvh and the sketch; records the step in meta.json.
+ * Returns 0 or a negative errno, with the reason in why. */
+int take_texture(struct daemon *d, const char *take_dir, const char *sketch, char *why, size_t why_len);
+/* Writes "name name ..." of complete takes into buf. */
+void take_list(struct daemon *d, char *buf, size_t len);
+
+/* jobs.c: the texture worker thread (process finished takes, texture on request). */
+int jobs_start(struct daemon *d);
+void jobs_stop(struct daemon *d);
+void jobs_push_finish(struct daemon *d, struct take *t);
+void jobs_push_texture(struct daemon *d, const char *take_dir, const char *sketch);
+
+/* The shipped default sketch, beside the executable or installed; "" if neither. */
+void default_sketch_path(char *buf, size_t len);
+/* Directory of the running executable. */
+void exe_dir(char *buf, size_t len);

@@ -1,0 +1,478 @@
+/* SPDX-License-Identifier: MIT */
+/* pipeline: the capture, tracking and take-writing threads of mocapd.
+ *
+ * capture --cap_ring_push--> track ring --> tracking thread (stage, track.jsonl)
+ *         \-cap_ring_push--> write ring --> writing thread  (frames.y4m)
+ * The capture thread never waits: each ring drops its oldest frame when full, and the
+ * drop is counted in the next frame's `dropped`, which track.jsonl records. The two
+ * consumers are independent, so a slow disk never stalls tracking and a slow stage never
+ * loses recorded frames. Each thread stamps a heartbeat the watchdog checks. */
+#define LOG_TAG "mocapd"
+#include "daemon/mocapd.h"
+
+#include <errno.h>
+#include <inttypes.h>
+#include <signal.h>
+#include <stdint.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "common/log.h"
+
+static pthread_t capture_thread, track_thread, write_thread;
+
+int64_t now_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+void exe_dir(char *buf, size_t len)
+{
+	ssize_t n = readlink("/proc/self/exe", buf, len - 1);
+	char *slash;
+
+	if (n <= 0) {
+		snprintf(buf, len, ".");
+		return;
+	}
+	buf[n] = 0;
+	slash = strrchr(buf, '/');
+	if (slash)
+		*slash = 0;
+}
+
+static bool readable(const char *path)
+{
+	return access(path, R_OK) == 0;
+}
+
+void pipeline_choose_source(struct daemon *d)
+{
+	const char *s = d->cfg.source;
+	char dir[900], clip[1000];
+
+	if (*s && strcmp(s, "auto")) {
+		snprintf(d->source_uri, sizeof(d->source_uri), "%s", s);
+		snprintf(d->source_why, sizeof(d->source_why), "configured");
+		return;
+	}
+	/* The first V4L2 node that opens as a capture device. */
+	for (int i = 0; i < 64; i++) {
+		char uri[64];
+		struct cap_source *src = NULL;
+		struct stat st;
+
+		snprintf(uri, sizeof(uri), "/dev/video%d", i);
+		if (stat(uri, &st) || !S_ISCHR(st.st_mode))
+			continue;
+		snprintf(uri, sizeof(uri), "v4l2:/dev/video%d", i);
+		struct cap_config cc = { .uri = uri };
+		if (cap_open(&cc, &src) == 0) {
+			cap_close(src);
+			snprintf(d->source_uri, sizeof(d->source_uri), "%s", uri);
+			snprintf(d->source_why, sizeof(d->source_why), "the first camera found");
+			return;
+		}
+	}
+	/* No camera: the bundled replay clip, looped at its own frame rate, from the build
+	 * tree or where `make install` put it. */
+	exe_dir(dir, sizeof(dir));
+	const char *candidates[] = { "%s/../tests/fixtures/walk_cmu07_320x240.y4m.xz",
+				     "%s/../share/mocap/fixture.y4m.xz", MOCAPD_DATADIR "/fixture.y4m.xz" };
+	for (size_t i = 0; i < sizeof(candidates) / sizeof(*candidates); i++) {
+		snprintf(clip, sizeof(clip), candidates[i], dir);
+		if (readable(clip)) {
+			char *real = realpath(clip, NULL);
+
+			snprintf(d->source_uri, sizeof(d->source_uri), "file:%s?realtime=1&loop=1",
+				 real ? real : clip);
+			free(real);
+			snprintf(d->source_why, sizeof(d->source_why),
+				 "no camera found (/dev/video* none opened), so the bundled replay clip");
+			return;
+		}
+	}
+	snprintf(d->source_uri, sizeof(d->source_uri), "none");
+	snprintf(d->source_why, sizeof(d->source_why), "no camera found and no bundled clip installed");
+}
+
+static void block_signals(void)
+{
+	sigset_t all;
+
+	sigfillset(&all);
+	pthread_sigmask(SIG_BLOCK, &all, NULL);
+}
+
+static void update_fps(struct daemon *d, int64_t ts_ns, int64_t *last_ts, double *avg_dt)
+{
+	if (*last_ts && ts_ns > *last_ts) {
+		double dt = (double)(ts_ns - *last_ts) * 1e-9;
+
+		*avg_dt = *avg_dt > 0 ? 0.9 * *avg_dt + 0.1 * dt : dt;
+		atomic_store(&d->fps_milli, (unsigned)(1000.0 / *avg_dt));
+	}
+	*last_ts = ts_ns;
+}
+
+static void *capture_main(void *arg)
+{
+	struct daemon *d = arg;
+	struct cap_source *src = NULL;
+	int last_err = 0, opened_once = 0;
+	int64_t last_ts = 0, next_try = 0;
+	double avg_dt = 0;
+	bool gap = false;
+
+	pthread_setname_np(pthread_self(), "mocap-capture");
+	block_signals();
+	while (!atomic_load(&d->quit)) {
+		const struct frame *f;
+		int err;
+
+		atomic_store(&d->capture_beat_ns, now_ns());
+		if (!src) {
+			if (!strcmp(d->source_uri, "none") || now_ns() < next_try) {
+				usleep(50 * 1000);
+				continue;
+			}
+			struct cap_config cc = { .uri = d->source_uri };
+			err = cap_open(&cc, &src);
+			if (err) {
+				log_on_change(&last_err, err, "source %s: %s (retrying every second)",
+					      d->source_uri, strerror(-err));
+				next_try = now_ns() + 1000000000;
+				continue;
+			}
+			last_err = 0;
+			snprintf(d->source_desc, sizeof(d->source_desc), "%s", cap_describe(src));
+			if (!opened_once++)
+				log_info("capturing from %s", d->source_desc);
+			atomic_store(&d->source_ok, true);
+		}
+		err = cap_next(src, 100, &f);
+		if (err == -EAGAIN)
+			continue;
+		if (err == -ENODEV) {
+			/* The camera vanished: capture keeps looking for it and the next frame
+			 * carries FRAME_GAP; a take in progress records the gap and goes on. */
+			log_warn("camera lost; waiting for it to come back");
+			atomic_store(&d->camera_lost, true);
+			atomic_fetch_add(&d->disconnects, 1);
+			continue;
+		}
+		if (err == -ENODATA) {
+			/* A clip without loop ended: start it again, as a gap. */
+			cap_close(src);
+			src = NULL;
+			gap = true;
+			continue;
+		}
+		if (err) {
+			log_on_change(&last_err, err, "capture: %s", strerror(-err));
+			cap_close(src);
+			src = NULL;
+			atomic_store(&d->source_ok, false);
+			gap = true;
+			next_try = now_ns() + 1000000000;
+			continue;
+		}
+		if (atomic_exchange(&d->camera_lost, false))
+			log_info("camera back");
+		struct frame copy = *f;
+		if (gap)
+			copy.flags |= FRAME_GAP;
+		gap = false;
+		if (copy.flags & FRAME_GAP) {
+			atomic_fetch_add(&d->gaps, 1);
+			atomic_store(&d->last_gap_ts, copy.timestamp_ns);
+		}
+		atomic_fetch_add(&d->frames, 1);
+		atomic_fetch_add(&d->dropped, copy.dropped);
+		update_fps(d, copy.timestamp_ns, &last_ts, &avg_dt);
+		if (cap_ring_push(d->track_ring, &copy) || cap_ring_push(d->write_ring, &copy))
+			log_on_change(&last_err, -EOVERFLOW, "frame %ux%u is larger than max_size %ux%u",
+				      copy.width, copy.height, d->cfg.max_width, d->cfg.max_height);
+		cap_release(src, f);
+	}
+	cap_close(src);
+	cap_ring_close_producer(d->track_ring);
+	cap_ring_close_producer(d->write_ring);
+	return NULL;
+}
+
+/* Which take this thread should write (*mine), looked at under the lock: the main thread
+ * frees a take only after both threads acknowledged its stop, so a take seen here is alive.
+ * A take that is already stopping when the thread first sees it is acknowledged at once.
+ * Returns true if *mine must be closed now. */
+static bool follow_take(struct daemon *d, struct take *mine, struct take **pick, size_t done_off)
+{
+	bool close_now;
+
+	pthread_mutex_lock(&d->mu);
+	struct take *t = d->take;
+	close_now = mine && (mine != t || atomic_load(&mine->stopping));
+	*pick = NULL;
+	if (!mine && t) {
+		atomic_bool *done = (atomic_bool *)((char *)t + done_off);
+
+		if (atomic_load(&t->stopping) && !atomic_load(done)) {
+			atomic_store(done, true);
+			pthread_cond_broadcast(&d->cond);
+		} else if (!atomic_load(&t->stopping) && !atomic_load(done)) {
+			*pick = t;
+		}
+	}
+	pthread_mutex_unlock(&d->mu);
+	return close_now;
+}
+
+static void ack(struct daemon *d, atomic_bool *flag)
+{
+	pthread_mutex_lock(&d->mu);
+	atomic_store(flag, true);
+	pthread_cond_broadcast(&d->cond);
+	pthread_mutex_unlock(&d->mu);
+}
+
+static void take_fail(struct take *t, int err, const char *what)
+{
+	int zero = 0;
+
+	if (atomic_compare_exchange_strong(&t->error, &zero, err)) {
+		snprintf(t->error_what, sizeof(t->error_what), "%s", what);
+		log_error("take %s: writing %s: %s; recording stopped, what was written is kept",
+			  t->name, what, strerror(-err));
+	}
+}
+
+struct track_file {
+	struct take *take;        /* the take the file belongs to */
+	FILE *fp;
+	int64_t first_ts;
+};
+
+static void track_close(struct daemon *d, struct track_file *tf)
+{
+	if (tf->fp) {
+		if (fflush(tf->fp) || fsync(fileno(tf->fp)))
+			take_fail(tf->take, -errno, "track.jsonl");
+		fclose(tf->fp);
+		tf->fp = NULL;
+	}
+	ack(d, &tf->take->track_done);
+	tf->take = NULL;
+}
+
+static void track_line(struct daemon *d, struct track_file *tf, const struct frame *f,
+		       const struct stage_result *r, bool stage_ok, bool gap)
+{
+	struct take *t = tf->take;
+	char line[1024];
+	int n;
+
+	if (!tf->fp) {
+		char path[2100];
+
+		snprintf(path, sizeof(path), "%s/track.jsonl", t->dir);
+		tf->fp = fopen(path, "ae");
+		if (!tf->fp) {
+			take_fail(t, -errno, "track.jsonl");
+			return;
+		}
+		tf->first_ts = f->timestamp_ns;
+		/* The header line says what the lines mean, so recovery needs nothing else. */
+		fprintf(tf->fp, "{\"header\":{\"version\":1,\"take\":\"%s\",\"source\":\"%s\","
+			"\"width\":%u,\"height\":%u,\"fps\":%.3f,\"stage\":\"%s\",\"body\":%s,"
+			"\"start_wall\":%" PRId64 "}}\n", t->name, d->source_uri, f->width, f->height,
+			atomic_load(&d->fps_milli) / 1000.0, d->stage->name, d->stage->body ? "true" : "false",
+			t->start_wall_s);
+	}
+	n = snprintf(line, sizeof(line), "{\"t\":%.6f,\"ts_ns\":%" PRId64 ",\"seq\":%" PRIu64
+		     ",\"dropped\":%" PRIu32 "%s", (double)(f->timestamp_ns - tf->first_ts) * 1e-9,
+		     f->timestamp_ns, f->sequence, f->dropped, gap ? ",\"gap\":true" : "");
+	if (stage_ok && r->have_motion)
+		n += snprintf(line + n, sizeof(line) - (size_t)n,
+			      ",\"motion\":{\"phi\":[%.6g,%.6g,%.6g,%.6g,%.4f,%.4f],\"status\":\"%s\","
+			      "\"rms\":%.3f}", r->phi[0], r->phi[1], r->phi[2], r->phi[3], r->phi[4],
+			      r->phi[5], r->motion_status, r->rms_residual);
+	n += snprintf(line + n, sizeof(line) - (size_t)n, "}\n");
+	/* One write per line and a flush, so a crash loses at most the line being written. */
+	if (fputs(line, tf->fp) < 0 || fflush(tf->fp)) {
+		take_fail(t, -errno, "track.jsonl");
+		fclose(tf->fp);
+		tf->fp = NULL;
+		return;
+	}
+	atomic_fetch_add(&t->frames_tracked, 1);
+	atomic_fetch_add(&t->dropped, f->dropped);
+	if (gap)
+		atomic_fetch_add(&t->gaps, 1);
+}
+
+static void *track_main(void *arg)
+{
+	struct daemon *d = arg;
+	struct track_file tf = { 0 };
+	void *state = NULL;
+	unsigned sw = 0, sh = 0;
+	int64_t prev_ts = INT64_MIN;
+
+	pthread_setname_np(pthread_self(), "mocap-track");
+	block_signals();
+	for (;;) {
+		const struct frame *f = NULL;
+		struct take *pick;
+		int err;
+
+		atomic_store(&d->track_beat_ns, now_ns());
+		if (follow_take(d, tf.take, &pick, offsetof(struct take, track_done)))
+			track_close(d, &tf);
+		if (pick) {
+			tf.take = pick;
+			if (state)
+				d->stage->reset(state);
+		}
+		err = cap_ring_pop(d->track_ring, 20, &f);
+		if (err == -EPIPE)
+			break;
+		if (err)
+			continue;
+		struct stage_result r = { .quality = -1 };
+		bool ok = false;
+		/* The frame that carried FRAME_GAP may have been dropped from the ring: the
+		 * capture thread's note of the last gap says whether one came since prev_ts. */
+		int64_t g = atomic_load(&d->last_gap_ts);
+		bool gap = (f->flags & FRAME_GAP) || (g > prev_ts && g <= f->timestamp_ns);
+		prev_ts = f->timestamp_ns;
+		/* Tracking runs while a take records (the stage is per take, and idle costs nothing). */
+		if (tf.take) {
+			if (!state || f->width != sw || f->height != sh) {
+				struct stage_config sc = { .width = f->width, .height = f->height };
+
+				d->stage->destroy(state);
+				state = NULL;
+				sw = f->width, sh = f->height;
+				if (d->stage->create(&sc, &state))
+					state = NULL;
+			}
+			ok = state && d->stage->frame(state, f, &r) == 0;
+			if (!atomic_load(&tf.take->error))
+				track_line(d, &tf, f, &r, ok, gap);
+			atomic_store(&d->quality_milli, ok && r.quality >= 0 ? (int)(r.quality * 1000) : -1);
+		}
+		cap_ring_release(d->track_ring, f);
+	}
+	if (tf.take)
+		track_close(d, &tf);
+	if (state)
+		d->stage->destroy(state);
+	return NULL;
+}
+
+struct write_file {
+	struct take *take;
+	struct cap_y4m_writer *w;
+};
+
+static void write_close(struct daemon *d, struct write_file *wf)
+{
+	if (wf->w) {
+		/* Even after a write error the frames written so far are kept (the Y4M reader
+		 * drops a truncated last frame). */
+		int err = cap_y4m_writer_close(wf->w);
+
+		if (err)
+			take_fail(wf->take, err, "frames.y4m");
+		wf->w = NULL;
+	}
+	ack(d, &wf->take->write_done);
+	wf->take = NULL;
+}
+
+static void *write_main(void *arg)
+{
+	struct daemon *d = arg;
+	struct write_file wf = { 0 };
+
+	pthread_setname_np(pthread_self(), "mocap-write");
+	block_signals();
+	for (;;) {
+		const struct frame *f = NULL;
+		struct take *pick;
+		int err;
+
+		atomic_store(&d->write_beat_ns, now_ns());
+		if (follow_take(d, wf.take, &pick, offsetof(struct take, write_done)))
+			write_close(d, &wf);
+		if (pick)
+			wf.take = pick;
+		err = cap_ring_pop(d->write_ring, 20, &f);
+		if (err == -EPIPE)
+			break;
+		if (err)
+			continue;
+		if (wf.take && d->cfg.record_frames && !atomic_load(&wf.take->error)) {
+			if (!wf.w) {
+				char path[2100];
+				unsigned fps = atomic_load(&d->fps_milli);
+				struct cap_y4m_writer_config wc = {
+					.width = f->width, .height = f->height,
+					.fps_num = fps ? fps : 30000, .fps_den = 1000, .timestamps = true,
+				};
+
+				snprintf(path, sizeof(path), "%s/frames.y4m", wf.take->dir);
+				err = cap_y4m_writer_open(path, &wc, &wf.w);
+				if (err)
+					take_fail(wf.take, err, "frames.y4m");
+				wf.take->width = f->width, wf.take->height = f->height;
+			}
+			if (wf.w && !atomic_load(&wf.take->error)) {
+				err = cap_y4m_writer_write(wf.w, f);
+				if (err)
+					take_fail(wf.take, err, "frames.y4m");
+				else
+					atomic_fetch_add(&wf.take->frames_written, 1);
+			}
+		}
+		cap_ring_release(d->write_ring, f);
+	}
+	if (wf.take)
+		write_close(d, &wf);
+	return NULL;
+}
+
+int pipeline_start(struct daemon *d)
+{
+	d->track_ring = cap_ring_create(d->cfg.ring_frames, d->cfg.max_width, d->cfg.max_height, false);
+	/* The writer gets more slack: a disk hiccup should cost no recorded frame. */
+	d->write_ring = cap_ring_create(d->cfg.ring_frames * 4, d->cfg.max_width, d->cfg.max_height, false);
+	d->stage = d->cfg.global_motion ? &stage_global_motion : &stage_none;
+	atomic_store(&d->capture_beat_ns, now_ns());
+	atomic_store(&d->track_beat_ns, now_ns());
+	atomic_store(&d->write_beat_ns, now_ns());
+	if (pthread_create(&capture_thread, NULL, capture_main, d) ||
+	    pthread_create(&track_thread, NULL, track_main, d) ||
+	    pthread_create(&write_thread, NULL, write_main, d)) {
+		log_error("cannot start the pipeline threads");
+		return -EAGAIN;
+	}
+	return 0;
+}
+
+void pipeline_stop(struct daemon *d)
+{
+	atomic_store(&d->quit, true);
+	pthread_join(capture_thread, NULL);
+	pthread_join(track_thread, NULL);
+	pthread_join(write_thread, NULL);
+	cap_ring_destroy(d->track_ring);
+	cap_ring_destroy(d->write_ring);
+}

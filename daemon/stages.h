@@ -1,0 +1,50 @@
+/* SPDX-License-Identifier: MIT */
+/* stages: the tracking stage's interface, so the kinematic-chain tracker (and later the
+ * skeleton solver) drop into mocapd without touching its threads.
+ *
+ * The tracking thread owns the stage: create once, reset at the start of a take and after
+ * a gap, frame() for every frame it pops, destroy at exit. frame() runs on the per-frame
+ * path: it must not allocate or block. A stage that tracks a body fills res->pose with one
+ * frame of channel values on skeleton(); mocapd then writes them into track.jsonl and the
+ * process step (and kill -9 recovery) turns those lines into take.bvh. */
+#pragma once
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "common/frame.h"
+#include "motion/motion.h"
+
+struct stage_config {
+	unsigned width, height;  /* of the frames to come */
+	double fps;              /* nominal, 0 if unknown */
+};
+
+/* What a stage knows about one frame. Fields a stage does not fill stay as reset. */
+struct stage_result {
+	bool have_motion;        /* global image motion of this frame vs the previous one */
+	double phi[6];           /* trk_affine parameters [a1 a2 a3 a4 dx dy], full-resolution px */
+	const char *motion_status; /* trk_status_name() */
+	double rms_residual;     /* gray levels */
+	bool have_pose;          /* a body pose for this frame */
+	const double *pose;      /* skeleton()->n_channels values, borrowed until the next frame() */
+	double quality;          /* 0..1 confidence of the pose, or of the motion fit */
+};
+
+struct tracking_stage {
+	const char *name;        /* "global-motion", later "kinematic-chain" */
+	bool body;               /* true if it produces poses (a take.bvh can come from video) */
+	/* Returns 0 and sets *state, or a negative errno (logged). */
+	int (*create)(const struct stage_config *cfg, void **state);
+	void (*reset)(void *state);
+	/* Returns 0 (see *res) or a negative errno; an error skips the frame, never the take. */
+	int (*frame)(void *state, const struct frame *f, struct stage_result *res);
+	/* The skeleton poses are on (body stages only), borrowed from the stage. */
+	const struct mo_motion *(*skeleton)(void *state);
+	void (*destroy)(void *state);   /* NULL is fine */
+};
+
+/* The affine tracker of tracker/ on whole frames: how the picture moved since the
+ * previous frame. Not a body tracker: body = false. */
+extern const struct tracking_stage stage_global_motion;
+/* Records nothing but what the source says (timestamp, sequence, dropped). */
+extern const struct tracking_stage stage_none;

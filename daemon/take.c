@@ -1,0 +1,540 @@
+/* SPDX-License-Identifier: MIT */
+/* take: a take's directory from start to finish: created as "<takes>/.<name>.partial",
+ * filled by the track and write threads, then processed (meta.json with each step's time)
+ * and renamed to "<takes>/<name>" in one step, so a complete-looking take is complete.
+ * A partial directory left by a crash is recovered on the next start from what it holds:
+ * track.jsonl up to its last whole line, frames.y4m up to its last whole frame. */
+#define LOG_TAG "mocapd"
+#include "daemon/mocapd.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <inttypes.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "common/atomic_file.h"
+#include "common/file.h"
+#include "common/log.h"
+#include "common/xalloc.h"
+#include "motion/motion.h"
+#include "texture/texture.h"
+
+int take_name_ok(const char *name)
+{
+	size_t n = strlen(name);
+
+	if (!n || n > MOCAPD_NAME_MAX || name[0] == '.')
+		return 0;
+	for (size_t i = 0; i < n; i++) {
+		char c = name[i];
+
+		if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+		      c == '-' || c == '_' || c == '.'))
+			return 0;
+	}
+	return 1;
+}
+
+static int fsync_dir(const char *dir)
+{
+	int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC), err = 0;
+
+	if (fd < 0)
+		return -errno;
+	if (fsync(fd))
+		err = -errno;
+	close(fd);
+	return err;
+}
+
+static void iso_time(int64_t wall_s, char *buf, size_t len)
+{
+	time_t t = (time_t)wall_s;
+	struct tm tm;
+
+	gmtime_r(&t, &tm);
+	strftime(buf, len, "%Y-%m-%dT%H:%M:%SZ", &tm);
+}
+
+/* JSON string body: the names and URIs here are plain, but a path may hold anything. */
+static void json_escape(const char *s, char *out, size_t len)
+{
+	size_t o = 0;
+
+	for (; *s && o + 7 < len; s++) {
+		unsigned char c = (unsigned char)*s;
+
+		if (c == '"' || c == '\\') {
+			out[o++] = '\\';
+			out[o++] = (char)c;
+		} else if (c < 0x20) {
+			o += (size_t)snprintf(out + o, len - o, "\\u%04x", c);
+		} else {
+			out[o++] = (char)c;
+		}
+	}
+	out[o] = 0;
+}
+
+struct meta {
+	const char *name, *status, *source, *stage, *error, *process, *note;
+	int64_t start_wall_s;
+	unsigned width, height;
+	double fps, duration_s, record_ms, process_ms;
+	uint64_t frames_tracked, frames_written, dropped, gaps;
+	bool body, take_bvh;
+};
+
+/* meta.json, one top-level key per line and "texture" last, so the texture step can
+ * replace that line without a JSON parser. */
+static int write_meta(const char *dir, const struct meta *m)
+{
+	struct atomic_file af;
+	char path[2100], when[32], src[2200], err_text[300];
+	int err;
+
+	snprintf(path, sizeof(path), "%s/meta.json", dir);
+	if ((err = atomic_file_open(&af, path)))
+		return err;
+	iso_time(m->start_wall_s, when, sizeof(when));
+	json_escape(m->source ? m->source : "", src, sizeof(src));
+	json_escape(m->error ? m->error : "", err_text, sizeof(err_text));
+	fprintf(af.fp, "{\n  \"name\": \"%s\",\n  \"status\": \"%s\",\n  \"source\": \"%s\",\n"
+		"  \"started\": \"%s\",\n  \"width\": %u,\n  \"height\": %u,\n  \"fps\": %.3f,\n"
+		"  \"duration_s\": %.3f,\n  \"frames\": %" PRIu64 ",\n  \"frames_recorded\": %" PRIu64 ",\n"
+		"  \"dropped\": %" PRIu64 ",\n  \"gaps\": %" PRIu64 ",\n  \"error\": %s%s%s,\n"
+		"  \"tracking_stage\": \"%s\",\n  \"body_tracker\": %s,\n  \"take_bvh\": %s,\n"
+		"  \"note\": \"%s\",\n"
+		"  \"steps\": {\"calibrate\": {\"skipped\": \"the skeleton solver has not landed\"}, "
+		"\"record\": {\"ms\": %.1f}, \"process\": {\"ms\": %.1f, \"result\": \"%s\"}, "
+		"\"preview\": {\"skipped\": \"display/ is not wired into mocapd yet\"}},\n"
+		"  \"texture\": null\n}\n",
+		m->name, m->status, src, when, m->width, m->height, m->fps, m->duration_s,
+		m->frames_tracked, m->frames_written, m->dropped, m->gaps, m->error ? "\"" : "",
+		m->error ? err_text : "null", m->error ? "\"" : "", m->stage ? m->stage : "none",
+		m->body ? "true" : "false", m->take_bvh ? "true" : "false", m->note ? m->note : "",
+		m->record_ms, m->process_ms, m->process ? m->process : "");
+	return atomic_file_commit(&af);
+}
+
+int take_begin(struct daemon *d, struct take *t, char *why, size_t why_len)
+{
+	struct stat st;
+	struct timespec wall;
+
+	snprintf(t->dir, sizeof(t->dir), "%s/.%s.partial", d->cfg.takes, t->name);
+	snprintf(t->final_dir, sizeof(t->final_dir), "%s/%s", d->cfg.takes, t->name);
+	if (stat(t->final_dir, &st) == 0 || stat(t->dir, &st) == 0) {
+		snprintf(why, why_len, "take %s exists", t->name);
+		return -EEXIST;
+	}
+	if (mkdir(t->dir, 0750)) {
+		int err = -errno;
+
+		snprintf(why, why_len, "mkdir %s: %s", t->dir, strerror(-err));
+		return err;
+	}
+	fsync_dir(d->cfg.takes);
+	clock_gettime(CLOCK_REALTIME, &wall);
+	t->start_wall_s = wall.tv_sec;
+	t->start_ns = now_ns();
+	t->fps = atomic_load(&d->fps_milli) / 1000.0;
+	struct meta m = { .name = t->name, .status = "recording", .source = d->source_uri,
+			  .start_wall_s = t->start_wall_s, .fps = t->fps, .stage = d->stage->name };
+	int err = write_meta(t->dir, &m);
+
+	if (err) {
+		snprintf(why, why_len, "meta.json: %s", strerror(-err));
+		rmdir(t->dir);
+		return err;
+	}
+	return 0;
+}
+
+static bool exists(const char *dir, const char *file)
+{
+	char path[2200];
+
+	snprintf(path, sizeof(path), "%s/%s", dir, file);
+	return access(path, F_OK) == 0;
+}
+
+/* Renames the partial directory to its final name (another one if that is taken). */
+static int publish(const char *takes, const char *partial, char *final_dir, size_t len, const char *name)
+{
+	struct stat st;
+
+	snprintf(final_dir, len, "%s/%s", takes, name);
+	for (int i = 2; stat(final_dir, &st) == 0 && i < 1000; i++)
+		snprintf(final_dir, len, "%s/%s-%d", takes, name, i);
+	if (rename(partial, final_dir)) {
+		int err = -errno;
+
+		log_error("rename %s -> %s: %s", partial, final_dir, strerror(-err));
+		return err;
+	}
+	return fsync_dir(takes);
+}
+
+void take_finish(struct daemon *d, struct take *t)
+{
+	int64_t t0 = now_ns();
+	int err = atomic_load(&t->error);
+	char errbuf[160];
+	struct meta m = {
+		.name = t->name, .source = d->source_uri, .start_wall_s = t->start_wall_s,
+		.width = t->width, .height = t->height, .fps = t->fps,
+		.duration_s = (double)(t->stop_ns - t->start_ns) * 1e-9,
+		.frames_tracked = atomic_load(&t->frames_tracked),
+		.frames_written = atomic_load(&t->frames_written),
+		.dropped = atomic_load(&t->dropped), .gaps = atomic_load(&t->gaps),
+		.record_ms = (double)(t->stop_ns - t->start_ns) * 1e-6,
+		.stage = d->stage->name, .body = d->stage->body,
+	};
+
+	if (err) {
+		snprintf(errbuf, sizeof(errbuf), "%s: %s (recording stopped there; what was written is kept)",
+			 t->error_what, strerror(-err));
+		m.error = errbuf;
+	}
+	/* The process step: solve the skeleton, re-track, write take.bvh. Without a body
+	 * tracker there are no poses to turn into a BVH, and none is made up. */
+	m.process = "no body tracker is available (tracker/ has no kinematic-chain tracker yet): "
+		    "take.bvh is not produced from video";
+	m.take_bvh = exists(t->dir, "take.bvh");
+	m.status = err ? "incomplete" : "complete";
+	m.process_ms = (double)(now_ns() - t0) * 1e-6;
+	if (write_meta(t->dir, &m) == 0 &&
+	    publish(d->cfg.takes, t->dir, t->final_dir, sizeof(t->final_dir), t->name) == 0)
+		log_info("take %s: %" PRIu64 " frames tracked, %" PRIu64 " recorded, %" PRIu64
+			 " dropped, %" PRIu64 " gaps -> %s", t->name, m.frames_tracked, m.frames_written,
+			 m.dropped, m.gaps, t->final_dir);
+}
+
+/* ---- recovery ---------------------------------------------------------------------- */
+
+/* Cuts track.jsonl after its last complete line; counts frame lines and reads the header. */
+static int recover_track(const char *dir, struct meta *m, char *source, size_t source_len)
+{
+	char path[2200];
+	uint8_t *data;
+	size_t len, keep = 0;
+
+	snprintf(path, sizeof(path), "%s/track.jsonl", dir);
+	if (access(path, F_OK))
+		return 0;
+	if (file_read_all(path, &data, &len))
+		return -EIO;
+	for (size_t i = len; i > 0; i--)
+		if (data[i - 1] == '\n') {
+			keep = i;
+			break;
+		}
+	if (keep < len) {
+		if (truncate(path, (off_t)keep))
+			log_warn("truncate %s: %s", path, strerror(errno));
+		else
+			log_info("%s: cut a partial last line (%zu bytes)", path, len - keep);
+	}
+	data[keep] = 0;
+	char *s = (char *)data, *p;
+	const char *last_t = NULL;
+	if ((p = strstr(s, "\"source\":\""))) {
+		char *e = strchr(p + 10, '"');
+
+		if (e)
+			snprintf(source, source_len, "%.*s", (int)(e - p - 10), p + 10);
+	}
+	if ((p = strstr(s, "\"width\":")))
+		m->width = (unsigned)strtoul(p + 8, NULL, 10);
+	if ((p = strstr(s, "\"height\":")))
+		m->height = (unsigned)strtoul(p + 9, NULL, 10);
+	if ((p = strstr(s, "\"fps\":")))
+		m->fps = strtod(p + 6, NULL);
+	if ((p = strstr(s, "\"start_wall\":")))
+		m->start_wall_s = strtoll(p + 13, NULL, 10);
+	for (char *line = s; *line; line = p + 1) {
+		p = strchr(line, '\n');
+		if (!p)
+			break;
+		if (!strncmp(line, "{\"t\":", 5)) {
+			m->frames_tracked++;
+			last_t = line + 5;
+			if (strstr(line, "\"gap\":true") && strstr(line, "\"gap\":true") < p)
+				m->gaps++;
+			char *dr = strstr(line, "\"dropped\":");
+			if (dr && dr < p)
+				m->dropped += strtoull(dr + 10, NULL, 10);
+		}
+	}
+	if (last_t)
+		m->duration_s = strtod(last_t, NULL);
+	free(data);
+	return 0;
+}
+
+/* A frames.y4m still under the writer's temporary name: cut after its last whole frame
+ * and give it its final name. */
+static void recover_frames(const char *dir, struct meta *m)
+{
+	DIR *dh = opendir(dir);
+	struct dirent *e;
+	char tmp[2400] = "", final_path[2200];
+
+	if (!dh)
+		return;
+	while ((e = readdir(dh)))
+		if (!strncmp(e->d_name, ".frames.y4m.tmp.", 16))
+			snprintf(tmp, sizeof(tmp), "%s/%s", dir, e->d_name);
+		else if (e->d_name[0] == '.' && strstr(e->d_name, ".tmp.")) {
+			char stale[2400];
+
+			/* A meta.json or BVH that was never committed: the old file stands. */
+			snprintf(stale, sizeof(stale), "%s/%s", dir, e->d_name);
+			unlink(stale);
+		}
+	closedir(dh);
+	snprintf(final_path, sizeof(final_path), "%s/frames.y4m", dir);
+	if (!*tmp) {
+		if (access(final_path, F_OK) == 0)
+			m->frames_written = m->frames_tracked;  /* closed before the crash */
+		return;
+	}
+	int fd = open(tmp, O_RDWR | O_CLOEXEC);
+	struct stat st;
+	if (fd < 0 || fstat(fd, &st)) {
+		if (fd >= 0)
+			close(fd);
+		return;
+	}
+	size_t len = (size_t)st.st_size, end = 0;
+	uint8_t *data = len ? mmap(NULL, len, PROT_READ, MAP_SHARED, fd, 0) : MAP_FAILED;
+	struct cap_y4m_header h;
+	char err[128];
+
+	if (data != MAP_FAILED && cap_y4m_parse_header(data, len, &h, err, sizeof(err)) == 0) {
+		size_t off = h.header_bytes;
+
+		end = off;
+		for (;;) {
+			size_t line;
+			int64_t ts;
+			bool has_ts;
+
+			if (cap_y4m_parse_frame_line(data + off, len - off, &line, &ts, &has_ts, err, sizeof(err)) ||
+			    off + line + h.frame_bytes > len)
+				break;
+			off += line + h.frame_bytes;
+			end = off;
+			m->frames_written++;
+		}
+	}
+	if (data != MAP_FAILED)
+		munmap(data, len);
+	if (end && ftruncate(fd, (off_t)end) == 0 && fsync(fd) == 0 && rename(tmp, final_path) == 0)
+		log_info("%s: kept %" PRIu64 " whole frames", final_path, m->frames_written);
+	else
+		unlink(tmp);   /* not even a header: nothing to keep */
+	close(fd);
+}
+
+static void recover_one(struct daemon *d, const char *entry)
+{
+	char dir[2200], name[MOCAPD_NAME_MAX + 1], final_dir[2300], source[1100] = "";
+	size_t n = strlen(entry);
+	struct meta m = { .status = "recovered", .stage = "unknown" };
+
+	snprintf(dir, sizeof(dir), "%s/%s", d->cfg.takes, entry);
+	snprintf(name, sizeof(name), "%.*s", (int)(n - 9), entry + 1);  /* ".<name>.partial" */
+	if (recover_track(dir, &m, source, sizeof(source)))
+		return;
+	recover_frames(dir, &m);
+	m.name = name;
+	m.source = source;
+	m.error = "the daemon stopped mid-take (crash or kill); recovered from track.jsonl";
+	m.process = "no poses in track.jsonl (no body tracker ran): no take.bvh";
+	m.take_bvh = exists(dir, "take.bvh");
+	if (write_meta(dir, &m) == 0 && publish(d->cfg.takes, dir, final_dir, sizeof(final_dir), name) == 0)
+		log_warn("recovered take %s: %" PRIu64 " frames tracked, %" PRIu64 " recorded -> %s", name,
+			 m.frames_tracked, m.frames_written, final_dir);
+}
+
+void take_recover_all(struct daemon *d)
+{
+	DIR *dh = opendir(d->cfg.takes);
+	struct dirent *e;
+	char names[64][MOCAPD_NAME_MAX + 16];
+	int n = 0;
+
+	if (!dh)
+		return;
+	while ((e = readdir(dh)) && n < 64) {
+		size_t len = strlen(e->d_name);
+
+		if (e->d_name[0] == '.' && len > 9 && len < sizeof(names[0]) &&
+		    !strcmp(e->d_name + len - 8, ".partial"))
+			snprintf(names[n++], sizeof(names[0]), "%s", e->d_name);
+	}
+	closedir(dh);
+	for (int i = 0; i < n; i++)
+		recover_one(d, names[i]);
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+	return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+void take_list(struct daemon *d, char *buf, size_t len)
+{
+	DIR *dh = opendir(d->cfg.takes);
+	struct dirent *e;
+	char *names[512];
+	size_t n = 0, o = 0;
+
+	buf[0] = 0;
+	if (!dh)
+		return;
+	while ((e = readdir(dh)) && n < 512)
+		if (e->d_name[0] != '.' && take_name_ok(e->d_name))
+			names[n++] = xstrdup(e->d_name);
+	closedir(dh);
+	qsort(names, n, sizeof(*names), cmp_str);
+	for (size_t i = 0; i < n; i++) {
+		if (o + strlen(names[i]) + 2 < len)
+			o += (size_t)snprintf(buf + o, len - o, "%s%s", o ? " " : "", names[i]);
+		free(names[i]);
+	}
+}
+
+/* ---- texturing --------------------------------------------------------------------- */
+
+/* Replaces meta.json's "texture" line (or makes a small meta.json) with the step's record. */
+static int record_texture(const char *dir, const char *record)
+{
+	char path[2200];
+	uint8_t *data = NULL;
+	size_t len = 0;
+	struct atomic_file af;
+	char *cut = NULL;
+	int err;
+
+	snprintf(path, sizeof(path), "%s/meta.json", dir);
+	if (access(path, F_OK) == 0 && file_read_all(path, &data, &len) == 0)
+		cut = strstr((char *)data, "\n  \"texture\": ");
+	if ((err = atomic_file_open(&af, path))) {
+		free(data);
+		return err;
+	}
+	if (cut)
+		fprintf(af.fp, "%.*s\n  \"texture\": %s\n}\n", (int)(cut - (char *)data), (char *)data, record);
+	else
+		fprintf(af.fp, "{\n  \"texture\": %s\n}\n", record);
+	free(data);
+	return atomic_file_commit(&af);
+}
+
+static int select_role(const struct mo_motion *sk, const char *globs, enum tex_role role,
+		       enum tex_role *roles, int **out, int *n_out)
+{
+	int n = globs && *globs ? mo_select_channels(sk, globs, NULL, 0) : 0;
+
+	if (n < 0)
+		return n;
+	if (out) {
+		*out = xcalloc((size_t)n + 1, sizeof(int));
+		*n_out = mo_select_channels(sk, globs, *out, n);
+	} else if (n > 0) {
+		int *tmp = xcalloc((size_t)n, sizeof(int));
+
+		mo_select_channels(sk, globs, tmp, n);
+		for (int i = 0; i < n; i++)
+			roles[tmp[i]] = role;
+		free(tmp);
+	}
+	return n;
+}
+
+int take_texture(struct daemon *d, const char *take_dir, const char *sketch_path, char *why, size_t why_len)
+{
+	int64_t t0 = now_ns();
+	char path[2200], record[2048];
+	struct mo_motion *sketch = NULL, *data = NULL;
+	struct tex_result *res = NULL;
+	enum tex_role *role = NULL;
+	bool *needed = NULL;
+	int *map = NULL, *match = NULL, n_match = 0, err, written = 0;
+	struct tex_options o;
+
+	snprintf(path, sizeof(path), "%s/take.bvh", take_dir);
+	if ((err = mo_bvh_read(path, NULL, &data))) {
+		snprintf(why, why_len, "%s: %s", path, strerror(-err));
+		goto done;
+	}
+	if ((err = mo_bvh_read(sketch_path, NULL, &sketch))) {
+		snprintf(why, why_len, "sketch %s: %s", sketch_path, strerror(-err));
+		goto done;
+	}
+	role = xcalloc((size_t)sketch->n_channels, sizeof(*role));
+	needed = xcalloc((size_t)sketch->n_channels, sizeof(*needed));
+	map = xcalloc((size_t)sketch->n_channels, sizeof(*map));
+	if (select_role(sketch, d->cfg.match, TEX_UNTOUCHED, role, &match, &n_match) <= 0 ||
+	    select_role(sketch, d->cfg.texture, TEX_TEXTURED, role, NULL, NULL) < 0 ||
+	    select_role(sketch, d->cfg.synthesize, TEX_SYNTHESIZED, role, NULL, NULL) < 0) {
+		err = -EINVAL;
+		snprintf(why, why_len, "the sketch %s has no channel matching match=%s (or a bad selection)",
+			 sketch_path, d->cfg.match);
+		goto done;
+	}
+	for (int c = 0; c < sketch->n_channels; c++)
+		needed[c] = role[c] != TEX_UNTOUCHED;
+	for (int i = 0; i < n_match; i++)
+		needed[match[i]] = true;
+	if ((err = tex_map_channels(sketch, data, NULL, needed, map, why, why_len)))
+		goto done;
+	tex_options_default(&o);
+	o.paths = d->cfg.paths;
+	const int *maps[1] = { map };
+	const struct mo_motion *datas[1] = { data };
+	struct tex_problem pb = { .sketch = sketch, .n_data = 1, .data = datas, .map = maps,
+				  .match = match, .n_match = n_match, .role = role };
+	if ((err = tex_run(&pb, &o, &res))) {
+		snprintf(why, why_len, "texturing failed (see the log)");
+		goto done;
+	}
+	for (int i = 0; i < tex_result_count(res); i++) {
+		snprintf(path, sizeof(path), "%s/textured-%d.bvh", take_dir, i + 1);
+		if ((err = mo_bvh_write(tex_result_motion(res, i), path))) {
+			snprintf(why, why_len, "%s: %s", path, strerror(-err));
+			goto done;
+		}
+		written++;
+	}
+	err = 0;
+done:;
+	char sk[1100], wy[600];
+	json_escape(sketch_path, sk, sizeof(sk));
+	json_escape(err ? why : "", wy, sizeof(wy));
+	snprintf(record, sizeof(record), "{\"ms\": %.1f, \"sketch\": \"%s\", \"results\": %d%s%s%s}",
+		 (double)(now_ns() - t0) * 1e-6, sk, written, err ? ", \"error\": \"" : "", wy, err ? "\"" : "");
+	if (record_texture(take_dir, record))
+		log_warn("%s: could not record the texture step in meta.json", take_dir);
+	if (err)
+		log_warn("texture %s: %s", take_dir, why);
+	else
+		log_info("texture %s: %d results in %.0f ms", take_dir, written, (double)(now_ns() - t0) * 1e-6);
+	tex_result_destroy(res);
+	mo_motion_destroy(sketch);
+	mo_motion_destroy(data);
+	free(role);
+	free(needed);
+	free(map);
+	free(match);
+	return err;
+}
