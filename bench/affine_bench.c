@@ -7,8 +7,8 @@
  * to 8 bits. Error: mean distance over the frame's four corners between the true and the
  * recovered map. Real pairs (frame i, i+1) have no truth; for them the bench reports how far
  * apart the methods put the frame's corners, and the time. Every method starts at identity.
- * Time is the best of --reps runs per pair (the machine is shared), one thread for everyone
- * (--cv-threads 0 lets OpenCV choose).
+ * Time is the best of --reps runs per pair, in thread CPU time, one thread for everyone
+ * (--cv-threads 0 lets OpenCV choose, and then wall time is measured).
  *
  * Usage: affine_bench [--frames N] [--warps N] [--reps N] [--cv-threads N] [-v] [CLIP.y4m[.xz] ...]
  * Default clips: the 640x480 gray treadmill and taiji clips in ../shared/data/video (MOCAP_DATA). */
@@ -30,11 +30,15 @@ static const char *const method_name[N_METHODS] = { "trk_affine", "trk_affine ro
 						    "ECC (OpenCV)", "PyrLK+estimateAffine2D" };
 #define ROBUST_K 20.0 /* gray levels: above what inliers show at strong edges */
 
+/* Thread CPU time when everything runs on this thread (the machine is shared, and CPU time
+ * is what another process's load disturbs least); wall time when OpenCV may use threads. */
+static clockid_t clock_id = CLOCK_THREAD_CPUTIME_ID;
+
 static double now_s(void)
 {
 	struct timespec ts;
 
-	clock_gettime(CLOCK_MONOTONIC, &ts);
+	clock_gettime(clock_id, &ts);
 	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -341,6 +345,9 @@ int main(int argc, char **argv)
 
 	int have_cv = trk_cv_version() != NULL;
 	int n_methods = have_cv ? N_METHODS : OURS_ROBUST + 1;
+	if (cv_threads != 1)
+		clock_id = CLOCK_MONOTONIC;
+	printf("time: %s\n", cv_threads != 1 ? "wall clock" : "CPU time of this thread");
 	if (have_cv) {
 		trk_cv_set_threads(cv_threads);
 		printf("OpenCV %s, %s\n", trk_cv_version(),
