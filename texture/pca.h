@@ -11,10 +11,12 @@
 #pragma once
 #include "texture/texture.h"
 
-/* The coefficients solve z~ a = y - mean in the least-squares sense (with n_match
- * vectors z~ is square, so this is the exact solve). The thesis's a_i = z~_i^T y (eq
- * 4.8) is the same only when the truncated vectors happen to be orthonormal, and
- * otherwise loses amplitude: TEX_PCA_PROJECT keeps it for comparison. */
+/* TEX_PCA_SOLVE: the coefficients solve z~ a = y - mean in the least-squares sense,
+ * regularized by the eigenvalues as probabilistic PCA does (prior a_k ~ N(0, l_k), the
+ * dropped eigenvalue as noise), so the solve is exact when the dropped direction has no
+ * variance (the channel is a linear function of the matching ones) and stays bounded
+ * when the truncated vectors are nearly dependent. The thesis's a_i = z~_i^T y (eq 4.8,
+ * TEX_PCA_PROJECT) is exact only when the truncated vectors happen to be orthonormal. */
 enum tex_pca_coef { TEX_PCA_SOLVE, TEX_PCA_PROJECT };
 
 struct tex_pca_options {

@@ -63,6 +63,10 @@ const char *syn_phase_name(enum syn_phase p);   /* "left-flat" ... */
 /* One leg's joints (indices into the skeleton). */
 struct syn_leg {
 	int hip, knee, ankle, toe;
+	int knee_hinge;   /* the knee channel the IK may move (the one moving most in the
+			   * data: a knee is a hinge), or -1 for all of the knee's rotations */
+	double hinge_lo, hinge_hi;   /* its range in the IK (degrees; the data's range
+				      * and 5 more each way), none if lo >= hi */
 };
 /* Finds the legs by joint names: a foot/ankle joint per side (Left*, *_L, L_*), its
  * parent the knee, the knee's parent the hip, its first child the toe. leg[0] left,
@@ -144,8 +148,8 @@ int syn_synthesize(struct syn_model *m, const struct syn_step *steps, int n_step
 		   size_t n_frames, uint64_t seed, struct mo_motion **out,
 		   struct syn_report *rep);
 
-/* Moves the hip and knee angles of leg so its ankle reaches target at the frame's
- * values (in place): damped least squares on a numeric Jacobian (h = 0.001 rad).
- * Returns the remaining distance; iters <= 0 uses 20. */
+/* Moves the hip angles and the knee hinge of leg so its ankle reaches target at the
+ * frame's values (in place): damped least squares on a numeric Jacobian (h = 0.001
+ * rad), steps of at most 0.2 rad. Returns the remaining distance; iters <= 0: 20. */
 double syn_leg_ik(const struct mo_motion *skel, const struct syn_leg *leg, double *values,
 		  const double target[3], int iters, struct mo_xform *scratch);

@@ -287,6 +287,22 @@ double syn_kde_cond_density(const struct syn_kde *k_, double x0, const double *c
 	return sw > 0 ? s / (sw * sqrt(2 * M_PI) * k->sigma0) : 0;
 }
 
+/* Insertion sort of the hits by point index: few hits, and mostly in order already. */
+static void sort_hits(struct syn_kde *k, size_t m)
+{
+	for (size_t i = 1; i < m; i++) {
+		int h = k->hits[i];
+		double w = k->hit_d2[i];
+		size_t j = i;
+		for (; j > 0 && k->hits[j - 1] > h; j--) {
+			k->hits[j] = k->hits[j - 1];
+			k->hit_d2[j] = k->hit_d2[j - 1];
+		}
+		k->hits[j] = h;
+		k->hit_d2[j] = w;
+	}
+}
+
 double syn_kde_cond_sample(const struct syn_kde *k_, const double *c, uint32_t mask,
 			   double u1, double g)
 {
@@ -300,7 +316,10 @@ double syn_kde_cond_sample(const struct syn_kde *k_, const double *c, uint32_t m
 		k->hit_d2[h] = exp(-(k->hit_d2[h] - dmin) / 2);
 		sw += k->hit_d2[h];
 	}
-	/* Pick a kernel in a fixed order (the hits' order is deterministic). */
+	/* Pick in point order, so the tree and the full sum pick the same kernel for the
+	 * same u1 (the tree finds its hits in another order). */
+	if (k->index)
+		sort_hits(k, m);
 	double target = u1 * sw, acc = 0;
 	size_t pick = m - 1;
 	for (size_t h = 0; h < m; h++) {

@@ -44,6 +44,7 @@ struct syn_model {
 	struct chan *chan;              /* centre outward */
 	int mover;                      /* joint carrying the travel, or -1 */
 	double reach[2];                /* longest hip-ankle distance in the data, per leg */
+	double reach_min[2];            /* shortest while that foot is flat on the floor */
 	int nb;
 	double *sig;                    /* [c][f] */
 	double *band;                   /* [c][b][f] */
@@ -95,7 +96,7 @@ static bool contains_ci(const char *s, const char *w)
 int syn_find_legs(const struct mo_motion *m, struct syn_leg leg[2])
 {
 	for (int s = 0; s < 2; s++)
-		leg[s] = (struct syn_leg){ -1, -1, -1, -1 };
+		leg[s] = (struct syn_leg){ -1, -1, -1, -1, -1, 0, 0 };
 	for (int j = 0; j < m->n_joints; j++) {
 		const struct mo_joint *jt = &m->joints[j];
 		if (jt->end_site || !(contains_ci(jt->name, "foot") || contains_ci(jt->name, "ankle")))
@@ -114,7 +115,7 @@ int syn_find_legs(const struct mo_motion *m, struct syn_leg leg[2])
 			}
 		if (toe < 0)
 			continue;
-		leg[s] = (struct syn_leg){ hip, knee, j, toe };
+		leg[s] = (struct syn_leg){ hip, knee, j, toe, -1, 0, 0 };
 	}
 	if (leg[0].ankle < 0 || leg[1].ankle < 0) {
 		log_error("no %s foot joint (a joint named like LeftFoot, Foot_L or LeftAnkle "
@@ -233,6 +234,20 @@ static void find_phases(struct syn_model *m)
 			m->steps[m->n_steps++] = st;
 		}
 		f = e;
+	}
+	for (int s = 0; s < 2; s++)
+		m->reach_min[s] = m->reach[s];
+	for (size_t f = 0; f < n; f++) {
+		int s = m->phase[f] == SYN_LEFT_FLAT ? 0 : m->phase[f] == SYN_RIGHT_FLAT ? 1 : -1;
+		if (s < 0)
+			continue;
+		mo_fk(d, mo_frame(d, f), w);
+		double l = 0;
+		for (int c = 0; c < 3; c++) {
+			double t = w[m->leg[s].ankle].t[c] - w[m->leg[s].hip].t[c];
+			l += t * t;
+		}
+		m->reach_min[s] = fmin(m->reach_min[s], sqrt(l));
 	}
 	free(h);
 	free(sp);
@@ -487,6 +502,27 @@ int syn_model_create(const struct mo_motion *data, const struct syn_options *o,
 	m->phase = xcalloc(n, 1);
 	find_phases(m);
 	order_channels(m);
+	for (int s = 0; s < 2; s++) {
+		double best = -1;
+		for (int c = 0; c < m->n_chan; c++)
+			if (m->chan[c].joint == m->leg[s].knee && m->chan[c].type >= MO_XROT &&
+			    m->chan[c].std > best) {
+				best = m->chan[c].std;
+				m->leg[s].knee_hinge = m->chan[c].ch;
+			}
+		/* The data's range of the hinge bounds the IK: it never bends a knee the
+		 * other way (the flipped solution reaches the same ankle position). */
+		int h = m->leg[s].knee_hinge;
+		if (h >= 0) {
+			double lo = INFINITY, hi = -INFINITY;
+			for (size_t f = 0; f < m->data->n_frames; f++) {
+				lo = fmin(lo, mo_frame(m->data, f)[h]);
+				hi = fmax(hi, mo_frame(m->data, f)[h]);
+			}
+			m->leg[s].hinge_lo = lo - 5;
+			m->leg[s].hinge_hi = hi + 5;
+		}
+	}
 	build_densities(m);
 	m->orig = NULL;   /* not kept */
 	*out = m;
@@ -728,13 +764,14 @@ double syn_leg_ik(const struct mo_motion *skel, const struct syn_leg *leg, doubl
 	for (int s = 0; s < 2; s++) {
 		const struct mo_joint *jt = &skel->joints[s ? leg->knee : leg->hip];
 		for (int i = 0; i < jt->n_channels && nd < 6; i++)
-			if (jt->channels[i] >= MO_XROT)
+			if (jt->channels[i] >= MO_XROT &&
+			    (!s || leg->knee_hinge < 0 || leg->knee_hinge == jt->first_channel + i))
 				dof[nd++] = jt->first_channel + i;
 	}
 	if (iters <= 0)
 		iters = 20;
 	const double h = 0.001 * 180 / M_PI;   /* 0.001 rad in degrees */
-	double e[3], err = 0;
+	double e[3], err = 0, best_err = INFINITY, best[6];
 	for (int it = 0;; it++) {
 		mo_fk(skel, values, w);
 		double p[3];
@@ -745,6 +782,12 @@ double syn_leg_ik(const struct mo_motion *skel, const struct syn_leg *leg, doubl
 			err += e[c] * e[c];
 		}
 		err = sqrt(err);
+		/* Keep the best pose seen: near a joint limit a step can overshoot. */
+		if (err < best_err) {
+			best_err = err;
+			for (int j = 0; j < nd; j++)
+				best[j] = values[dof[j]];
+		}
 		if (it == iters || err < 1e-9 * (1 + fabs(target[0]) + fabs(target[1]) + fabs(target[2])))
 			break;
 		double J[3][6];
@@ -792,8 +835,16 @@ double syn_leg_ik(const struct mo_motion *skel, const struct syn_leg *leg, doubl
 		}
 		norm = sqrt(norm);
 		double scale = norm > 0.2 ? 0.2 / norm : 1;   /* at most 0.2 rad a step */
-		for (int j = 0; j < nd; j++)
+		for (int j = 0; j < nd; j++) {
 			values[dof[j]] += d[j] * scale * 180 / M_PI;
+			if (dof[j] == leg->knee_hinge && leg->hinge_lo < leg->hinge_hi)
+				values[dof[j]] = fmin(leg->hinge_hi, fmax(leg->hinge_lo, values[dof[j]]));
+		}
+	}
+	if (best_err < err) {
+		for (int j = 0; j < nd; j++)
+			values[dof[j]] = best[j];
+		err = best_err;
 	}
 	return err;
 }
@@ -851,7 +902,8 @@ static void fit_path(const struct syn_model *m, const struct syn_step *st, int n
 }
 
 /* Where a step is out of the standing leg's reach (further from the hip than the data
- * ever stretched it), moves the travelling joint towards it by the excess; the moves
+ * ever stretched it, or closer than the data ever stood on that leg), moves the
+ * travelling joint towards (away from) it by the excess; the moves
  * are smoothed over +-6 frames and the pass repeated, so the path stays smooth. */
 static void fit_reach(const struct syn_model *m, const struct syn_step *st, int ns,
 		      struct mo_motion *o, struct mo_xform *w)
@@ -879,7 +931,9 @@ static void fit_reach(const struct syn_model *m, const struct syn_step *st, int 
 				}
 				len = sqrt(len);
 				double ex = len - 0.98 * m->reach[st[s].foot];
-				if (ex > 0) {
+				if (ex <= 0)   /* or too close: the knee would bend past its range */
+					ex = fmin(0, len - m->reach_min[st[s].foot]);
+				if (ex != 0) {
 					any = true;
 					for (int k = 0; k < 3; k++)
 						c[t][k] += v[k] / len * ex;
@@ -920,13 +974,45 @@ static void fit_reach(const struct syn_model *m, const struct syn_step *st, int 
 	free(cs);
 }
 
+/* Holds every step's foot; the change the IK made at a step's first and last frame is
+ * eased into the 6 frames before and after (weights 6/7 .. 1/7), so the leg does not
+ * jump into and out of the contact. */
 static void hard_round(const struct syn_model *m, const struct syn_step *st, int ns,
-		       struct mo_motion *o, struct mo_xform *w)
+		       const int *active, struct mo_motion *o, struct mo_xform *w)
 {
-	for (int s = 0; s < ns; s++)
-		for (size_t t = st[s].start; t < st[s].end && t < o->n_frames; t++)
-			syn_leg_ik(o, &m->leg[st[s].foot], mo_frame(o, t), st[s].pos,
-				   m->o.hard_iters, w);
+	size_t n = o->n_frames;
+	int nc = o->n_channels;
+	double *before = xmalloc(sizeof(double) * (size_t)nc), *d0 = xmalloc(sizeof(double) * (size_t)nc);
+	double *d1 = xmalloc(sizeof(double) * (size_t)nc);
+	for (int s = 0; s < ns; s++) {
+		const struct syn_leg *lg = &m->leg[st[s].foot];
+		size_t a = st[s].start, b = st[s].end < n ? st[s].end : n;
+		for (size_t t = a; t < b; t++) {
+			memcpy(before, mo_frame(o, t), sizeof(double) * (size_t)nc);
+			syn_leg_ik(o, lg, mo_frame(o, t), st[s].pos, m->o.hard_iters, w);
+			for (int c = 0; c < nc; c++) {
+				if (t == a)
+					d0[c] = mo_frame(o, t)[c] - before[c];
+				if (t + 1 == b)
+					d1[c] = mo_frame(o, t)[c] - before[c];
+			}
+		}
+		if (b <= a)
+			continue;
+		unsigned bit = 1u << st[s].foot;
+		for (int k = 1; k <= 6; k++) {
+			double wk = 1 - k / 7.0;
+			if (a >= (size_t)k && !(active[a - (size_t)k] & bit))
+				for (int c = 0; c < nc; c++)
+					mo_frame(o, a - (size_t)k)[c] += wk * d0[c];
+			if (b - 1 + (size_t)k < n && !(active[b - 1 + (size_t)k] & bit))
+				for (int c = 0; c < nc; c++)
+					mo_frame(o, b - 1 + (size_t)k)[c] += wk * d1[c];
+		}
+	}
+	free(before);
+	free(d0);
+	free(d1);
 }
 
 /* Soft constraints: every frame's value steps towards the mean shift of its density
@@ -1001,12 +1087,12 @@ int syn_synthesize(struct syn_model *m, const struct syn_step *st, int ns, size_
 		fit_path(m, st, ns, o, w);
 		for (int r = 0; r < m->o.rounds; r++) {
 			fit_reach(m, st, ns, o, w);   /* soft rounds may have raised the hips */
-			hard_round(m, st, ns, o, w);
+			hard_round(m, st, ns, active, o, w);
 			soft_round(m, ph, active, o, r == 0, r == m->o.rounds - 1);
 		}
 		if (m->o.rounds == 0) {
 			fit_reach(m, st, ns, o, w);
-			hard_round(m, st, ns, o, w);
+			hard_round(m, st, ns, active, o, w);
 		}
 	}
 	struct syn_report rp = { 0 };
@@ -1024,7 +1110,7 @@ int syn_synthesize(struct syn_model *m, const struct syn_step *st, int ns, size_
 			if (e > m->o.hard_tol)
 				rp.unmet_frames++;
 		}
-	if (rp.unmet_frames)
+	if (rp.unmet_frames && m->o.optimize)
 		log_warn("%zu of %zu constrained frames keep the foot more than %g from "
 			 "its step (unreachable; worst %g)", rp.unmet_frames, rp.constrained_frames,
 			 m->o.hard_tol, rp.max_foot_error);

@@ -196,7 +196,10 @@ static void pca_band(struct run *r, const struct tex_pca_options *po, int b, siz
 					a[k] += r->v[j * d + k] * y[j];
 			}
 		} else {
-			/* Normal equations of z~ a = y, a tiny ridge for rank deficiency. */
+			/* Normal equations of z~ a = y with the prior a_k ~ N(0, w_k) and the
+			 * dropped direction's variance w_nm as the noise (probabilistic PCA):
+			 * exact when the dropped variance is zero, and no blow-up when the
+			 * truncated vectors are nearly dependent. */
 			for (int i = 0; i < nm; i++) {
 				a[i] = 0;
 				for (int j = 0; j < nm; j++)
@@ -205,7 +208,7 @@ static void pca_band(struct run *r, const struct tex_pca_options *po, int b, siz
 					double s = 0;
 					for (int j = 0; j < nm; j++)
 						s += r->v[j * d + i] * r->v[j * d + k];
-					r->nrm[i * nm + k] = s + (i == k ? 1e-12 : 0);
+					r->nrm[i * nm + k] = s + (i == k ? fmax(r->w[nm], 0) / fmax(r->w[i], 1e-300) + 1e-12 : 0);
 				}
 			}
 			solve(r->nrm, a, nm, 1e-12);

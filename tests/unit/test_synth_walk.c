@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /* Kernel synthesis: the leg IK meets a reachable target and reports an unreachable one;
  * on a real walk the phases alternate, the same seed gives the same motion, another
- * seed another, footsteps are met, steps no pose can reach are reported, and the
+ * seed another, the k-d tree changes nothing but the work, footsteps are met, steps no
+ * pose can reach are reported, and the
  * footstep JSON is read with line numbers in its errors. */
 #include <errno.h>
 #include <math.h>
@@ -30,7 +31,7 @@ static struct mo_motion *leg_skeleton(void)
 static void check_ik(void)
 {
 	struct mo_motion *m = leg_skeleton();
-	struct syn_leg leg = { 1, 2, 3, 4 };
+	struct syn_leg leg = { 1, 2, 3, 4, -1, 0, 0 };
 	struct mo_xform w[5];
 	double *v = mo_frame(m, 0);
 	v[7] = 10;   /* knee slightly bent so the first Jacobian is full rank */
@@ -131,6 +132,22 @@ int main(void)
 	mo_motion_destroy(a);
 	mo_motion_destroy(b);
 	mo_motion_destroy(c);
+
+	/* The k-d tree leaves out only kernels under 1e-12 of the nearest and picks in the
+	 * same order, so with and without it the same seed gives the same motion. */
+	struct syn_options on = o;
+	on.use_index = false;
+	struct syn_model *mn;
+	CHECK(syn_model_create(data, &on, &mn) == 0);
+	size_t n2 = (size_t)(2.0 / data->frame_time);
+	ns = syn_continue_steps(m, n2, st, 64);
+	CHECK(syn_synthesize(m, st, ns, n2, 3, &a, &ra) == 0);
+	CHECK(syn_synthesize(mn, st, ns, n2, 3, &b, &rb) == 0);
+	CHECK(max_diff(a, b) < 1e-6);   /* degrees; pruned weights shift sums by ~1e-12 */
+	CHECK(ra.kernel_evaluations < rb.kernel_evaluations);
+	mo_motion_destroy(a);
+	mo_motion_destroy(b);
+	syn_model_destroy(mn);
 	syn_model_destroy(m);
 	mo_motion_destroy(data);
 	return 0;
