@@ -196,3 +196,39 @@ void tex_make_continuous(struct mo_motion *m, size_t first)
 	}
 	free(buf);
 }
+
+/* a shifted by whole turns (radians) to lie nearest ref. */
+static double nearest_turn_rad(double a, double ref)
+{
+	return a - 2.0 * M_PI * round((a - ref) / (2.0 * M_PI));
+}
+
+void tex_quat_to_euler(const int axes[3], const double q[4], const double near[3],
+		       double out[3])
+{
+	int i = axes[0], j = axes[1], k = axes[2];
+	double s = (j - i + 3) % 3 == 1 ? 1.0 : -1.0, r[9], sb, cand[2][3], d[2] = { 0, 0 };
+
+	mo_quat_to_mat(q, r);
+	sb = s * r[i * 3 + k];
+	if (fabs(sb) > 1.0 - 1e-12) {   /* gimbal lock: let the general routine decide */
+		int order = mo_rot_order_from_axes(i, j, k);
+
+		mo_mat_to_euler((enum mo_rot_order)order, r, near, out);
+		return;
+	}
+	cand[0][0] = atan2(-s * r[j * 3 + k], r[k * 3 + k]);
+	cand[0][1] = asin(sb);
+	cand[0][2] = atan2(-s * r[i * 3 + j], r[i * 3 + i]);
+	/* The other solution of every Tait-Bryan order. */
+	cand[1][0] = cand[0][0] + M_PI;
+	cand[1][1] = M_PI - cand[0][1];
+	cand[1][2] = cand[0][2] + M_PI;
+	for (int c = 0; c < 2; c++)
+		for (int a = 0; a < 3; a++) {
+			cand[c][a] = nearest_turn_rad(cand[c][a], near[a]);
+			d[c] += (cand[c][a] - near[a]) * (cand[c][a] - near[a]);
+		}
+	for (int a = 0; a < 3; a++)
+		out[a] = cand[d[1] < d[0]][a];
+}

@@ -433,10 +433,8 @@ static void from_rotation_vectors(const struct tex_problem *pb, const struct cur
 	int ch[3], axes[3];
 	const double *ref;
 	double prev[3];
-	enum mo_rot_order order;
 
 	rot_triple(s, j, ch, axes);
-	order = (enum mo_rot_order)mo_rot_order_from_axes(axes[0], axes[1], axes[2]);
 	if (pb->role[ch[0]] == TEX_TEXTURED)
 		ref = sk->ref + (size_t)j * 9;
 	else
@@ -444,7 +442,7 @@ static void from_rotation_vectors(const struct tex_problem *pb, const struct cur
 	for (int i = 0; i < 3; i++)
 		prev[i] = mo_frame(s, sk->first)[ch[i]] * deg;
 	for (size_t f = 0; f < n; f++) {
-		double v[3], e[4], q[4], w[9], a[3], ang, k;
+		double v[3], e[4], q[4], a[3], ang, k;
 
 		for (int i = 0; i < 3; i++)
 			v[axes[i]] = out[ch[i]][f] * deg;
@@ -452,8 +450,7 @@ static void from_rotation_vectors(const struct tex_problem *pb, const struct cur
 		k = ang > 1e-12 ? sin(0.5 * ang) / ang : 0.5;
 		e[0] = cos(0.5 * ang), e[1] = k * v[0], e[2] = k * v[1], e[3] = k * v[2];
 		quat_mul(ref, e, q);
-		mo_quat_to_mat(q, w);
-		mo_mat_to_euler(order, w, prev, a);
+		tex_quat_to_euler(axes, q, prev, a);
 		for (int i = 0; i < 3; i++) {
 			out[ch[i]][f] = a[i] / deg;
 			prev[i] = a[i];

@@ -42,6 +42,12 @@ void tex_make_continuous(struct mo_motion *m, size_t first);
 void tex_continuous_joint(const struct mo_motion *m, int joint, size_t first, double *out);
 /* The same on a joint's curves already gathered as cols[i * n + f]. */
 void tex_continuous_columns(const struct mo_joint *jt, double *cols, size_t n);
+/* Euler angles (radians) about axes[0..2] (0 = X), applied in that order, of unit
+ * quaternion q (w, x, y, z): of the two solutions and their whole-turn shifts, the one
+ * nearest `near`. Cheaper than a general decomposition; at gimbal lock it defers to
+ * mo_mat_to_euler. */
+void tex_quat_to_euler(const int axes[3], const double q[4], const double near[3],
+		       double out[3]);
 /* True if frame 0 is a reference pose rather than motion: all its rotation values are
  * whole numbers and it jumps into frame 1 by far more than frames move otherwise (the
  * T-pose of the CMU MotionBuilder files). Such a frame is left out of the analysis. */

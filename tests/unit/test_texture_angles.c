@@ -94,6 +94,38 @@ static void real_files(void)
 	}
 }
 
+/* tex_quat_to_euler: the same rotation, in every order, on the branch nearest `near`. */
+static void quat_to_euler(void)
+{
+	unsigned seed = 3;
+
+	for (int order = 0; order < 6; order++)
+		for (int t = 0; t < 2000; t++) {
+			int axes[3];
+			double a[3], near[3], q[4], r1[9], r2[9], out[3];
+
+			for (int i = 0; i < 3; i++) {
+				seed = seed * 1103515245u + 12345u;
+				a[i] = ((seed >> 8) % 100000) / 100000.0 * 6.0 - 3.0;
+				axes[i] = mo_rot_order_axis(order, i);
+			}
+			if (t % 4 == 0)
+				a[1] = (t % 8 ? 1 : -1) * (M_PI / 2 - 1e-13);   /* gimbal lock */
+			mo_euler_to_mat(order, a, r1);
+			mo_quat_from_mat(r1, q);
+			/* near: the angles themselves shifted by turns and slightly off */
+			for (int i = 0; i < 3; i++)
+				near[i] = a[i] + 2 * M_PI * ((t + i) % 3 - 1) + 0.01;
+			tex_quat_to_euler(axes, q, near, out);
+			mo_euler_to_mat(order, out, r2);
+			for (int k = 0; k < 9; k++)
+				CHECK_NEAR(r1[k], r2[k], 1e-9);   /* rounding; looser at gimbal lock */
+			if (t % 4)   /* away from gimbal lock the nearest solution is a itself */
+				for (int i = 0; i < 3; i++)
+					CHECK_NEAR(out[i], near[i] - 0.01, 1e-7);
+		}
+}
+
 int main(void)
 {
 	double x[400], truth[400];
@@ -143,6 +175,7 @@ int main(void)
 	v0[3] = round(mo_frame(m, 1)[3]), v0[4] = round(mo_frame(m, 1)[4]), v0[5] = -3;
 	CHECK(!tex_has_reference_frame(m));
 	mo_motion_destroy(m);
+	quat_to_euler();
 	real_files();
 	return 0;
 }
