@@ -139,8 +139,9 @@ static double texture_at(const struct rnd_renderer *r, const struct seg_look *sl
 	case RND_TEX_NOISE: {
 		/* Interpolated value noise has a standard deviation near 0.35: scaled by 1.6
 		 * the sum of two octaves spans about [-1, 1] like the other patterns. */
-		double v = 1.6 * (0.7 * value_noise3(seed, x, y, z) +
-				  0.45 * value_noise3(seed + 1, 2.03 * x + 17.1, 2.03 * y, 2.03 * z));
+		double v =
+		    1.6 * (0.7 * value_noise3(seed, x, y, z) +
+			   0.45 * value_noise3(seed + 1, 2.03 * x + 17.1, 2.03 * y, 2.03 * z));
 
 		return fmax(-1.0, fmin(1.0, v));
 	}
@@ -281,8 +282,31 @@ static void prepare_segments(struct rnd_renderer *r, const struct rnd_camera *ca
 				f->y1 = (int)r->h - 1;
 				continue;
 			}
-			/* A sphere of radius r at depth z spans at most r f / (z - r) px. */
-			rad_px = sg->radius * cam->focal_px / zmin;
+			/* A ball of radius r whose centre is seen at angle th off the axis, depth
+			 * Z and distance D, images to an ellipse reaching f r / (Z cos(th + a))
+			 * px from the centre's image, a = asin(r / D) (radially; less across).
+			 * Z >= zmin and D >= zmin bound it, and along the axis the worst case is
+			 * an end: the distance from the principal point is convex on a line. */
+			{
+				double alpha = asin(fmin(1.0, sg->radius / zmin)), th = 0;
+
+				for (int e = 0; e < 2; e++) {
+					const double *uv = e ? ub : ua;
+
+					th = fmax(th, atan(hypot(uv[0] - cam->cx, uv[1] - cam->cy) /
+							   cam->focal_px));
+				}
+				if (th + alpha > 1.4) {
+					/* Near 90 degrees the bound blows up: search everything. */
+					f->x0 = 0;
+					f->y0 = 0;
+					f->x1 = (int)r->w - 1;
+					f->y1 = (int)r->h - 1;
+					continue;
+				}
+				rad_px =
+				    sg->radius * cam->focal_px / (zmin * cos(th + alpha)) + 1.0;
+			}
 		} else {
 			rad_px = sg->radius * cam->scale_px;
 		}

@@ -207,6 +207,51 @@ static void test_persp_silhouette(void)
 	free(labels);
 }
 
+/* Perspective with a wide lens: a capsule near the image corner projects to a stretched
+ * shape; the label map must still equal a brute-force nearest hit at every pixel (the
+ * screen box may not clip it). */
+static void test_persp_corner(void)
+{
+	struct mo_motion *m = mo_motion_create();
+	int bar = add_bar(m, "Bar", 0.5);
+	struct rnd_body *body;
+	struct rnd_renderer *r;
+	struct rnd_camera cam = {
+	    .proj = RND_PERSP, .width = 160, .height = 120, .focal_px = 40, .cx = 79.5, .cy = 59.5};
+	struct rnd_look look;
+	struct mo_xform world[2];
+	double eye[3] = {0, 0, 10}, target[3] = {0, 0, 0}, up[3] = {0, 1, 0};
+	uint8_t *labels = malloc(160 * 120);
+	int count = 0;
+
+	mo_motion_set_frames(m, 1);
+	/* 4.8 units left of the axis at depth 4: 50 degrees off axis, where the image of a
+	 * ball is stretched by 1 / cos^2 radially. */
+	set_root(m, 0, bar, -4.8, 0.3, 6, 20, 0, 30);
+	CHECK(rnd_body_create(m, 0, write_shape("Bar 1.0\n"), &body) == 0);
+	rnd_look_default(&look);
+	CHECK(rnd_renderer_create(body, &look, 160, 120, &r) == 0);
+	CHECK(rnd_camera_look_at(&cam, eye, target, up) == 0);
+	mo_fk(m, mo_frame(m, 0), world);
+	rnd_render_labels(r, &cam, world, labels, NULL);
+	for (unsigned y = 0; y < 120; y++)
+		for (unsigned x = 0; x < 160; x++) {
+			double o[3], d[3], a[3], b[3];
+			int hit;
+
+			rnd_pixel_ray(&cam, x, y, o, d);
+			rnd_segment_world(&body->seg[0], world, a, b);
+			hit = rnd_ray_capsule(o, d, a, b, body->seg[0].radius) > 0;
+			CHECK(labels[y * 160 + x] == hit);
+			count += hit;
+		}
+	CHECK(count > 200);
+	rnd_renderer_destroy(r);
+	rnd_body_destroy(body);
+	mo_motion_destroy(m);
+	free(labels);
+}
+
 /* A bar in front of a bent bar behind it: the label map shows the front one where they
  * cross, agrees with a brute-force nearest hit at every pixel, and the joint of the
  * rear bar that lies under the crossing is flagged invisible. */
@@ -337,6 +382,7 @@ int main(void)
 	test_ray_capsule_analytic();
 	test_ortho_silhouette();
 	test_persp_silhouette();
+	test_persp_corner();
 	test_occlusion();
 	test_shape_file();
 	return 0;
