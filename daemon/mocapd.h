@@ -51,6 +51,7 @@ struct take {
 	atomic_uint_fast64_t frames_tracked, frames_written, dropped, gaps;
 	atomic_int error;          /* first write error (-ENOSPC ...): recording stopped */
 	char error_what[64];       /* which file, set before error */
+	atomic_bool track_failed, frames_failed;  /* that file stopped; the other goes on */
 	unsigned width, height;
 	double fps;
 };

@@ -10,6 +10,7 @@
 #define LOG_TAG "mocapd"
 #include "daemon/mocapd.h"
 
+#include <dirent.h>
 #include <errno.h>
 #include <inttypes.h>
 #include <signal.h>
@@ -246,6 +247,7 @@ static void take_fail(struct take *t, int err, const char *what)
 {
 	int zero = 0;
 
+	atomic_store(what[0] == 't' ? &t->track_failed : &t->frames_failed, true);
 	if (atomic_compare_exchange_strong(&t->error, &zero, err)) {
 		snprintf(t->error_what, sizeof(t->error_what), "%s", what);
 		log_error("take %s: writing %s: %s; recording stopped, what was written is kept",
@@ -364,7 +366,7 @@ static void *track_main(void *arg)
 					state = NULL;
 			}
 			ok = state && d->stage->frame(state, f, &r) == 0;
-			if (!atomic_load(&tf.take->error))
+			if (!atomic_load(&tf.take->track_failed))
 				track_line(d, &tf, f, &r, ok, gap);
 			atomic_store(&d->quality_milli, ok && r.quality >= 0 ? (int)(r.quality * 1000) : -1);
 		}
@@ -382,15 +384,41 @@ struct write_file {
 	struct cap_y4m_writer *w;
 };
 
+/* After a write error the writer's close would drop its temporary file; keep it under a
+ * second name (a hard link needs no space), and the process step cuts it after its last
+ * whole frame, exactly as after a crash. */
+static void keep_partial_frames(const char *dir)
+{
+	DIR *dh = opendir(dir);
+	struct dirent *e;
+
+	if (!dh)
+		return;
+	while ((e = readdir(dh)))
+		if (!strncmp(e->d_name, ".frames.y4m.tmp.", 16) && strcmp(e->d_name, ".frames.y4m.tmp.kept")) {
+			char from[2400], to[2400];
+
+			snprintf(from, sizeof(from), "%s/%s", dir, e->d_name);
+			snprintf(to, sizeof(to), "%s/.frames.y4m.tmp.kept", dir);
+			if (link(from, to))
+				log_warn("%s: cannot keep the frames written: %s", from, strerror(errno));
+			break;
+		}
+	closedir(dh);
+}
+
 static void write_close(struct daemon *d, struct write_file *wf)
 {
 	if (wf->w) {
-		/* Even after a write error the frames written so far are kept (the Y4M reader
-		 * drops a truncated last frame). */
-		int err = cap_y4m_writer_close(wf->w);
+		if (atomic_load(&wf->take->frames_failed)) {
+			keep_partial_frames(wf->take->dir);
+			cap_y4m_writer_abort(wf->w);
+		} else {
+			int err = cap_y4m_writer_close(wf->w);
 
-		if (err)
-			take_fail(wf->take, err, "frames.y4m");
+			if (err)
+				take_fail(wf->take, err, "frames.y4m");
+		}
 		wf->w = NULL;
 	}
 	ack(d, &wf->take->write_done);
@@ -419,7 +447,7 @@ static void *write_main(void *arg)
 			break;
 		if (err)
 			continue;
-		if (wf.take && d->cfg.record_frames && !atomic_load(&wf.take->error)) {
+		if (wf.take && d->cfg.record_frames && !atomic_load(&wf.take->frames_failed)) {
 			if (!wf.w) {
 				char path[2100];
 				unsigned fps = atomic_load(&d->fps_milli);
@@ -434,7 +462,7 @@ static void *write_main(void *arg)
 					take_fail(wf.take, err, "frames.y4m");
 				wf.take->width = f->width, wf.take->height = f->height;
 			}
-			if (wf.w && !atomic_load(&wf.take->error)) {
+			if (wf.w && !atomic_load(&wf.take->frames_failed)) {
 				err = cap_y4m_writer_write(wf.w, f);
 				if (err)
 					take_fail(wf.take, err, "frames.y4m");

@@ -182,6 +182,9 @@ static int publish(const char *takes, const char *partial, char *final_dir, size
 	return fsync_dir(takes);
 }
 
+static void recover_frames(const char *dir, struct meta *m);
+static int recover_track(const char *dir, struct meta *m, char *source, size_t source_len);
+
 void take_finish(struct daemon *d, struct take *t)
 {
 	int64_t t0 = now_ns();
@@ -207,6 +210,20 @@ void take_finish(struct daemon *d, struct take *t)
 	 * tracker there are no poses to turn into a BVH, and none is made up. */
 	m.process = "no body tracker is available (tracker/ has no kinematic-chain tracker yet): "
 		    "take.bvh is not produced from video";
+	if (atomic_load(&t->track_failed)) {
+		char source[1100];
+
+		/* A failed append may have left half a line: cut it, and count what stays. */
+		m.frames_tracked = m.dropped = m.gaps = 0;
+		recover_track(t->dir, &m, source, sizeof(source));
+		m.width = t->width, m.height = t->height, m.fps = t->fps;
+		m.start_wall_s = t->start_wall_s;
+		m.duration_s = (double)(t->stop_ns - t->start_ns) * 1e-9;
+	}
+	if (atomic_load(&t->frames_failed)) {
+		m.frames_written = 0;
+		recover_frames(t->dir, &m);  /* what the failed writer kept, to its last whole frame */
+	}
 	m.take_bvh = exists(t->dir, "take.bvh");
 	m.status = err ? "incomplete" : "complete";
 	m.process_ms = (double)(now_ns() - t0) * 1e-6;

@@ -97,11 +97,29 @@ ctl stop | grep -q '^ok stopped busy' || fail "stop busy"
 wait_for "[ -d $TAKES/busy ]" || fail "busy not published"
 grep -q '"status": "complete"' "$TAKES/busy/meta.json" || fail "busy meta"
 
-# ---- 100 rapid start/stop cycles.
-for i in $(seq 1 100); do
-	a=$(ctl start "c$i") || fail "cycle $i start: $a"
-	b=$(ctl stop) || fail "cycle $i stop: $b"
-done
+# ---- 100 rapid start/stop cycles. They test the daemon's state machine, not the disk:
+# on tmpfs, where fsync costs nothing, when there is one (on a busy disk 700 fsyncs can
+# take minutes).
+kill -TERM "$PID"; wait "$PID" || fail "exit status before the cycles"
+PID=
+if shm=$(mktemp -d /dev/shm/mocapd-test.XXXXXX 2>/dev/null); then
+	trap 'cleanup; rm -rf "$shm"' EXIT
+	TAKES=$shm/takes
+fi
+daemon_start --source "$src"
+# One connection, as a kiosk front end would hold it (100 mocapctl processes would mostly
+# measure process start-up, a third of a second each under ASan).
+python3 - "$CONTROL" <<'EOF' || fail "cycles"
+import socket, sys
+s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+s.connect(sys.argv[1])
+f = s.makefile("rw")
+for i in range(1, 101):
+    for cmd, want in (("start c%d" % i, "ok started c%d" % i), ("stop", "ok stopped c%d" % i)):
+        f.write(cmd + "\n"); f.flush()
+        got = f.readline().strip()
+        assert got.startswith(want), (cmd, got)
+EOF
 wait_for "[ -d $TAKES/c100 ] && ctl status | grep -q '\"jobs\":0'" 200 || fail "cycles not all processed"
 n=$(ls -d "$TAKES"/c[0-9]* | wc -l)
 [ "$n" -eq 100 ] || fail "$n of 100 cycle takes"
