@@ -550,7 +550,7 @@ static enum trk_status track_level(struct trk_affine *t, unsigned l, double m[6]
 			if (i1 <= i0)
 				continue;
 			trk_warp_row(img, sx + i0 * m[0], sy + i0 * m[3], m[0], m[3], (unsigned)(i1 - i0),
-				     t->row, 0.0f, NULL);
+				     t->row, 0.0f);
 			if (robust)
 				add_row_span_robust(d, y, d->bx0 + (unsigned)i0, d->bx0 + (unsigned)i1,
 						    t->row, trow, k, &acc);

@@ -185,7 +185,7 @@ TRK_HOT static void warp_span(const float *restrict data, int st, int n, float x
 }
 
 TRK_HOT size_t trk_warp_row(const struct trk_image *src, double sx, double sy, double dsx, double dsy,
-		    unsigned n, float *out, float outside, uint8_t *valid)
+		    unsigned n, float *out, float outside)
 {
 	const float *restrict data = src->data;
 	size_t stride = src->stride;
@@ -197,8 +197,6 @@ TRK_HOT size_t trk_warp_row(const struct trk_image *src, double sx, double sy, d
 	if (xmax < 0 || ymax < 0) { /* a 1-pixel-wide image has nothing to interpolate between */
 		for (unsigned i = 0; i < n; i++)
 			out[i] = outside;
-		if (valid)
-			memset(valid, 0, n);
 		return n;
 	}
 	/* The samples lie on a segment: if both ends are inside, all are, and the loop needs
@@ -213,8 +211,6 @@ TRK_HOT size_t trk_warp_row(const struct trk_image *src, double sx, double sy, d
 
 		if (!inside(src, x, y)) {
 			out[i] = outside;
-			if (valid)
-				valid[i] = 0;
 			n_out++;
 			continue;
 		}
@@ -228,8 +224,6 @@ TRK_HOT size_t trk_warp_row(const struct trk_image *src, double sx, double sy, d
 		float bot = p[stride] + ax * (p[stride + 1] - p[stride]);
 
 		out[i] = top + ay * (bot - top);
-		if (valid)
-			valid[i] = 1;
 	}
 	return n_out;
 }
@@ -242,6 +236,6 @@ size_t trk_warp_affine(const struct trk_image *src, const struct trk_affine_map 
 
 	for (unsigned y = 0; y < dst->height; y++)
 		n_out += trk_warp_row(src, m[1] * y + m[2], m[4] * y + m[5], m[0], m[3], dst->width,
-				      dst->data + y * dst->stride, outside, NULL);
+				      dst->data + y * dst->stride, outside);
 	return n_out;
 }

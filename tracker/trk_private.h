@@ -16,11 +16,9 @@
 #endif
 
 /* n bilinear samples of src at (sx + i dsx, sy + i dsy), i = 0..n-1, into out. A sample
- * outside the outer pixel centres gets `outside` and, if valid is not NULL, valid[i] = 0
- * (1 for the others; valid is written only when some sample is outside). Returns the number
- * of outside samples. */
+ * outside the outer pixel centres gets `outside`. Returns the number of outside samples. */
 size_t trk_warp_row(const struct trk_image *src, double sx, double sy, double dsx, double dsy,
-		    unsigned n, float *out, float outside, uint8_t *valid);
+		    unsigned n, float *out, float outside);
 
 /* Aligned allocation that aborts on out of memory (as xalloc does). */
 void *trk_alloc_aligned(size_t bytes);
