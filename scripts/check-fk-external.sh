@@ -48,7 +48,8 @@ command -v blender >/dev/null || { echo "check-fk-external: blender not installe
 if [ -n "${MOCAP:-}" ]; then
 	mocap=$MOCAP
 else
-	make -s -j2 >/dev/null
+	# Only the tool: the shared tree may hold other people's unfinished tests.
+	make -s -j2 build/mocap >/dev/null
 	mocap=$root/build/mocap
 fi
 work=$(mktemp -d)
