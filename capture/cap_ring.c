@@ -119,15 +119,23 @@ static int push(struct cap_ring *r, const struct frame *f, bool wait, int timeou
 			return -EAGAIN;
 		}
 	}
-	if (r->n_free) {
+	/* Below capacity a free slot always exists (capacity + 2 slots, at most one lent). */
+	if (r->count < r->capacity && r->n_free) {
 		idx = r->free_slots[--r->n_free];
 	} else {
 		/* Full: the oldest queued frame gives up its slot. */
+		uint32_t lost;
+
 		idx = r->queue[r->head];
 		r->head = (r->head + 1) % r->n_slots;
 		r->count--;
 		r->dropped++;
-		r->pending_drops += 1 + r->slots[idx].frame.dropped;
+		/* Its successor now follows what came before it: it inherits the count. */
+		lost = 1 + r->slots[idx].frame.dropped;
+		if (r->count)
+			r->slots[r->queue[r->head]].frame.dropped += lost;
+		else
+			r->pending_drops += lost;
 	}
 	pthread_mutex_unlock(&r->lock);
 
