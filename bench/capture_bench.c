@@ -160,7 +160,7 @@ static void conversions(void)
 
 	printf("per-frame cost at %dx%d (median of 31 alternating runs over %d frames):\n", W, H, N_SRC);
 	/* Warm-up: the first pass pays for page faults and cache misses for both. */
-	TIME_PAIR_US(5, t, memcpy_yuyv, cap_luma_from_yuyv(yuyv[k], W * 2, W, H, out, W); sink += out[k],
+	TIME_PAIR_US(31, t, memcpy_yuyv, cap_luma_from_yuyv(yuyv[k], W * 2, W, H, out, W); sink += out[k],
 		     memcpy(out, yuyv[k], W * H * 2); sink += out[k]);
 	TIME_PAIR_US(31, t, memcpy_yuyv, cap_luma_from_yuyv(yuyv[k], W * 2, W, H, out, W); sink += out[k],
 		     memcpy(out, yuyv[k], W * H * 2); sink += out[k]);

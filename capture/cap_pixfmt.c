@@ -5,12 +5,38 @@
 #include <string.h>
 
 #if defined(__SSE2__)
-#include <emmintrin.h>
+#include <immintrin.h>
+
+/* AVX2 where the CPU has it (chosen at run time: the build targets baseline x86-64). */
+__attribute__((target("avx2"))) static void every_other_avx2(const uint8_t *restrict src,
+							      uint8_t *restrict dst, unsigned width,
+							      unsigned first)
+{
+	const __m256i mask = _mm256_set1_epi16(0x00ff);
+	unsigned x = 0;
+
+	for (; x + 32 <= width; x += 32) {
+		const __m256i *p = (const __m256i *)(const void *)(src + 2 * x);
+		__m256i a = _mm256_loadu_si256(p), b = _mm256_loadu_si256(p + 1);
+		if (first) {
+			a = _mm256_srli_epi16(a, 8);
+			b = _mm256_srli_epi16(b, 8);
+		} else {
+			a = _mm256_and_si256(a, mask);
+			b = _mm256_and_si256(b, mask);
+		}
+		/* packus works per 128-bit lane: put the lanes back in order. */
+		__m256i packed = _mm256_permute4x64_epi64(_mm256_packus_epi16(a, b), 0xd8);
+		_mm256_storeu_si256((__m256i *)(void *)(dst + x), packed);
+	}
+	for (; x < width; x++)
+		dst[x] = src[2 * (size_t)x + first];
+}
 
 /* Every other byte from src + first (0: YUYV, 1: UYVY). SSE2 is part of x86-64: 16 pixels
  * per step as mask-or-shift then packus; at memory speed, like memcpy. */
-static void every_other(const uint8_t *restrict src, uint8_t *restrict dst, unsigned width,
-			unsigned first)
+static void every_other_sse2(const uint8_t *restrict src, uint8_t *restrict dst, unsigned width,
+			     unsigned first)
 {
 	const __m128i mask = _mm_set1_epi16(0x00ff);
 	unsigned x = 0;
@@ -35,6 +61,14 @@ static void every_other(const uint8_t *restrict src, uint8_t *restrict dst, unsi
 	}
 	for (; x < width; x++)
 		dst[x] = src[2 * (size_t)x + first];
+}
+static void every_other(const uint8_t *restrict src, uint8_t *restrict dst, unsigned width,
+			unsigned first)
+{
+	if (__builtin_cpu_supports("avx2"))
+		every_other_avx2(src, dst, width, first);
+	else
+		every_other_sse2(src, dst, width, first);
 }
 #else
 /* Portable: four pixels per 64-bit word, the even (or odd) bytes packed together. */
