@@ -13,6 +13,10 @@ LDLIBS   += $(shell $(PKG_CONFIG) --libs libturbojpeg)
 CONFIG_LINES += turbojpeg=$(shell $(PKG_CONFIG) --modversion libturbojpeg)
 
 WITH_LIBCAMERA ?= auto
+# Fuzz builds (clang, -fsanitize=fuzzer-no-link) fuzz parsers only: leave the C++ seam out.
+ifneq ($(findstring fuzzer,$(SANITIZE)),)
+WITH_LIBCAMERA := no
+endif
 ifeq ($(WITH_LIBCAMERA)-$(call have,libcamera),yes-no)
 $(error WITH_LIBCAMERA=yes but pkg-config cannot find libcamera)
 endif
@@ -21,8 +25,11 @@ WITH_LIBCAMERA := $(call have,libcamera)
 endif
 ifeq ($(WITH_LIBCAMERA)-$(wildcard capture/cap_libcamera.cpp),yes-capture/cap_libcamera.cpp)
 CPPFLAGS += -DHAVE_LIBCAMERA
-CXXFLAGS += $(shell $(PKG_CONFIG) --cflags libcamera)
-LDLIBS   += $(shell $(PKG_CONFIG) --libs libcamera)
+CXXFLAGS += $(patsubst -I%,-isystem %,$(shell $(PKG_CONFIG) --cflags libcamera))
+# --as-needed: only programs that use the capture sources load libcamera (its static
+# initialisers and C++ runtime otherwise ride along in every test; one upset LeakSanitizer
+# in a locale test).
+LDLIBS   += -Wl,--as-needed $(shell $(PKG_CONFIG) --libs libcamera) -Wl,--no-as-needed
 CXX_SRCS += capture/cap_libcamera.cpp
 endif
 CONFIG_LINES += libcamera=$(WITH_LIBCAMERA)
