@@ -47,6 +47,13 @@ else
 	echo "note: ffprobe is not installed; the ffmpeg readability check did not run"
 fi
 
+# mpv too, where it is installed (it is not in scripts/deps.d: a big install for one check).
+if command -v mpv >/dev/null; then
+	for f in "$out" "$TMPDIR/c.y4m"; do
+		mpv --no-config --really-quiet --vo=null --ao=null --untimed "$f" || fail "mpv cannot play $f"
+	done
+fi
+
 # --seconds is wall time: a paced, looped clip for 1 s gives about 24 frames.
 "$MOCAP" record --source "file:$clip?realtime=1&loop=1" --seconds 1 -o "$TMPDIR/rt.y4m" 2>"$TMPDIR/log" || fail "realtime"
 n=$(frames "$TMPDIR/rt.y4m")

@@ -18,7 +18,7 @@ grep -q 'recorded 20 frames' "$TMPDIR/log" || fail "$(cat "$TMPDIR/log")"
 grep -q 'fps measured 30\.0' "$TMPDIR/log" || fail "fps: $(cat "$TMPDIR/log")"
 
 V4L2EMU_CORRUPT=3 V4L2EMU_TRUNCATE=5 V4L2EMU_DROP=7 V4L2EMU_ERROR=9 V4L2EMU_NO_DHT=1 \
-	rec --source "v4l2:/dev/video0?format=mjpeg" --frames 15 -o "$TMPDIR/b.y4m" 2>"$TMPDIR/log" || fail "faults: $(cat "$TMPDIR/log")"
+	rec --source "v4l2:/dev/video0?format=mjpeg&fps=15&buffers=8" --frames 15 -o "$TMPDIR/b.y4m" 2>"$TMPDIR/log" || fail "faults: $(cat "$TMPDIR/log")"
 grep -q 'recorded 15 frames.*dropped 1, skipped corrupt 2, error buffers 1, gaps 0' "$TMPDIR/log" || fail "fault counters: $(cat "$TMPDIR/log")"
 
 # Unplugged for 700 ms in a 3 s recording: it goes on, says so, and exits 0.

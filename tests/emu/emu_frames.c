@@ -84,14 +84,6 @@ int emu_clip_load(struct emu_clip *clip, const char *path, unsigned max_frames)
 	return 0;
 }
 
-/* Nearest-neighbour sample of a plane of size sw x sh at output (x, y) of w x h. */
-static inline uint8_t sample(const uint8_t *p, unsigned sw, unsigned sh, unsigned x, unsigned y,
-			     unsigned w, unsigned h)
-{
-	unsigned sx = (unsigned)((uint64_t)x * sw / w), sy = (unsigned)((uint64_t)y * sh / h);
-	return p[(size_t)sy * sw + sx];
-}
-
 static void strip_dht(uint8_t *j, size_t *len)
 {
 	size_t off = 2;
@@ -120,36 +112,29 @@ static size_t find_sos_data(const uint8_t *j, size_t len)
 	return 0;
 }
 
+static size_t emu_render_planar(const struct emu_clip *clip, unsigned index, unsigned w, unsigned h,
+				uint8_t *dst, size_t cap);
+
 static size_t render_mjpeg(const struct emu_clip *clip, unsigned index, unsigned w, unsigned h,
 			   uint8_t *dst, size_t cap, bool no_dht, enum emu_fault fault)
 {
-	unsigned cw = (w + 1) / 2, chh = (h + 1) / 2, scw = (clip->width + 1) / 2,
-		 sch = (clip->height + 1) / 2;
-	uint8_t *planes[3];
-	const unsigned char *cplanes[3];
+	unsigned cw = (w + 1) / 2, chh = (h + 1) / 2;
+	size_t plane_bytes = (size_t)w * h + 2 * (size_t)cw * chh;
+	uint8_t *yuv = malloc(plane_bytes);
+	const unsigned char *cplanes[3] = { yuv, yuv + (size_t)w * h, yuv + (size_t)w * h + (size_t)cw * chh };
+	int strides[3] = { (int)w, (int)cw, (int)cw };
 	unsigned char *jpeg = NULL;
 	unsigned long jlen = 0;
 	size_t len;
 	tjhandle tj = tjInitCompress();
 
-	planes[0] = malloc((size_t)w * h);
-	planes[1] = malloc((size_t)cw * chh);
-	planes[2] = malloc((size_t)cw * chh);
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++)
-			planes[0][(size_t)y * w + x] = sample(clip->y[index], clip->width, clip->height, x, y, w, h);
-	for (unsigned y = 0; y < chh; y++)
-		for (unsigned x = 0; x < cw; x++) {
-			planes[1][(size_t)y * cw + x] = sample(clip->u[index], scw, sch, x, y, cw, chh);
-			planes[2][(size_t)y * cw + x] = sample(clip->v[index], scw, sch, x, y, cw, chh);
-		}
-	for (int i = 0; i < 3; i++)
-		cplanes[i] = planes[i];
+	emu_render_planar(clip, index, w, h, yuv, plane_bytes);
 	/* Standard Huffman tables (no TJFLAG_OPTIMIZE), like a UVC camera's encoder. */
-	if (tjCompressFromYUVPlanes(tj, cplanes, (int)w, NULL, (int)h, TJSAMP_420, &jpeg, &jlen, 90, 0) < 0) {
+	if (tjCompressFromYUVPlanes(tj, cplanes, (int)w, strides, (int)h, TJSAMP_420, &jpeg, &jlen, 90, 0) < 0) {
 		fprintf(stderr, "v4l2emu: tjCompressFromYUVPlanes: %s\n", tjGetErrorStr2(tj));
 		jlen = 0;
 	}
+	free(yuv);
 	len = jlen;
 	if (len && no_dht)
 		strip_dht(jpeg, &len);
@@ -168,8 +153,6 @@ static size_t render_mjpeg(const struct emu_clip *clip, unsigned index, unsigned
 		memcpy(dst, jpeg, len);
 	tjFree(jpeg);
 	tjDestroy(tj);
-	for (int i = 0; i < 3; i++)
-		free(planes[i]);
 	return len;
 }
 
@@ -179,52 +162,71 @@ size_t emu_render(const struct emu_clip *clip, unsigned index, uint32_t fourcc, 
 	const uint8_t *Y = clip->y[index], *U = clip->u[index], *V = clip->v[index];
 	unsigned sw = clip->width, sh = clip->height, scw = (sw + 1) / 2, sch = (sh + 1) / 2;
 	unsigned cw = (w + 1) / 2, chh = (h + 1) / 2;
+	bool packed = fourcc == V4L2_PIX_FMT_YUYV || fourcc == V4L2_PIX_FMT_UYVY;
 	size_t need;
+	unsigned *lx, *cx;
 
-	switch (fourcc) {
-	case V4L2_PIX_FMT_MJPEG:
+	if (fourcc == V4L2_PIX_FMT_MJPEG)
 		return render_mjpeg(clip, index, w, h, dst, cap, no_dht, fault);
-	case V4L2_PIX_FMT_GREY:
-		need = bpl * h;
-		break;
-	case V4L2_PIX_FMT_YUYV:
-	case V4L2_PIX_FMT_UYVY:
-		need = bpl * h;
-		break;
-	default: /* NV12, YU12: luma, then chroma at half pitch (YU12) or full pitch (NV12) */
-		need = bpl * h + 2 * (bpl / 2) * chh;
-		break;
-	}
+	need = fourcc == V4L2_PIX_FMT_GREY || packed ? bpl * h : bpl * h + 2 * (bpl / 2) * chh;
 	if (need > cap)
 		return 0;
+	/* Nearest-neighbour column maps, once per frame: the emulator must be cheap enough not
+	 * to dominate the latency it is used to measure. */
+	lx = malloc(w * sizeof(*lx));
+	cx = malloc(cw * sizeof(*cx));
+	for (unsigned x = 0; x < w; x++)
+		lx[x] = (unsigned)((uint64_t)x * sw / w);
+	for (unsigned x = 0; x < cw; x++)
+		cx[x] = (unsigned)((uint64_t)x * scw / cw);
 	for (unsigned y = 0; y < h; y++) {
 		uint8_t *row = dst + (size_t)y * bpl;
+		const uint8_t *ys = Y + (size_t)((uint64_t)y * sh / h) * sw;
+		size_t crow = (size_t)((uint64_t)(y / 2) * sch / chh) * scw;
+
+		if (!packed) {
+			for (unsigned x = 0; x < w; x++)
+				row[x] = ys[lx[x]];
+			continue;
+		}
 		for (unsigned x = 0; x < w; x++) {
-			uint8_t l = sample(Y, sw, sh, x, y, w, h);
-			uint8_t c = (x & 1) ? sample(V, scw, sch, x / 2, y / 2, cw, chh)
-					    : sample(U, scw, sch, x / 2, y / 2, cw, chh);
-			switch (fourcc) {
-			case V4L2_PIX_FMT_GREY: row[x] = l; break;
-			case V4L2_PIX_FMT_YUYV: row[2 * x] = l; row[2 * x + 1] = c; break;
-			case V4L2_PIX_FMT_UYVY: row[2 * x + 1] = l; row[2 * x] = c; break;
-			default: row[x] = l; break;
+			uint8_t c = (x & 1) ? V[crow + cx[x / 2]] : U[crow + cx[x / 2]];
+			if (fourcc == V4L2_PIX_FMT_YUYV) {
+				row[2 * x] = ys[lx[x]];
+				row[2 * x + 1] = c;
+			} else {
+				row[2 * x + 1] = ys[lx[x]];
+				row[2 * x] = c;
 			}
 		}
 	}
 	if (fourcc == V4L2_PIX_FMT_NV12) {
 		uint8_t *uv = dst + bpl * h;
-		for (unsigned y = 0; y < chh; y++)
+		for (unsigned y = 0; y < chh; y++) {
+			size_t crow = (size_t)((uint64_t)y * sch / chh) * scw;
 			for (unsigned x = 0; x < cw; x++) {
-				uv[(size_t)y * bpl + 2 * x] = sample(U, scw, sch, x, y, cw, chh);
-				uv[(size_t)y * bpl + 2 * x + 1] = sample(V, scw, sch, x, y, cw, chh);
+				uv[(size_t)y * bpl + 2 * x] = U[crow + cx[x]];
+				uv[(size_t)y * bpl + 2 * x + 1] = V[crow + cx[x]];
 			}
+		}
 	} else if (fourcc == V4L2_PIX_FMT_YUV420) {
 		uint8_t *u = dst + bpl * h, *v = u + (bpl / 2) * chh;
-		for (unsigned y = 0; y < chh; y++)
+		for (unsigned y = 0; y < chh; y++) {
+			size_t crow = (size_t)((uint64_t)y * sch / chh) * scw;
 			for (unsigned x = 0; x < cw; x++) {
-				u[(size_t)y * (bpl / 2) + x] = sample(U, scw, sch, x, y, cw, chh);
-				v[(size_t)y * (bpl / 2) + x] = sample(V, scw, sch, x, y, cw, chh);
+				u[(size_t)y * (bpl / 2) + x] = U[crow + cx[x]];
+				v[(size_t)y * (bpl / 2) + x] = V[crow + cx[x]];
 			}
+		}
 	}
+	free(lx);
+	free(cx);
 	return need;
+}
+
+/* YU12 with tight planes (chroma at half width): what the JPEG encoder takes. */
+static size_t emu_render_planar(const struct emu_clip *clip, unsigned index, unsigned w, unsigned h,
+				uint8_t *dst, size_t cap)
+{
+	return emu_render(clip, index, V4L2_PIX_FMT_YUV420, w, h, w, dst, cap, false, EMU_OK);
 }
