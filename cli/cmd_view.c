@@ -34,6 +34,8 @@ static const char usage_text[] =
 	"  --overlay           figures on top of each other instead of side by side\n"
 	"  --names A,B,...     figure names (default: the file names)\n"
 	"  --fullscreen        open the window full screen\n"
+	"  --samples N         multisampling, 1 off (default 4; off for a window on a\n"
+	"                      software renderer, where it costs ~3x the frame time)\n"
 	"\n"
 	"Window keys: Space play/pause, Left/Right step (Shift: 10), Up/Down speed, L loop,\n"
 	"O overlay, R reset camera, F full screen, H help, Q quit; drag to orbit, scroll to\n"
@@ -47,6 +49,7 @@ struct view_args {
 	const char *snapshot, *movie, *names;
 	long frame;
 	bool have_frame, overlay, fullscreen;
+	long samples;
 	double fps;
 	unsigned width, height;
 };
@@ -71,7 +74,7 @@ static int parse_size(const char *s, unsigned *w, unsigned *h)
 static int parse_args(int argc, char **argv, struct view_args *a)
 {
 	enum { OPT_SNAP = 256, OPT_FRAME, OPT_MOVIE, OPT_FPS, OPT_SIZE, OPT_OVERLAY, OPT_NAMES,
-	       OPT_FULL };
+	       OPT_FULL, OPT_SAMPLES };
 	static const struct option opts[] = {
 		{ "snapshot", required_argument, NULL, OPT_SNAP },
 		{ "frame", required_argument, NULL, OPT_FRAME },
@@ -81,6 +84,7 @@ static int parse_args(int argc, char **argv, struct view_args *a)
 		{ "overlay", no_argument, NULL, OPT_OVERLAY },
 		{ "names", required_argument, NULL, OPT_NAMES },
 		{ "fullscreen", no_argument, NULL, OPT_FULL },
+		{ "samples", required_argument, NULL, OPT_SAMPLES },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
@@ -96,6 +100,10 @@ static int parse_args(int argc, char **argv, struct view_args *a)
 		case OPT_NAMES: a->names = optarg; break;
 		case OPT_OVERLAY: a->overlay = true; break;
 		case OPT_FULL: a->fullscreen = true; break;
+		case OPT_SAMPLES:
+			if (cli_parse_long("--samples", optarg, 1, 16, &a->samples) < 0)
+				return 2;
+			break;
 		case OPT_FRAME:
 			if (cli_parse_long("--frame", optarg, 0, 100000000, &a->frame) < 0)
 				return 2;
@@ -278,13 +286,9 @@ int cmd_view(int argc, char **argv)
 	bool offscreen = a.snapshot || a.movie;
 	struct disp_config cfg = { .mode = offscreen ? DISP_OFFSCREEN : DISP_WINDOW,
 				   .width = a.width, .height = a.height, .fullscreen = a.fullscreen,
-				   .title = "mocap view" };
+				   .title = "mocap view", .samples = (int)a.samples };
 	err = disp_open(&cfg, &v);
-	if (err < 0) {
-		if (!offscreen)
-			fprintf(stderr, "mocap view: no display to open a window on (DISPLAY=%s); "
-					"--snapshot/--movie render without one\n",
-				getenv("DISPLAY") ? getenv("DISPLAY") : "unset");
+	if (err < 0) {   /* disp_open said why in one line */
 		rc = 1;
 		goto out;
 	}

@@ -118,7 +118,8 @@ int ctx_open(enum disp_mode mode, unsigned width, unsigned height, const char *t
 	} else {
 		err = open_glfw(c, true, width, height, title, fullscreen);
 		if (err < 0)
-			log_error("cannot open a window: %s",
+			log_error("no display to open a window on: %s (--snapshot/--movie render "
+				  "without one)",
 				  glfw_last_error[0] ? glfw_last_error : "no OpenGL 3.3 context");
 	}
 	if (err < 0) {

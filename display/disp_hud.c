@@ -47,12 +47,15 @@ void hud_timeline_rect(const struct disp_view *v, float r[4])
 		r[2] = r[0] + 40;
 }
 
-static void draw_labels(struct disp_view *v, float u)
+/* Names over the figures' heads, pushed down below the legend and off each other. */
+static void draw_labels(struct disp_view *v, float u, const float legend[4])
 {
 	struct batch2d *b = v->batch;
-	float size = 25 * u;
+	float size = 25 * u, rects[17][4];
+	int n_rects = 1;
 
-	for (int i = 0; i < v->n_fig; i++) {
+	memcpy(rects[0], legend, sizeof(rects[0]));
+	for (int i = 0; i < v->n_fig && n_rects < 17; i++) {
 		const struct figure *f = &v->fig[i];
 		float top = -1e9f, px[2], d, c[4];
 		struct vec3 at = v3(0, 0, 0);
@@ -64,18 +67,35 @@ static void draw_labels(struct disp_view *v, float u)
 		at.y = top + 0.32f;
 		if (view_project(v, at, px, &d) < 0)
 			continue;
-		float w = batch_text_width(b, size, f->name);
+		float w = batch_text_width(b, size, f->name), pad = 10 * u;
 		float x = px[0] - w / 2, y = px[1];
-		if (v->layout == DISP_OVERLAID)
-			y -= (float)i * size * 1.5f;   /* stacked, not on top of each other */
+		if (x < pad)
+			x = pad;
+		if (x + w + pad > (float)v->w)
+			x = (float)v->w - w - pad;
+		if (y - size < 6 * u)
+			y = size + 6 * u;   /* a tall jump must not lift the name off the screen */
+		/* Box is [x - pad, y - size] .. [x + w + pad, y + 0.35 size]. */
+		for (int moved = 1, guard = 0; moved && guard < 32; guard++) {
+			moved = 0;
+			for (int k = 0; k < n_rects; k++)
+				if (x - pad < rects[k][2] && x + w + pad > rects[k][0] &&
+				    y - size < rects[k][3] && y + size * 0.35f > rects[k][1]) {
+					y = rects[k][3] + size + 4 * u;
+					moved = 1;
+				}
+		}
+		rects[n_rects][0] = x - pad, rects[n_rects][1] = y - size;
+		rects[n_rects][2] = x + w + pad, rects[n_rects][3] = y + size * 0.35f;
+		n_rects++;
 		lighten(f->rgb, 0.35f, c);
-		batch_rect(b, x - 10 * u, y - size, w + 20 * u, size * 1.35f, panel);
-		batch_rect(b, x - 10 * u, y + size * 0.35f - 3 * u, w + 20 * u, 3 * u, c);
+		batch_rect(b, x - pad, y - size, w + 2 * pad, size * 1.35f, panel);
+		batch_rect(b, x - pad, y + size * 0.35f - 3 * u, w + 2 * pad, 3 * u, c);
 		batch_text(b, x, y, size, c, f->name);
 	}
 }
 
-static void draw_legend(struct disp_view *v, float u)
+static void draw_legend(struct disp_view *v, float u, float rect[4])
 {
 	struct batch2d *b = v->batch;
 	float size = 22 * u, line = 34 * u, x = 18 * u, y = 16 * u;
@@ -90,9 +110,12 @@ static void draw_legend(struct disp_view *v, float u)
 		if (w > wmax)
 			wmax = w;
 	}
+	rect[0] = rect[1] = rect[2] = rect[3] = 0;
 	if (!v->n_fig)
 		return;
-	batch_rect(b, x - 8 * u, y - 6 * u, wmax + 54 * u, line * (float)v->n_fig + 12 * u, panel);
+	rect[0] = x - 8 * u, rect[1] = y - 6 * u;
+	rect[2] = rect[0] + wmax + 54 * u, rect[3] = rect[1] + line * (float)v->n_fig + 12 * u;
+	batch_rect(b, rect[0], rect[1], rect[2] - rect[0], rect[3] - rect[1], panel);
 	for (int i = 0; i < v->n_fig; i++) {
 		const struct figure *f = &v->fig[i];
 		float c[4], by = y + line * (float)i + line * 0.5f;
@@ -182,8 +205,10 @@ void hud_draw_3d(struct disp_view *v)
 	struct batch2d *b = v->batch;
 
 	batch_begin(b, v->w, v->h);
-	draw_labels(v, u);
-	draw_legend(v, u);
+	/* The legend's width decides where labels must keep clear of it. */
+	float legend[4];
+	draw_legend(v, u, legend);
+	draw_labels(v, u, legend);
 	draw_timeline(v, u);
 	if (v->help)
 		draw_help(v, u);

@@ -178,8 +178,15 @@ struct disp_view {
 	struct input *input;      /* window event state (disp_window.c), NULL offscreen */
 };
 
-/* disp_view.c */
+/* disp_figure.c */
+void figure_init(struct figure *f, const struct mo_motion *m, const char *name);
+void figure_free(struct figure *f);     /* and zeroes it */
+/* Floor height, start position and the smoothed centroid track over the take. */
+void figure_analyse(struct figure *f);
+/* Forward kinematics of one frame's values into f->pos (placed, metres). */
 void figure_pose(struct disp_view *v, struct figure *f, const double *values);
+
+/* disp_view.c */
 int view_draw(struct disp_view *v);       /* into fbo_ms, resolved into fbo_rs */
 /* Pixel (y down) of a world point in the last frame drawn; -ERANGE behind the camera. */
 int view_project(const struct disp_view *v, struct vec3 p, float px[2], float *depth);

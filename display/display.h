@@ -142,7 +142,8 @@ struct disp_config {
 	unsigned width, height;   /* window or image size in pixels; 0: 1280x720 */
 	const char *title;        /* window title; NULL: "mocap view" */
 	bool fullscreen;
-	int samples;              /* multisampling; 0: 4, 1: off */
+	int samples;              /* multisampling; 1: off; 0: 4, except off for a window on a
+				   * software renderer (llvmpipe), where it costs ~3x the time */
 	struct disp_live *live;   /* show the live view from this hand-over (kept, not owned), or NULL */
 };
 

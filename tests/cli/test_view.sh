@@ -24,6 +24,7 @@ grep -q "bad.bvh:[0-9]" "$t/err" || fail "bad BVH error names file:line: $(cat "
 # No display and no snapshot: one line saying so, non-zero.
 if env -u DISPLAY -u WAYLAND_DISPLAY "$MOCAP" view "$run" 2>"$t/err"; then fail "window without display"; fi
 grep -qi "display" "$t/err" || fail "no-display message: $(cat "$t/err")"
+[ "$(wc -l <"$t/err")" -eq 1 ] || fail "no display: one line expected: $(cat "$t/err")"
 
 "$MOCAP" view "$run" --snapshot "$t/x.png" --frame 24 2>"$t/err" && fail "frame 24 of 24 accepted"
 grep -q "out of range" "$t/err" || fail "frame range message: $(cat "$t/err")"

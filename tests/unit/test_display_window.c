@@ -19,7 +19,8 @@
 /* Draws one frame of the take at frame 40 in a window and reads the window's pixels. */
 static void window_frame(const struct mo_motion *m, uint8_t *rgb)
 {
-	struct disp_config cfg = { .mode = DISP_WINDOW, .width = W, .height = H };
+	/* Samples given: the window's default differs on a software renderer. */
+	struct disp_config cfg = { .mode = DISP_WINDOW, .width = W, .height = H, .samples = 4 };
 	struct disp_view *v = NULL;
 
 	if (disp_open(&cfg, &v) < 0)
@@ -73,7 +74,7 @@ int main(int argc, char **argv)
 
 	window_frame(m, win);
 
-	struct disp_config cfg = { .mode = DISP_OFFSCREEN, .width = W, .height = H };
+	struct disp_config cfg = { .mode = DISP_OFFSCREEN, .width = W, .height = H, .samples = 4 };
 	struct disp_view *v = NULL;
 	CHECK(disp_open(&cfg, &v) == 0);
 	CHECK(disp_add_figure(v, m, "walk", NULL) == 0);
