@@ -21,10 +21,11 @@
 
 /* n points in d dimensions (row-major), one Gaussian kernel of width sigma[k] per
  * dimension on each. Dimension 0 is the free variable of the conditionals; 1..d-1 are
- * conditioning features. With index set, a k-d tree over the conditioning dimensions
- * (and one over all dimensions) finds the kernels near a query: a kernel is skipped
- * only if its weight is below 1e-12 of the nearest one's, so results match the full
- * sum to that relative precision. d is 1..32 (NULL otherwise). */
+ * conditioning features. With index set, a k-d tree (split on conditioning dimensions,
+ * a bounding box per node, so any subset of dimensions can be queried) finds the
+ * kernels near a query: a kernel is skipped only if its weight is below 1e-12 of the
+ * nearest one's, so results match the full sum to that relative precision, and
+ * samples pick kernels in point order either way. d is 1..32 (NULL otherwise). */
 struct syn_kde;
 struct syn_kde *syn_kde_create(const double *pts, size_t n, int d, const double *sigma,
 			       bool index);
@@ -38,7 +39,7 @@ double syn_kde_density(const struct syn_kde *k, const double *x);
 double syn_kde_cond_density(const struct syn_kde *k, double x0, const double *c,
 			    uint32_t mask);
 /* A sample of that conditional: a kernel chosen by its conditioning weight, plus
- * Gaussian noise of its width. u1, u2 uniform in (0, 1), g standard normal. */
+ * Gaussian noise of its width. u1 uniform in (0, 1) picks, g standard normal. */
 double syn_kde_cond_sample(const struct syn_kde *k, const double *c, uint32_t mask,
 			   double u1, double g);
 /* Mean shift in dimension 0 at the full point x: sum_i w_i p_i0 / sum_i w_i with w_i
