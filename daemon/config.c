@@ -116,19 +116,18 @@ struct ini_ctx {
 	struct mocapd_config *c;
 	const char *path;
 	int failed;
+	char err[160];
 };
 
 static int on_key(void *user, const char *section, const char *name, const char *value)
 {
 	struct ini_ctx *x = user;
-	char err[160];
 
 	if (*section && strcmp(section, "mocapd"))
 		return 1;  /* other programs' sections are theirs */
-	if (config_set(x->c, name, value, err, sizeof(err))) {
-		log_error("%s: %s", x->path, err);
+	if (config_set(x->c, name, value, x->err, sizeof(x->err))) {
 		x->failed = 1;
-		return 0;
+		return 0;  /* inih then returns this line's number */
 	}
 	return 1;
 }
@@ -144,7 +143,7 @@ int config_load(struct mocapd_config *c, const char *path)
 		if (!x.failed)
 			log_error("%s:%d: not an INI line", path, rc);
 		else
-			log_error("%s:%d: configuration not used", path, rc);
+			log_error("%s:%d: %s; configuration not used", path, rc, x.err);
 		return -EINVAL;
 	}
 	return 0;

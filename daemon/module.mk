@@ -55,3 +55,11 @@ install: $(BUILD)/mocap $(BUILD)/mocapd $(BUILD)/mocapctl $(BUILD)/default_sketc
 	install -m 0644 systemd/mocapd.tmpfiles $(DESTDIR)/usr/lib/tmpfiles.d/mocapd.conf
 	test -e $(DESTDIR)$(SYSCONFDIR)/mocapd.conf || \
 		install -m 0644 systemd/mocapd.conf $(DESTDIR)$(SYSCONFDIR)/mocapd.conf
+
+# Unit tests of the daemon's parts link the daemon objects they test (the Makefile's
+# TEST_HELPER_OBJS is defined after this file is read).
+DAEMON_TEST_HELPERS := $(patsubst %.c,$(BUILD)/%.o,$(wildcard tests/lib/*.c))
+$(BUILD)/tests/test_daemon_%: tests/unit/test_daemon_%.c $(BUILD)/daemon/config.o $(DAEMON_TEST_HELPERS) $(DAEMON_LIBS)
+	@mkdir -p $(dir $@)
+	$(LINK) $(CPPFLAGS) $(DAEMON_CFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(BUILD)/daemon/config.o \
+		$(DAEMON_TEST_HELPERS) $(DAEMON_LIBS) $(LDLIBS) $(DAEMON_LDLIBS)
