@@ -106,13 +106,14 @@ FUZZ_SRCS := $(wildcard tests/fuzz/fuzz_*.c)
 FUZZ_BINS := $(patsubst tests/fuzz/%.c,$(BUILD)/fuzz/%,$(FUZZ_SRCS))
 FUZZ_TIME ?= 60
 fuzz:
-	$(MAKE) BUILD=build-fuzz CC=clang SANITIZE=fuzzer-no-link,address,undefined fuzz-bins
+	$(MAKE) BUILD=build-fuzz CC=clang CXX=clang++ WITH_OPENCV=no WITH_LIBCAMERA=no \
+		SANITIZE=fuzzer-no-link,address,undefined fuzz-bins
 	scripts/fuzz.sh build-fuzz $(FUZZ_TIME)
 fuzz-bins: $(FUZZ_BINS)
 
 $(BUILD)/fuzz/%: tests/fuzz/%.c $(LIBS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) $(CFLAGS) -fsanitize=fuzzer -o $@ $< $(LIBS) $(LDLIBS)
+	$(LINK) $(CPPFLAGS) $(CFLAGS) -fsanitize=fuzzer -o $@ -x c $< -x none $(LIBS) $(LDLIBS)
 
 config:
 	@echo "modules: $(MODULES)"
