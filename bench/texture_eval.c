@@ -16,9 +16,10 @@
  * Synthesized joints are compared as rotation vectors about the truth's mean rotation
  * (components in degrees), since Euler curves can wind through turns near gimbal lock.
  * Baselines: the data's mean pose; per-frame nearest neighbour on the matching angles;
- * a linear regression of each synthesized channel on the matching angles (a stand-in
- * for chapter 4's PCA method, which has not landed).
+ * chapter 4's PCA method (texture/pca.h, per band); and a linear regression of each
+ * synthesized channel on the matching angles.
  * Usage: texture_eval [DATA_DIR] */
+#include "texture/pca.h"
 #include "texture/texture.h"
 
 #include <math.h>
@@ -471,6 +472,18 @@ static void run_case(const char *dir, const struct eval_case *c)
 	}
 	score(base, truth, data, up, n_up, &s);
 	print_scores("linear regression", &s, nb);
+	{
+		struct mo_motion *pca;
+
+		if (tex_pca_run(&pb, &o, NULL, &pca) == 0) {
+			tex_make_continuous(pca, 0);
+			score(pca, truth, data, up, n_up, &s);
+			print_scores("PCA (ch. 4)", &s, nb);
+			mo_motion_destroy(pca);
+		} else {
+			printf("  %-22s failed\n", "PCA (ch. 4)");
+		}
+	}
 	/* The truth itself scores 1.0 on coordination and realism; its glitch ratio says
 	 * how the truth's roughest step compares with the data's. */
 	score(truth, truth, data, up, n_up, &s);
