@@ -11,6 +11,7 @@
 #include "common/file.h"
 #include "common/xalloc.h"
 #include "motion/motion.h"
+#include "texture/pca.h"
 #include "texture/texture.h"
 
 #define MAX_TAKES 16
@@ -50,6 +51,13 @@ static const char usage_text[] =
 	"  --demean             compare fragments with their means removed\n"
 	"  --map FILE           pairs sketch and data joints: lines 'SKETCH DATA' or\n"
 	"                       'SKETCH.Xrotation DATA.Zrotation'; same names by default\n"
+	"  --method fragment|pca   the fragment method of chapter 5 (default) or the PCA\n"
+	"                       synthesis of chapter 4 (one result; -P, --matches, --cost\n"
+	"                       and --plot do not apply), the baseline it is judged against\n"
+	"  --pca-window K       PCA over the time-aligned data frames t-K..t+K (section 4.4)\n"
+	"                       instead of the whole take\n"
+	"  --pca-coef solve|project   PCA coefficients by a regularized least-squares solve\n"
+	"                       (default) or by the thesis's projection (eq 4.8)\n"
 	"  --plot DIR           draw the figures of chapter 5 for this run as SVG files in\n"
 	"                       DIR (bands, fragments, matches, path, joining, texturing)\n"
 	"  --config FILE        the same settings, one 'name value' per line ('#' comments);\n"
@@ -64,6 +72,8 @@ struct args {
 	int n_data;
 	const char *sketch, *out, *map, *match, *synth, *tex, *plot;
 	struct tex_options o;
+	bool pca;                  /* --method pca */
+	struct tex_pca_options po;
 	uint8_t *config_text[8];   /* config files read; the settings point into them */
 	int n_config;
 };
@@ -168,6 +178,21 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 			a->o.rotations = TEX_ROT_EULER;
 		else
 			return cli_usage_error("texture", "--rotations: vector or euler, not '%s'", val);
+	} else if (!strcmp(name, "method")) {
+		if (strcmp(val, "fragment") && strcmp(val, "pca"))
+			return cli_usage_error("texture", "--method: fragment or pca, not '%s'", val);
+		a->pca = !strcmp(val, "pca");
+	} else if (!strcmp(name, "pca-window")) {
+		if (cli_parse_long("--pca-window", val, 1, 100000, &l))
+			return 2;
+		a->po.window = (int)l;
+	} else if (!strcmp(name, "pca-coef")) {
+		if (!strcmp(val, "solve"))
+			a->po.coef = TEX_PCA_SOLVE;
+		else if (!strcmp(val, "project"))
+			a->po.coef = TEX_PCA_PROJECT;
+		else
+			return cli_usage_error("texture", "--pca-coef: solve or project, not '%s'", val);
 	} else if (!strcmp(name, "max-stretch")) {
 		if (cli_parse_double("--max-stretch", val, &d) || d < 1)
 			return cli_usage_error("texture", "--max-stretch: a number >= 1");
@@ -305,6 +330,28 @@ static char *output_name(const char *out, int i, int n)
 	return name;
 }
 
+/* Chapter 4: one PCA result, written where the fragment method's best one would go. */
+static int run_pca(const struct tex_problem *pb, const struct args *a)
+{
+	struct mo_motion *m = NULL;
+	char *name;
+	int err;
+
+	if (a->plot || a->o.paths > 1)
+		fprintf(stderr, "mocap texture: --method pca makes one result%s\n",
+			a->plot ? " and no plots" : "");
+	if (tex_pca_run(pb, &a->o, &a->po, &m))
+		return 1;
+	name = output_name(a->out, 0, 1);
+	err = mo_bvh_write(m, name);
+	if (!err)
+		fprintf(stderr, "mocap texture: wrote %s (PCA, %s)\n", name,
+			a->po.window ? "sliding window" : "whole take");
+	free(name);
+	mo_motion_destroy(m);
+	return err ? 1 : 0;
+}
+
 int cmd_texture(int argc, char **argv)
 {
 	struct args a = { 0 };
@@ -322,6 +369,7 @@ int cmd_texture(int argc, char **argv)
 		return 0;
 	}
 	tex_options_default(&a.o);
+	tex_pca_options_default(&a.po);
 	rc = parse_args(argc, argv, &a);
 	if (rc)
 		goto done;
@@ -380,6 +428,10 @@ int cmd_texture(int argc, char **argv)
 		.data = (const struct mo_motion *const *)data, .map = (const int *const *)maps,
 		.match = match, .n_match = n_match, .role = role,
 	};
+	if (a.pca) {
+		rc = run_pca(&pb, &a);
+		goto done;
+	}
 	a.o.keep_analysis = a.plot != NULL;
 	if (tex_run(&pb, &a.o, &res))
 		goto done;
