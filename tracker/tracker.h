@@ -214,6 +214,14 @@ const struct mo_xform *trk_chain_world(const struct trk_chain *chain);
  * iy (w_z x - w_x z + v_y)] with (v, w) DOF k's twist in the camera frame at image scale. */
 void trk_chain_add(struct trk_chain *chain, int joint, const double img[2], double depth, double ix,
 		   double iy, double it, double w);
+/* Adds a prior that holds the pose near a reference (Tikhonov): weight times the mean
+ * diagonal of B^T B over the DOFs goes onto each DOF's diagonal (scale_weight times it onto
+ * the scale's), pulling the solution towards -offset. offset has trk_chain_n_unknowns
+ * entries: offset[0] = scale / reference scale - 1, offset[1 + k] = current minus reference
+ * value of DOF k in the channel's units; NULL: zeros (plain Levenberg damping of the step).
+ * DOFs the image barely sees then stay put instead of taking noise-driven steps. Call after
+ * the last add. */
+void trk_chain_prior(struct trk_chain *chain, double weight, double scale_weight, const double *offset);
 /* Solves (B^T B + damping diag(B^T B)) phi = B^T z (Cholesky); DOFs no pixel constrains get 0.
  * phi has trk_chain_n_unknowns entries. Returns 0 or -EDOM (not positive definite). */
 int trk_chain_solve(struct trk_chain *chain, double damping, double *phi);
@@ -221,6 +229,71 @@ int trk_chain_solve(struct trk_chain *chain, double damping, double *phi);
  * the exponential-map update, since exp(xi t) exp(xi dt) = exp(xi (t + dt)) for one twist. */
 void trk_chain_apply(const struct trk_chain *chain, const double *phi, double *values,
 		     struct trk_camera *cam);
+
+/* ---- support maps and the image-driven chain tracker (eq 2.19-2.26 on frames) --------- */
+
+/* A solid of the body: a capsule rigid with joint `joint`, its axis from a to b in that
+ * joint's frame (the same description as render/'s segments), radius in world units. */
+struct trk_capsule {
+	int joint;
+	double a[3], b[3];
+	double radius;
+};
+
+/* Support map of a pose: labels[y * width + x] = index + 1 of the capsule seen at that pixel
+ * centre (saturating at 255), 0 for none; depth = the image-scaled camera z of that surface
+ * (the depth trk_chain_add takes), INFINITY for none. Z-buffered ray casting along the
+ * scaled orthographic camera's axis. Does not allocate. */
+void trk_support_render(const struct trk_capsule *caps, int n_caps, const struct mo_xform *world,
+			const struct trk_camera *cam, unsigned width, unsigned height, uint8_t *labels,
+			float *depth);
+
+struct trk_track_config {
+	unsigned width, height;  /* frame size */
+	unsigned levels;         /* pyramid levels, 0: automatic (see trk_pyramid_create) */
+	unsigned iterations;     /* Gauss-Newton iterations per level at most, 0: 8 */
+	double damping;          /* Marquardt damping of diag(B^T B), 0: 1e-3 */
+	double prior;            /* weight of the prior towards frame t's pose (trk_chain_prior),
+				  * 0: none */
+	double scale_prior;      /* the same for the camera scale, 0: none; a large value (1e6)
+				  * holds the scale (a camera at a known, fixed distance) */
+	double min_step_deg;     /* a level is done when no angle moves more than this, 0: 0.01 */
+	double robust_k;         /* > 0: Tukey biweight on It with this cut-off (gray levels) */
+	int predict;             /* 1: start each frame from a constant-velocity prediction */
+	int no_smoothing;        /* 1: level 0 is the raw luma */
+};
+
+struct trk_track_result {
+	enum trk_status status;  /* CONVERGED, MAX_ITERATIONS, DEGENERATE (no pixels or singular
+				  * system: the pose is kept), OUT_OF_VIEW (under 1/4 of the
+				  * support pixels land inside frame t+1) */
+	unsigned iterations;     /* all levels */
+	double last_step_deg;    /* the last update's largest angle change */
+	double rms_residual;     /* It over the finest level's support pixels, gray levels, at the
+				  * last linearization point */
+	size_t pixels;           /* support pixels used at the finest level */
+	double quality;          /* 0..1: share of support pixels with |It| under 10 gray levels */
+};
+
+struct trk_track; /* opaque: both frames' pyramids and gradients, the support data per level */
+
+/* body and caps are borrowed and must outlive the tracker; caps' joints index body's joints.
+ * Returns 0 and sets *out, or -EINVAL (logged). */
+int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *body,
+		     const struct trk_capsule *caps, int n_caps, struct trk_track **out);
+void trk_track_destroy(struct trk_track *t); /* NULL is fine */
+/* Takes the first frame and its pose (channel values, trk_body_n_dofs of them, and camera).
+ * Returns 0 or -EINVAL (wrong size; logged). */
+int trk_track_start(struct trk_track *t, const struct frame *f0, const double *values,
+		    const struct trk_camera *cam);
+/* Tracks the next frame from the previous one: coarse to fine, at each level the support
+ * pixels of frame t (from the capsules at frame t's pose, boundary pixels dropped) are moved
+ * by the current estimate, frame t+1 and its gradients sampled there, the rows of eq 2.23-2.26
+ * accumulated and solved, repeat. values and cam get the estimate (whatever the status); the
+ * frame and estimate then become frame t. Does not allocate. Returns 0 (see res->status),
+ * -EINVAL (wrong size; logged) or -ENODATA (not started). */
+int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, struct trk_camera *cam,
+		   struct trk_track_result *res);
 
 #ifdef __cplusplus
 }

@@ -154,6 +154,31 @@ void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double d
 	}
 }
 
+void trk_chain_prior(struct trk_chain *c, double weight, double scale_weight, const double *offset)
+{
+	double sum = 0;
+	int used = 0;
+
+	for (int k = 1; k < c->n; k++)
+		if (c->btb[(size_t)k * c->n + k] > 0) {
+			sum += c->btb[(size_t)k * c->n + k];
+			used++;
+		}
+	if (!used)
+		return;
+	for (int k = 0; k < c->n; k++) {
+		double w = (k ? weight : scale_weight) * sum / used;
+		double o = offset ? offset[k] : 0;
+
+		if (!(w > 0))
+			continue;
+		if (k && trk_body_dof_rotation(c->body, k - 1))
+			o *= M_PI / 180;
+		c->btb[(size_t)k * c->n + k] += w;
+		c->btz[k] -= w * o;
+	}
+}
+
 int trk_chain_solve(struct trk_chain *c, double damping, double *phi)
 {
 	int n = c->n;

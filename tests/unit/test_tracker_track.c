@@ -1,0 +1,215 @@
+/* SPDX-License-Identifier: MIT */
+/* trk_support, trk_track: support maps agree with the renderer's labels, and the image-driven
+ * chain tracker follows a textured leg, rendered here by render/, over 10 frames.
+ *
+ * The clip: a leg (pelvis, thigh, shin) seen from the side by a scaled orthographic camera at
+ * 320x240, noise-textured (the tracker is gradient based), the hip swinging forward and the
+ * knee bending. The tracker gets the renderer's own capsules and the true pose of frame 0 only;
+ * everything after comes from the images. Truth is the channel values the frames were rendered
+ * from. */
+#include "tracker/tracker.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "render/render.h"
+#include "tests/check.h"
+
+#define W 320
+#define H 240
+#define FRAMES 11
+
+static const uint8_t rot_zxy[3] = { MO_ZROT, MO_XROT, MO_YROT };
+static const uint8_t rot_x[1] = { MO_XROT };
+
+/* Channels: 0-2 LeftUpLeg Z X Y, 3 LeftLeg X. */
+static struct mo_motion *make_leg(void)
+{
+	struct mo_motion *m = mo_motion_create();
+	double o0[3] = { 0, 0, 0 }, hip[3] = { 1.0, -2.0, 0 }, thigh[3] = { 0, -8.0, 0 };
+	double shin[3] = { 0, -7.5, 0 };
+	int h = mo_motion_add_joint(m, "Hips", -1, o0, NULL, 0, false);
+	int u = mo_motion_add_joint(m, "LeftUpLeg", h, hip, rot_zxy, 3, false);
+	int l = mo_motion_add_joint(m, "LeftLeg", u, thigh, rot_x, 1, false);
+
+	mo_motion_add_joint(m, "LeftFoot", l, shin, NULL, 0, true);
+	mo_motion_set_frames(m, FRAMES);
+	for (size_t f = 0; f < FRAMES; f++) {
+		double *v = mo_frame(m, f);
+
+		v[0] = 2.0;                      /* a slight splay, held */
+		v[1] = -10.0 - 2.5 * (double)f;  /* hip flexes forward 25 degrees */
+		v[2] = 0;
+		v[3] = 5.0 + 2.0 * (double)f;    /* knee bends 20 degrees */
+	}
+	return m;
+}
+
+static void camera(struct rnd_camera *rc, struct trk_camera *tc)
+{
+	double eye[3] = { 60, -8, 0 }, target[3] = { 0, -8, 0 }, up[3] = { 0, 1, 0 };
+
+	memset(rc, 0, sizeof(*rc));
+	rc->proj = RND_ORTHO;
+	rc->width = W;
+	rc->height = H;
+	rc->scale_px = 11;
+	rc->cx = W / 2.0;
+	rc->cy = H / 2.0 - 10;
+	CHECK(rnd_camera_look_at(rc, eye, target, up) == 0);
+	/* render: x_cam = R (X - pos), u = cx + s x_cam.x; tracker: Q = r X + t, u = cx + s Q_x */
+	memcpy(tc->r, rc->r, sizeof(tc->r));
+	mo_mat_vec(rc->r, rc->pos, tc->t);
+	for (int i = 0; i < 3; i++)
+		tc->t[i] = -tc->t[i];
+	tc->scale = rc->scale_px;
+	tc->cx = rc->cx;
+	tc->cy = rc->cy;
+}
+
+static uint8_t frames[FRAMES][W * H];
+
+/* Renders the clip with the given ambient share (1: no shading, so brightness constancy holds
+ * exactly but for noise-free texture resampling) and tracks it from frame 0's true pose.
+ * worst gets each channel's largest error (degrees). */
+static void track_clip(struct mo_motion *m, const struct rnd_body *rb, const struct trk_capsule *caps,
+		       int n_caps, double ambient, double worst[4])
+{
+	struct rnd_look look;
+	struct rnd_renderer *rr;
+	struct rnd_camera rc;
+	struct trk_camera tc, est_cam;
+	struct mo_xform world[4];
+	struct trk_body *tb;
+	struct trk_track *tt;
+	struct trk_track_config cfg = { .width = W, .height = H };
+	struct frame fr = { .width = W, .height = H, .stride = W };
+	double values[4];
+
+	rnd_look_default(&look);
+	look.seed = 7;
+	look.ambient = ambient;
+	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
+	camera(&rc, &tc);
+	for (size_t f = 0; f < FRAMES; f++) {
+		struct rnd_sample smp = { .world = world };
+		struct rnd_exposure ex = { .gain = 1, .frame_key = f };
+
+		mo_fk(m, mo_frame(m, f), world);
+		rnd_render_image(rr, &rc, &smp, 1, &ex, frames[f]);
+	}
+	CHECK(trk_body_create(m, &tb) == 0);
+	CHECK(trk_track_create(&cfg, tb, caps, n_caps, &tt) == 0);
+	fr.luma = frames[1];
+	CHECK(trk_track_step(tt, &fr, values, &est_cam, &(struct trk_track_result){ 0 }) == -ENODATA);
+	fr.luma = frames[0];
+	CHECK(trk_track_start(tt, &fr, mo_frame(m, 0), &tc) == 0);
+	for (int k = 0; k < 4; k++)
+		worst[k] = 0;
+	for (size_t f = 1; f < FRAMES; f++) {
+		struct trk_track_result res;
+		const double *truth = mo_frame(m, f);
+
+		fr.luma = frames[f];
+		CHECK(trk_track_step(tt, &fr, values, &est_cam, &res) == 0);
+		fprintf(stderr, "ambient %.1f frame %2zu: %-9s it %2u rms %.2f q %.2f px %zu  hip x %.3f (%.3f) "
+			"knee %.3f (%.3f) hip z %.3f y %.3f scale %.4f\n", ambient, f, trk_status_name(res.status),
+			res.iterations, res.rms_residual, res.quality, res.pixels, values[1], truth[1], values[3],
+			truth[3], values[0], values[2], est_cam.scale / tc.scale);
+		CHECK(res.status == TRK_CONVERGED || res.status == TRK_MAX_ITERATIONS);
+		for (int k = 0; k < 4; k++)
+			worst[k] = fmax(worst[k], fabs(values[k] - truth[k]));
+	}
+	fprintf(stderr, "ambient %.1f: largest errors over %d frames: hip z %.3f, hip x %.3f, hip y %.3f, "
+		"knee x %.3f deg\n", ambient, FRAMES - 1, worst[0], worst[1], worst[2], worst[3]);
+	fr.width = W / 2;
+	CHECK(trk_track_step(tt, &fr, values, &est_cam, &(struct trk_track_result){ 0 }) == -EINVAL);
+	trk_track_destroy(tt);
+	trk_body_destroy(tb);
+	rnd_renderer_destroy(rr);
+}
+
+int main(void)
+{
+	struct mo_motion *m = make_leg();
+	struct rnd_body *rb;
+	struct rnd_look look;
+	struct rnd_renderer *rr;
+	struct rnd_camera rc;
+	struct trk_camera tc;
+	struct mo_xform world[4];
+	static uint8_t labels[W * H], mine[W * H];
+	static float depth[W * H], mydepth[W * H];
+	struct trk_capsule caps[8];
+	int n_caps;
+	double worst[4];
+
+	CHECK(rnd_body_create(m, 0, NULL, &rb) == 0);
+	CHECK(rb->n_segments <= 8);
+	n_caps = rb->n_segments;
+	for (int i = 0; i < n_caps; i++) {
+		caps[i].joint = rb->seg[i].joint;
+		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
+		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
+		caps[i].radius = rb->seg[i].radius;
+	}
+	rnd_look_default(&look);
+	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
+	camera(&rc, &tc);
+
+	/* Support map of frame 5 against the renderer's labels and depth. */
+	mo_fk(m, mo_frame(m, 5), world);
+	rnd_render_labels(rr, &rc, world, labels, depth);
+	trk_support_render(caps, n_caps, world, &tc, W, H, mine, mydepth);
+	size_t body = 0, differ = 0;
+	double worst_depth = 0, z0 = 0;
+	int z0_set = 0;
+
+	for (size_t k = 0; k < (size_t)W * H; k++) {
+		body += labels[k] != 0;
+		differ += labels[k] != mine[k];
+		if (labels[k] && labels[k] == mine[k]) {
+			/* Depth origins differ by a constant (the renderer's is the eye plane). */
+			double d = mydepth[k] / tc.scale - depth[k];
+
+			if (!z0_set) {
+				z0 = d;
+				z0_set = 1;
+			}
+			worst_depth = fmax(worst_depth, fabs(d - z0));
+		}
+	}
+	fprintf(stderr, "support: %zu body pixels, %zu labels differ, depth gap %.2g units\n", body, differ,
+		worst_depth);
+	CHECK(body > 2000);
+	/* Both cast rays at pixel centres through the same capsules: only pixels whose centre
+	 * lies within rounding of a silhouette may differ (measured: none). */
+	CHECK(differ <= body / 200);
+	CHECK(worst_depth < 1e-4); /* float depths of values about 60 units */
+	rnd_renderer_destroy(rr);
+
+	/* Without shading brightness constancy holds: measured errors 0.04 (hip) and 0.16 (knee)
+	 * degrees after 10 frames of 2-2.5 degree steps. A tracker that stood still would be 2
+	 * degrees off at frame 1, one with a sign or unit error far more. */
+	track_clip(m, rb, caps, n_caps, 1.0, worst);
+	CHECK(worst[1] < 0.3);
+	CHECK(worst[3] < 0.3);
+	/* Out-of-plane splay and the twist about the thigh are weakly seen by this camera. */
+	CHECK(worst[0] < 2);
+	CHECK(worst[2] < 2);
+	/* With Lambert shading (the renderer's default) the limb's brightness changes as it turns
+	 * under the light, which eq 2.1 does not model: the track drifts by about 0.04 degrees a
+	 * frame (measured 0.23 hip, 0.42 knee after 10 frames). */
+	track_clip(m, rb, caps, n_caps, 0.3, worst);
+	CHECK(worst[1] < 0.6);
+	CHECK(worst[3] < 0.6);
+	CHECK(worst[0] < 2);
+	CHECK(worst[2] < 2);
+
+	rnd_body_destroy(rb);
+	mo_motion_destroy(m);
+	return 0;
+}

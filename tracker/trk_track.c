@@ -1,0 +1,427 @@
+/* SPDX-License-Identifier: MIT */
+/* trk_track: the image-driven kinematic-chain tracker, frame t to frame t+1 (thesis 2.2.4).
+ *
+ * Frame t's support pixels (from the capsules at frame t's pose) are fixed points on their
+ * segments: each keeps its point in its joint's frame and its intensity I(t). For a pose
+ * estimate of frame t+1 each point is moved rigidly with its joint and projected, frame t+1
+ * is sampled there (bilinear, with its gradients), It = I(t) - I(t+1)(moved), and the rows of
+ * eq 2.23-2.26 (trk_chain_add, linearized at the estimate) give an update: Gauss-Newton on the
+ * brightness constancy of eq 2.1 with the warp of the whole body. Coarse to fine over the
+ * pyramid: the level camera is the full one with scale and centre halved per level. Every
+ * buffer is made in trk_track_create; a step allocates nothing. */
+#include "tracker/tracker.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define LOG_TAG "tracker"
+#include "common/log.h"
+#include "common/xalloc.h"
+#include "motion/rot.h"
+
+struct level_support {
+	unsigned w, h;
+	uint8_t *labels;
+	float *depth;
+	size_t n;        /* support pixels kept */
+	float *p;        /* 3 per pixel: the point in its joint's frame */
+	int *joint;
+	float *i0;       /* I(t) at the pixel */
+	size_t *count;   /* support pixels per joint */
+};
+
+/* A segment with fewer support pixels at a level (a hand at the coarsest) does not vote
+ * there: a few pixels cannot fix its DOFs and only add noise. */
+#define TRK_MIN_SEGMENT_PIXELS 12
+
+struct trk_track {
+	struct trk_track_config cfg;
+	const struct trk_body *body;
+	const struct trk_capsule *caps;
+	int n_caps, n_joints, n_dofs;
+	unsigned levels;
+	struct trk_pyramid *pyr[2]; /* [cur]: frame t */
+	int cur, started, have_prev;
+	struct trk_image gx[TRK_MAX_LEVELS], gy[TRK_MAX_LEVELS]; /* of frame t+1 */
+	struct level_support sup[TRK_MAX_LEVELS];
+	struct trk_chain *chain;
+	double *values, *prev_values, *est, *best, *phi;
+	struct trk_camera cam, prev_cam;
+	struct mo_xform *world;
+	double (*m)[12];            /* per joint: image-scaled camera from joint frame */
+};
+
+static struct trk_camera level_camera(const struct trk_camera *cam, unsigned l)
+{
+	struct trk_camera c = *cam;
+	double f = ldexp(1.0, -(int)l);
+
+	c.scale *= f;
+	c.cx *= f;
+	c.cy *= f;
+	return c;
+}
+
+/* Bilinear sample; 0 if (x, y) is outside the outer pixel centres. */
+static int sample3(const struct trk_image *a, const struct trk_image *b, const struct trk_image *c,
+		   double x, double y, float out[3])
+{
+	if (!(x >= 0 && y >= 0 && x <= a->width - 1.0 && y <= a->height - 1.0))
+		return 0;
+	unsigned x0 = (unsigned)x, y0 = (unsigned)y;
+
+	if (x0 >= a->width - 1)
+		x0 = a->width - 2;
+	if (y0 >= a->height - 1)
+		y0 = a->height - 2;
+	float fx = (float)(x - x0), fy = (float)(y - y0);
+	size_t k = (size_t)y0 * a->stride + x0;
+	const struct trk_image *im[3] = { a, b, c };
+
+	for (int i = 0; i < 3; i++) {
+		const float *d = im[i]->data + k;
+		float top = d[0] + fx * (d[1] - d[0]);
+		float bot = d[a->stride] + fx * (d[a->stride + 1] - d[a->stride]);
+
+		out[i] = top + fy * (bot - top);
+	}
+	return 1;
+}
+
+/* Rebuilds every level's support pixels for frame t (pyr[cur]) at pose (values, cam). */
+static void build_support(struct trk_track *t)
+{
+	trk_body_pose(t->body, t->values, t->world);
+	for (unsigned l = 0; l < t->levels; l++) {
+		struct level_support *s = &t->sup[l];
+		struct trk_camera c = level_camera(&t->cam, l);
+		const struct trk_image *img = trk_pyramid_level(t->pyr[t->cur], l);
+
+		trk_support_render(t->caps, t->n_caps, t->world, &c, s->w, s->h, s->labels, s->depth);
+		s->n = 0;
+		memset(s->count, 0, (size_t)t->n_joints * sizeof(size_t));
+		for (unsigned y = 1; y + 1 < s->h; y++)
+			for (unsigned x = 1; x + 1 < s->w; x++) {
+				size_t k = (size_t)y * s->w + x;
+				uint8_t lab = s->labels[k], nb[4] = { s->labels[k - 1], s->labels[k + 1],
+								      s->labels[k - s->w], s->labels[k + s->w] };
+				int ambiguous = 0;
+
+				if (!lab || lab == 255)
+					continue;
+				/* Boundary pixels are dropped: next to another segment the owner is
+				 * uncertain (joints overlap, occlusion edges move with the occluder),
+				 * and next to the background the pixel mixes both and its gradient is
+				 * the outline's, which the background does not follow. Keeping the
+				 * outline measured a 1-3 % bias in the recovered motion of a
+				 * textured leg (tests/unit/test_tracker_track.c). */
+				for (int i = 0; i < 4; i++)
+					ambiguous |= nb[i] != lab;
+				if (ambiguous)
+					continue;
+				const struct trk_capsule *cp = &t->caps[lab - 1];
+				const struct mo_xform *w = &t->world[cp->joint];
+				double q[3] = { (x - c.cx) / c.scale - c.t[0], (y - c.cy) / c.scale - c.t[1],
+						s->depth[k] / c.scale - c.t[2] };
+				double wx[3], d[3], p[3];
+
+				/* camera -> world (R^T), world -> joint (Rw^T (X - tw)) */
+				for (int i = 0; i < 3; i++)
+					wx[i] = c.r[i] * q[0] + c.r[3 + i] * q[1] + c.r[6 + i] * q[2];
+				for (int i = 0; i < 3; i++)
+					d[i] = wx[i] - w->t[i];
+				for (int i = 0; i < 3; i++)
+					p[i] = w->r[i] * d[0] + w->r[3 + i] * d[1] + w->r[6 + i] * d[2];
+				for (int i = 0; i < 3; i++)
+					s->p[3 * s->n + i] = (float)p[i];
+				s->joint[s->n] = cp->joint;
+				s->count[cp->joint]++;
+				s->i0[s->n] = img->data[(size_t)y * img->stride + x];
+				s->n++;
+			}
+		size_t kept = 0;
+
+		for (size_t i = 0; i < s->n; i++)
+			if (s->count[s->joint[i]] >= TRK_MIN_SEGMENT_PIXELS) {
+				memmove(s->p + 3 * kept, s->p + 3 * i, 3 * sizeof(float));
+				s->joint[kept] = s->joint[i];
+				s->i0[kept++] = s->i0[i];
+			}
+		s->n = kept;
+	}
+}
+
+int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *body,
+		     const struct trk_capsule *caps, int n_caps, struct trk_track **out)
+{
+	struct trk_track *t;
+	int nj = trk_body_n_joints(body);
+
+	if (n_caps <= 0 || n_caps > 254) {
+		log_error("tracker: %d capsules (1-254 supported)", n_caps);
+		return -EINVAL;
+	}
+	for (int c = 0; c < n_caps; c++)
+		if (caps[c].joint < 0 || caps[c].joint >= nj || !(caps[c].radius > 0)) {
+			log_error("tracker: capsule %d: joint %d of %d, radius %g", c, caps[c].joint, nj,
+				  caps[c].radius);
+			return -EINVAL;
+		}
+	t = xcalloc(1, sizeof(*t));
+	t->cfg = *cfg;
+	if (!t->cfg.iterations)
+		t->cfg.iterations = 8;
+	if (!(t->cfg.damping > 0))
+		t->cfg.damping = 1e-3;
+	if (!(t->cfg.min_step_deg > 0))
+		t->cfg.min_step_deg = 0.01;
+	t->body = body;
+	t->caps = caps;
+	t->n_caps = n_caps;
+	t->n_joints = nj;
+	t->n_dofs = trk_body_n_dofs(body);
+	for (int i = 0; i < 2; i++) {
+		int rc = trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &t->pyr[i]);
+
+		if (rc) {
+			log_error("tracker: cannot make a pyramid for %ux%u frames", cfg->width, cfg->height);
+			trk_track_destroy(t);
+			return rc;
+		}
+	}
+	t->levels = trk_pyramid_levels(t->pyr[0]);
+	for (unsigned l = 0; l < t->levels; l++) {
+		const struct trk_image *img = trk_pyramid_level(t->pyr[0], l);
+		struct level_support *s = &t->sup[l];
+		size_t n = (size_t)img->width * img->height;
+
+		trk_image_create(&t->gx[l], img->width, img->height);
+		trk_image_create(&t->gy[l], img->width, img->height);
+		s->w = img->width;
+		s->h = img->height;
+		s->labels = xcalloc(n, 1);
+		s->depth = xcalloc(n, sizeof(float));
+		s->p = xcalloc(3 * n, sizeof(float));
+		s->joint = xcalloc(n, sizeof(int));
+		s->i0 = xcalloc(n, sizeof(float));
+		s->count = xcalloc((size_t)nj, sizeof(size_t));
+	}
+	trk_chain_create(body, &t->chain);
+	t->values = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->prev_values = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->est = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->best = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->phi = xcalloc((size_t)t->n_dofs + 2, sizeof(double));
+	t->world = xcalloc((size_t)nj, sizeof(*t->world));
+	t->m = xcalloc((size_t)nj, sizeof(*t->m));
+	*out = t;
+	return 0;
+}
+
+void trk_track_destroy(struct trk_track *t)
+{
+	if (!t)
+		return;
+	for (int i = 0; i < 2; i++)
+		trk_pyramid_destroy(t->pyr[i]);
+	for (unsigned l = 0; l < t->levels; l++) {
+		trk_image_destroy(&t->gx[l]);
+		trk_image_destroy(&t->gy[l]);
+		free(t->sup[l].labels);
+		free(t->sup[l].depth);
+		free(t->sup[l].p);
+		free(t->sup[l].joint);
+		free(t->sup[l].i0);
+		free(t->sup[l].count);
+	}
+	trk_chain_destroy(t->chain);
+	free(t->values);
+	free(t->prev_values);
+	free(t->est);
+	free(t->best);
+	free(t->phi);
+	free(t->world);
+	free(t->m);
+	free(t);
+}
+
+static int check_frame(const struct trk_track *t, const struct frame *f)
+{
+	if (f->width != t->cfg.width || f->height != t->cfg.height) {
+		log_error("tracker: frame is %ux%u, the tracker was made for %ux%u", f->width, f->height,
+			  t->cfg.width, t->cfg.height);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+int trk_track_start(struct trk_track *t, const struct frame *f0, const double *values,
+		    const struct trk_camera *cam)
+{
+	int rc = check_frame(t, f0);
+
+	if (rc)
+		return rc;
+	trk_pyramid_build(t->pyr[t->cur], f0->luma, f0->stride, !t->cfg.no_smoothing);
+	memcpy(t->values, values, (size_t)t->n_dofs * sizeof(double));
+	t->cam = *cam;
+	t->started = 1;
+	t->have_prev = 0;
+	build_support(t);
+	return 0;
+}
+
+/* Per joint, the map from its frame to image-scaled camera coordinates at the estimate. */
+static void joint_maps(struct trk_track *t, const struct trk_camera *c)
+{
+	const struct mo_xform *world = trk_chain_world(t->chain);
+
+	for (int j = 0; j < t->n_joints; j++) {
+		double r[9], tt[3];
+
+		mo_mat_mul(c->r, world[j].r, r);
+		mo_mat_vec(c->r, world[j].t, tt);
+		for (int i = 0; i < 9; i++)
+			t->m[j][i] = c->scale * r[i];
+		for (int i = 0; i < 3; i++)
+			t->m[j][9 + i] = c->scale * (tt[i] + c->t[i]);
+	}
+}
+
+int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, struct trk_camera *cam,
+		   struct trk_track_result *res)
+{
+	int nxt = !t->cur, rc = check_frame(t, f1);
+	struct trk_camera est_cam = t->cam;
+	double k2 = t->cfg.robust_k * t->cfg.robust_k;
+
+	if (rc)
+		return rc;
+	if (!t->started)
+		return -ENODATA;
+	memset(res, 0, sizeof(*res));
+	res->status = TRK_MAX_ITERATIONS;
+	trk_pyramid_build(t->pyr[nxt], f1->luma, f1->stride, !t->cfg.no_smoothing);
+	for (unsigned l = 0; l < t->levels; l++)
+		trk_gradient(trk_pyramid_level(t->pyr[nxt], l), &t->gx[l], &t->gy[l]);
+	memcpy(t->est, t->values, (size_t)t->n_dofs * sizeof(double));
+	if (t->cfg.predict && t->have_prev) {
+		/* Constant velocity: the last frame's motion again. */
+		for (int k = 0; k < t->n_dofs; k++)
+			t->est[k] += t->values[k] - t->prev_values[k];
+		est_cam.scale *= t->cam.scale / t->prev_cam.scale;
+	}
+	for (int l = (int)t->levels - 1; l >= 0; l--) {
+		const struct level_support *s = &t->sup[l];
+		const struct trk_image *i1 = trk_pyramid_level(t->pyr[nxt], (unsigned)l);
+		struct trk_camera c = level_camera(&est_cam, (unsigned)l), best_cam = c;
+		double lambda = t->cfg.damping, best_cost = INFINITY;
+		int done = 0;
+
+		for (unsigned it = 0; it < t->cfg.iterations && !done; it++) {
+			size_t inside = 0, good = 0;
+			double ss = 0, step = 0, cost;
+
+			trk_chain_begin(t->chain, &c, t->est);
+			joint_maps(t, &c);
+			for (size_t i = 0; i < s->n; i++) {
+				const double *m = t->m[s->joint[i]];
+				const float *p = s->p + 3 * i;
+				double img[2], z;
+				float v[3];
+
+				img[0] = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9] + c.cx;
+				img[1] = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10] + c.cy;
+				z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
+				if (!sample3(i1, &t->gx[l], &t->gy[l], img[0], img[1], v))
+					continue;
+				double r = s->i0[i] - v[0], w = 1;
+
+				inside++;
+				ss += r * r;
+				good += fabs(r) < 10;
+				if (k2 > 0) {
+					double u = r * r / k2;
+
+					if (u >= 1)
+						continue;
+					w = (1 - u) * (1 - u);
+				}
+				trk_chain_add(t->chain, s->joint[i], img, z, v[1], v[2], r, w);
+			}
+			if (l == 0) {
+				res->pixels = inside;
+				res->rms_residual = inside ? sqrt(ss / (double)inside) : 0;
+				res->quality = s->n ? (double)good / (double)s->n : 0;
+			}
+			/* A level with too few pixels to fix anything (a small body at the
+			 * coarsest) is skipped; the finer levels take over. */
+			if (l > 0 && inside < 50)
+				break;
+			if (inside * 4 < s->n || !inside) {
+				res->status = inside ? TRK_OUT_OF_VIEW : TRK_DEGENERATE;
+				goto out;
+			}
+			/* Levenberg-Marquardt: an update that raised the mean squared It is undone
+			 * and retried with more damping (the step is re-solved at the best point). */
+			cost = ss / (double)inside;
+			if (cost > best_cost * (1 + 1e-4)) {
+				memcpy(t->est, t->best, (size_t)t->n_dofs * sizeof(double));
+				c = best_cam;
+				lambda *= 10;
+				res->iterations++;
+				if (lambda > 1e6)
+					break;
+				continue;
+			}
+			memcpy(t->best, t->est, (size_t)t->n_dofs * sizeof(double));
+			best_cam = c;
+			best_cost = cost;
+			if (t->cfg.prior > 0 || t->cfg.scale_prior > 0) {
+				t->phi[0] = ldexp(c.scale, l) / t->cam.scale - 1;
+				for (int k = 0; k < t->n_dofs; k++)
+					t->phi[1 + k] = t->est[k] - t->values[k];
+				trk_chain_prior(t->chain, t->cfg.prior, t->cfg.scale_prior, t->phi);
+			}
+			if (trk_chain_solve(t->chain, lambda, t->phi)) {
+				res->status = TRK_DEGENERATE;
+				goto out;
+			}
+			trk_chain_apply(t->chain, t->phi, t->est, &c);
+			lambda = fmax(lambda / 10, t->cfg.damping);
+			res->iterations++;
+			for (int k = 0; k < t->n_dofs; k++) {
+				double d = fabs(t->phi[1 + k]);
+
+				/* Positions as the pixels they move, against 0.01 px. */
+				step = fmax(step, trk_body_dof_rotation(t->body, k) ? d * 180 / M_PI
+										 : d * c.scale * t->cfg.min_step_deg / 0.01);
+			}
+			res->last_step_deg = step;
+			done = step < t->cfg.min_step_deg;
+		}
+		if (!done) {
+			/* Leave the level at its best point, not at an untested last step. */
+			memcpy(t->est, t->best, (size_t)t->n_dofs * sizeof(double));
+			c = best_cam;
+		}
+		est_cam.scale = ldexp(c.scale, l);
+		if (l == 0 && done)
+			res->status = TRK_CONVERGED;
+	}
+out:
+	memcpy(t->prev_values, t->values, (size_t)t->n_dofs * sizeof(double));
+	t->prev_cam = t->cam;
+	t->have_prev = 1;
+	if (res->status == TRK_CONVERGED || res->status == TRK_MAX_ITERATIONS) {
+		memcpy(t->values, t->est, (size_t)t->n_dofs * sizeof(double));
+		t->cam = est_cam;
+	}
+	memcpy(values, t->values, (size_t)t->n_dofs * sizeof(double));
+	*cam = t->cam;
+	t->cur = nxt;
+	build_support(t);
+	return 0;
+}
