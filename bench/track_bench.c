@@ -1,0 +1,278 @@
+/* SPDX-License-Identifier: MIT */
+/* track_bench: the image-driven chain tracker against ground truth on rendered clips.
+ *
+ * Cases: the render fixtures in tests/fixtures/ (320x240, made by `mocap render` from real
+ * mocap) and the CMU walk rendered here at 640x480 through `mocap render`. Each clip is tracked
+ * from the true pose of its first frame, frame to frame, with the renderer's capsule shapes
+ * (times --radius-scale). Per clip: joint-angle error (rotation channels of joints that own a
+ * capsule, degrees), 2D joint position error against the truth's uv (visible joints, pixels),
+ * its growth over the clip (drift), statuses, and tracking time per frame (thread CPU time,
+ * the machine is shared). */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "capture/capture.h"
+#include "motion/motion.h"
+#include "render/render.h"
+#include "tracker/tracker.h"
+
+struct clip {
+	const char *name, *video_xz, *truth, *bvh, *shape;
+	const char *render_args; /* non-NULL: render it first with these mocap render options */
+};
+
+static double now_cpu(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+
+	return (x > y) - (x < y);
+}
+
+static double wrap180(double d)
+{
+	d = fmod(d, 360);
+	if (d > 180)
+		d -= 360;
+	if (d < -180)
+		d += 360;
+	return d;
+}
+
+struct opts {
+	double radius_scale, robust, prior, scale_prior;
+	int predict, iterations, verbose;
+	const char *mocap, *tmp;
+};
+
+static int run_clip(const struct clip *c, const struct opts *o)
+{
+	char video[512], truth_path[512], cmd[2048], uri[600];
+	struct mo_motion *m = NULL;
+	struct rnd_truth *truth = NULL;
+	struct rnd_body *rb = NULL;
+	struct trk_body *tb = NULL;
+	struct trk_track *tt = NULL;
+	struct cap_source *src = NULL;
+	const struct frame *f;
+	int rc = -1;
+
+	snprintf(video, sizeof(video), "%s/track_bench_%s.y4m", o->tmp, c->name);
+	if (c->render_args) {
+		snprintf(truth_path, sizeof(truth_path), "%s/track_bench_%s.json", o->tmp, c->name);
+		snprintf(cmd, sizeof(cmd), "%s render '%s' -q -o '%s' --truth '%s' %s", o->mocap, c->bvh, video,
+			 truth_path, c->render_args);
+	} else {
+		snprintf(truth_path, sizeof(truth_path), "%s", c->truth);
+		snprintf(cmd, sizeof(cmd), "xz -dc '%s' > '%s'", c->video_xz, video);
+	}
+	if (system(cmd) != 0) {
+		fprintf(stderr, "%s: '%s' failed\n", c->name, cmd);
+		return -1;
+	}
+	if (mo_bvh_read(c->bvh, NULL, &m) || rnd_truth_read(truth_path, &truth) ||
+	    truth->n_channels != m->n_channels || !truth->n_frames)
+		goto done;
+	if (rnd_body_create(m, 0, c->shape, &rb) || trk_body_create(m, &tb))
+		goto done;
+
+	int nj = m->n_joints, nc = m->n_channels, n_caps = rb->n_segments < 254 ? rb->n_segments : 254;
+	struct trk_capsule *caps = calloc((size_t)n_caps, sizeof(*caps));
+	unsigned char *major = calloc((size_t)nc, 1), *owns = calloc((size_t)nj, 1);
+	double *values = calloc((size_t)nc, sizeof(double));
+	struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
+	size_t nf = truth->n_frames;
+	double *e2d = calloc(nf, sizeof(double)), *eang = calloc(nf, sizeof(double));
+	double *all2d = calloc(nf * (size_t)nj, sizeof(double)), *ms = calloc(nf, sizeof(double));
+	size_t n2d = 0, n = 0, st[4] = { 0 };
+	struct trk_camera cam;
+	const struct rnd_camera *rcam = &truth->camera;
+
+	for (int i = 0; i < n_caps; i++) {
+		caps[i].joint = rb->seg[i].joint;
+		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
+		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
+		caps[i].radius = rb->seg[i].radius * o->radius_scale;
+		owns[caps[i].joint] = 1;
+	}
+	for (int k = 0; k < nc; k++)
+		major[k] = trk_body_dof_rotation(tb, k) && owns[trk_body_dof_joint(tb, k)];
+	memcpy(cam.r, rcam->r, sizeof(cam.r));
+	mo_mat_vec(rcam->r, rcam->pos, cam.t);
+	for (int i = 0; i < 3; i++)
+		cam.t[i] = -cam.t[i];
+	cam.scale = rcam->scale_px;
+	cam.cx = rcam->cx;
+	cam.cy = rcam->cy;
+	if (rcam->proj != RND_ORTHO) {
+		fprintf(stderr, "%s: perspective truth camera; the tracker is scaled orthographic only\n", c->name);
+		goto cleanup;
+	}
+	memcpy(values, truth->channels, (size_t)nc * sizeof(double));
+	snprintf(uri, sizeof(uri), "file:%s", video);
+	if (cap_open(&(struct cap_config){ .uri = uri }, &src))
+		goto cleanup;
+	while (n < nf && cap_next(src, -1, &f) == 0) {
+		struct trk_track_result res = { 0 };
+
+		if (!tt) {
+			struct trk_track_config cfg = { .width = f->width, .height = f->height,
+							.iterations = (unsigned)o->iterations,
+							.robust_k = o->robust, .predict = o->predict,
+							.prior = o->prior, .scale_prior = o->scale_prior };
+
+			if (trk_track_create(&cfg, tb, caps, n_caps, &tt) || trk_track_start(tt, f, values, &cam)) {
+				cap_release(src, f);
+				goto cleanup;
+			}
+		} else {
+			double t0 = now_cpu();
+
+			trk_track_step(tt, f, values, &cam, &res);
+			ms[n] = 1e3 * (now_cpu() - t0);
+			st[res.status]++;
+		}
+		cap_release(src, f);
+		/* errors of frame n */
+		double sa = 0, s2 = 0;
+		int na = 0, np = 0;
+
+		for (int k = 0; k < nc; k++)
+			if (major[k]) {
+				sa += fabs(wrap180(values[k] - truth->channels[n * (size_t)nc + (size_t)k]));
+				na++;
+			}
+		trk_body_pose(tb, values, world);
+		for (int j = 0; j < nj; j++) {
+			double uv[2];
+			const double *tuv = truth->uv + (n * (size_t)nj + (size_t)j) * 2;
+
+			if (!truth->visible[n * (size_t)nj + (size_t)j] || isnan(tuv[0]))
+				continue;
+			trk_camera_project(&cam, world[j].t, uv, NULL);
+			double d = hypot(uv[0] - tuv[0], uv[1] - tuv[1]);
+
+			s2 += d;
+			np++;
+			if (n)
+				all2d[n2d++] = d;
+		}
+		eang[n] = na ? sa / na : 0;
+		e2d[n] = np ? s2 / np : 0;
+		if (o->verbose)
+			printf("  %s frame %3zu: %-14s it %3u rms %6.2f q %.2f  angle %6.2f deg  2D %6.2f px  %.1f ms\n",
+			       c->name, n, n ? trk_status_name(res.status) : "start", res.iterations,
+			       res.rms_residual, res.quality, eang[n], e2d[n], ms[n]);
+		n++;
+	}
+	if (n < 2)
+		goto cleanup;
+	{
+		double ma = 0, xa = 0, m2 = 0, x2 = 0, mt = 0, xt = 0, first = 0, last = 0;
+		size_t q = n / 6 ? n / 6 : 1;
+
+		for (size_t i = 1; i < n; i++) {
+			ma += eang[i];
+			xa = fmax(xa, eang[i]);
+			m2 += e2d[i];
+			x2 = fmax(x2, e2d[i]);
+			mt += ms[i];
+			xt = fmax(xt, ms[i]);
+		}
+		for (size_t i = 1; i <= q; i++)
+			first += e2d[i] / (double)q;
+		for (size_t i = n - q; i < n; i++)
+			last += e2d[i] / (double)q;
+		qsort(all2d, n2d, sizeof(double), cmp_double);
+		printf("%-22s %4ux%-4u %3zu frames  angle mean %5.2f max %6.2f deg | 2D mean %6.2f p95 %6.2f max %6.2f px"
+		       " | first 1/6 %6.2f last 1/6 %6.2f px | conv %zu maxit %zu degen %zu oov %zu | %.1f ms/frame (max %.1f)\n",
+		       c->name, rcam->width, rcam->height, n, ma / (double)(n - 1), xa, m2 / (double)(n - 1),
+		       n2d ? all2d[(size_t)(0.95 * (double)(n2d - 1))] : 0, x2, first, last, st[TRK_CONVERGED],
+		       st[TRK_MAX_ITERATIONS], st[TRK_DEGENERATE], st[TRK_OUT_OF_VIEW], mt / (double)(n - 1), xt);
+		rc = 0;
+	}
+cleanup:
+	free(caps);
+	free(major);
+	free(owns);
+	free(values);
+	free(world);
+	free(e2d);
+	free(eang);
+	free(all2d);
+	free(ms);
+done:
+	cap_close(src);
+	trk_track_destroy(tt);
+	trk_body_destroy(tb);
+	rnd_body_destroy(rb);
+	rnd_truth_destroy(truth);
+	mo_motion_destroy(m);
+	remove(video);
+	return rc;
+}
+
+int main(int argc, char **argv)
+{
+	struct opts o = { .radius_scale = 1, .iterations = 8, .mocap = "build/mocap" };
+	const char *data = getenv("MOCAP_DATA") ? getenv("MOCAP_DATA") : "/work/shared/data";
+	char walk[512], dance[512];
+	int only = -1;
+
+	o.tmp = getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp";
+	for (int i = 1; i < argc; i++) {
+		if (!strcmp(argv[i], "--radius-scale") && i + 1 < argc)
+			o.radius_scale = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--scale-prior") && i + 1 < argc)
+			o.scale_prior = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--prior") && i + 1 < argc)
+			o.prior = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--robust") && i + 1 < argc)
+			o.robust = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--iterations") && i + 1 < argc)
+			o.iterations = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--mocap") && i + 1 < argc)
+			o.mocap = argv[++i];
+		else if (!strcmp(argv[i], "--case") && i + 1 < argc)
+			only = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--predict"))
+			o.predict = 1;
+		else if (!strcmp(argv[i], "-v"))
+			o.verbose = 1;
+		else {
+			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict]"
+				" [--case I] [--mocap PATH] [-v]\n");
+			return 2;
+		}
+	}
+	snprintf(walk, sizeof(walk), "%s/bvh/cmu_07_01_walk.bvh", data);
+	snprintf(dance, sizeof(dance), "%s/bvh/cmu_05_02_dance-expressive-arms-pirouette.bvh", data);
+	const struct clip clips[] = {
+		{ "planar_hop", "tests/fixtures/planar_hop_320x240.y4m.xz", "tests/fixtures/planar_hop_320x240.truth.json",
+		  "tests/fixtures/planar_hop.bvh", "tests/fixtures/planar_hop.shape", NULL },
+		{ "walk_cmu07", "tests/fixtures/walk_cmu07_320x240.y4m.xz", "tests/fixtures/walk_cmu07_320x240.truth.json",
+		  walk, NULL, NULL },
+		{ "dance_cmu05", "tests/fixtures/dance_cmu05_320x240.y4m.xz", "tests/fixtures/dance_cmu05_320x240.truth.json",
+		  dance, NULL, NULL },
+		{ "walk_cmu07_640", NULL, NULL, walk, NULL, "--size 640x480 --fps 30 --frames 1:61 --view 30,5 --seed 7" },
+	};
+	int fails = 0;
+
+	printf("track_bench: radius scale %.2f, robust %.1f, iterations %d/level, predict %d, prior %g, scale prior %g\n",
+	       o.radius_scale, o.robust, o.iterations, o.predict, o.prior, o.scale_prior);
+	for (size_t i = 0; i < sizeof(clips) / sizeof(clips[0]); i++)
+		if (only < 0 || (size_t)only == i)
+			fails += run_clip(&clips[i], &o) != 0;
+	return fails ? 1 : 0;
+}
