@@ -16,5 +16,7 @@ bool cli_wants_help(int argc, char **argv);
 /* Parses a whole decimal number or fails with a one-line message naming the option. */
 int cli_parse_double(const char *opt, const char *s, double *out);
 int cli_parse_long(const char *opt, const char *s, long min, long max, long *out);
+/* Parses "WxH" (or "WXH") with min <= W, H <= max. Returns 0 or -EINVAL (not reported). */
+int cli_parse_size(const char *s, unsigned min, unsigned max, unsigned *w, unsigned *h);
 /* Prints "mocap <cmd>: <message>" to stderr and returns 2 (usage error). */
 int cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "common/atomic_file.h"
+#include "common/json.h"
 #include "common/xalloc.h"
 #include "motion/motion.h"
 
@@ -217,22 +218,6 @@ static int convert(const struct mo_motion *m, const struct bvh_args *a)
 	return err ? 1 : 0;
 }
 
-static void json_string(FILE *fp, const char *s)
-{
-	fputc('"', fp);
-	for (; *s; s++) {
-		unsigned char c = (unsigned char)*s;
-
-		if (c == '"' || c == '\\')
-			fprintf(fp, "\\%c", c);
-		else if (c < 0x20)
-			fprintf(fp, "\\u%04x", c);
-		else
-			fputc(c, fp);
-	}
-	fputc('"', fp);
-}
-
 static int fk_json(const struct mo_motion *m, const struct bvh_args *a)
 {
 	struct atomic_file af;
@@ -254,14 +239,14 @@ static int fk_json(const struct mo_motion *m, const struct bvh_args *a)
 	}
 	fp = af.fp;
 	fputs("{\"file\": ", fp);
-	json_string(fp, a->in);
+	json_write_string(fp, a->in);
 	fprintf(fp, ", \"frame_time\": %.10g, \"n_frames\": %zu, \"first_frame\": %zu, \"every\": %ld,"
 		    " \"pos_mode\": \"%s\",\n \"joints\": [",
 		m->frame_time, m->n_frames, first, a->every,
 		a->read.pos_mode == MO_POS_ADD ? "add" : "replace");
 	for (int i = 0; i < m->n_joints; i++) {
 		fprintf(fp, "%s\n  {\"name\": ", i ? "," : "");
-		json_string(fp, m->joints[i].name);
+		json_write_string(fp, m->joints[i].name);
 		fprintf(fp, ", \"parent\": %d, \"end_site\": %s}", m->joints[i].parent,
 			m->joints[i].end_site ? "true" : "false");
 	}

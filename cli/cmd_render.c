@@ -69,24 +69,6 @@ struct options {
 	long blur, aa;
 };
 
-static int parse_size(const char *s, unsigned *w, unsigned *h)
-{
-	unsigned long a, b;
-	char *end;
-
-	errno = 0;
-	a = strtoul(s, &end, 10);
-	if (end == s || (*end != 'x' && *end != 'X'))
-		return -EINVAL;
-	s = end + 1;
-	b = strtoul(s, &end, 10);
-	if (end == s || *end || errno || a < 2 || b < 2 || a > 8192 || b > 8192)
-		return -EINVAL;
-	*w = (unsigned)a;
-	*h = (unsigned)b;
-	return 0;
-}
-
 static int parse_vec(const char *s, double *v, int min_n, int max_n)
 {
 	int n = 0;
@@ -289,7 +271,7 @@ static int parse_args(int argc, char **argv, struct options *o)
 			o->shape = a;
 			break;
 		case OPT_SIZE:
-			if (parse_size(a, &o->width, &o->height) < 0)
+			if (cli_parse_size(a, 2, 8192, &o->width, &o->height) < 0)
 				return cli_usage_error(
 				    "render", "--size: expected WxH (2..8192), got '%s'", a);
 			break;

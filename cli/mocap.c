@@ -86,6 +86,24 @@ int cli_parse_long(const char *opt, const char *s, long min, long max, long *out
 	return 0;
 }
 
+int cli_parse_size(const char *s, unsigned min, unsigned max, unsigned *w, unsigned *h)
+{
+	unsigned long a, b;
+	char *end;
+
+	errno = 0;
+	a = strtoul(s, &end, 10);
+	if (end == s || (*end != 'x' && *end != 'X'))
+		return -EINVAL;
+	s = end + 1;
+	b = strtoul(s, &end, 10);
+	if (end == s || *end || errno || a < min || b < min || a > max || b > max)
+		return -EINVAL;
+	*w = (unsigned)a;
+	*h = (unsigned)b;
+	return 0;
+}
+
 int main(int argc, char **argv)
 {
 	/* Numbers in files and on the command line are always C-locale. */

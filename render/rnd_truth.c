@@ -5,21 +5,7 @@
 #include <math.h>
 #include <stdio.h>
 
-static void json_string(FILE *fp, const char *s)
-{
-	fputc('"', fp);
-	for (; s && *s; s++) {
-		unsigned char c = (unsigned char)*s;
-
-		if (c == '"' || c == '\\')
-			fprintf(fp, "\\%c", c);
-		else if (c < 0x20)
-			fprintf(fp, "\\u%04x", c);
-		else
-			fputc(c, fp);
-	}
-	fputc('"', fp);
-}
+#include "common/json.h"
 
 static void json_vec(FILE *fp, const double *v, int n, const char *fmt)
 {
@@ -69,16 +55,16 @@ void rnd_truth_begin(void *fpv, const struct rnd_truth_info *info, const struct 
 {
 	FILE *fp = fpv;
 	fputs("{\n\"format\":\"mocap-render-truth\",\"version\":1,\n\"source\":", fp);
-	json_string(fp, info->source);
+	json_write_string(fp, info->source);
 	fputs(",\n\"video\":{\"file\":", fp);
-	json_string(fp, info->video);
+	json_write_string(fp, info->video);
 	fprintf(fp, ",\"width\":%u,\"height\":%u,\"fps_num\":%u,\"fps_den\":%u,\"color\":\"%s\"",
 		cam->width, cam->height, info->fps_num, info->fps_den,
 		info->color ? "420" : "mono");
 	fprintf(fp, ",\"frame_time\":%.15g,\"frames\":%zu", info->frame_time, info->n_frames);
 	fputs(",\"labels\":", fp);
 	if (info->labels)
-		json_string(fp, info->labels);
+		json_write_string(fp, info->labels);
 	else
 		fputs("null", fp);
 	fputs("},\n\"units\":\"BVH file units\",\n\"camera\":", fp);
@@ -91,7 +77,7 @@ void rnd_truth_begin(void *fpv, const struct rnd_truth_info *info, const struct 
 
 		fputs(j ? ",\n " : "\n ", fp);
 		fputs("{\"name\":", fp);
-		json_string(fp, jt->name);
+		json_write_string(fp, jt->name);
 		fprintf(fp, ",\"parent\":%d,\"end_site\":%s,\"offset\":", jt->parent,
 			jt->end_site ? "true" : "false");
 		json_vec(fp, jt->offset, 3, "%.9g");
