@@ -69,13 +69,16 @@ static void bench_figures(const struct mo_motion *a, const struct mo_motion *b, 
 	disp_add_figure(v, a, "sketch", NULL);
 	disp_add_figure(v, b, "enhanced", NULL);
 	run(v, a, 3, rgb);   /* warm-up: shader compilation, first atlases */
-	double ms = run(v, a, n, rgb);
 	int joints = 0;
 	for (int j = 0; j < a->n_joints; j++)
 		joints += !a->joints[j].end_site;
-	printf("two %d-joint figures 1280x720, %s, render + read-back: %.1f ms/frame wall "
-	       "(%.1f fps), %.1f ms CPU\n",
-	       joints, samples > 1 ? "4x MSAA" : "no MSAA", ms, 1e3 / ms, g_cpu_ms);
+	for (int readback = 1; readback >= 0; readback--) {
+		double ms = run(v, a, n, readback ? rgb : NULL);
+		printf("two %d-joint figures 1280x720, %s, %s: %.1f ms/frame wall (%.1f fps), "
+		       "%.1f ms CPU\n", joints, samples > 1 ? "4x MSAA" : "no MSAA",
+		       readback ? "render + read-back" : "render only (window)", ms, 1e3 / ms,
+		       g_cpu_ms);
+	}
 	disp_close(v);
 	free(rgb);
 }

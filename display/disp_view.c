@@ -488,6 +488,10 @@ int disp_render_rgb(struct disp_view *v, uint8_t *rgb)
 
 	if (err < 0)
 		return err;
+	if (!rgb) {
+		glFinish();
+		return glGetError() == GL_NO_ERROR ? 0 : -EIO;
+	}
 	glBindFramebuffer(GL_READ_FRAMEBUFFER, v->fbo_rs);
 	glPixelStorei(GL_PACK_ALIGNMENT, 1);
 	glReadPixels(0, 0, (GLsizei)v->w, (GLsizei)v->h, GL_RGB, GL_UNSIGNED_BYTE, rgb);

@@ -176,8 +176,8 @@ double disp_duration(const struct disp_view *v);   /* of the longest figure */
 size_t disp_figure_frame(const struct disp_view *v, int figure);
 
 /* Renders the current state (3D view, or live view when configured) at the view's size
- * and reads it back: rgb holds width*height*3 bytes, top row first. Returns 0 or a
- * negative errno. */
+ * and reads it back: rgb holds width*height*3 bytes, top row first (NULL: render and wait
+ * for the GPU only, what a window frame costs). Returns 0 or a negative errno. */
 int disp_render_rgb(struct disp_view *v, uint8_t *rgb);
 void disp_size(const struct disp_view *v, unsigned *width, unsigned *height);
 
