@@ -320,6 +320,8 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 		double lambda = t->cfg.damping, best_cost = INFINITY;
 		int done = 0;
 
+		memcpy(t->best, t->est, (size_t)t->n_dofs * sizeof(double));
+
 		for (unsigned it = 0; it < t->cfg.iterations && !done; it++) {
 			size_t inside = 0, good = 0;
 			double ss = 0, step = 0, cost;
