@@ -54,23 +54,6 @@ struct view_args {
 	unsigned width, height;
 };
 
-static int parse_size(const char *s, unsigned *w, unsigned *h)
-{
-	char *end;
-	unsigned long a, b;
-
-	errno = 0;
-	a = strtoul(s, &end, 10);
-	if (end == s || (*end != 'x' && *end != 'X'))
-		return -EINVAL;
-	s = end + 1;
-	b = strtoul(s, &end, 10);
-	if (end == s || *end || errno || a < 16 || b < 16 || a > 8192 || b > 8192)
-		return -EINVAL;
-	*w = (unsigned)a, *h = (unsigned)b;
-	return 0;
-}
-
 static int parse_args(int argc, char **argv, struct view_args *a)
 {
 	enum { OPT_SNAP = 256, OPT_FRAME, OPT_MOVIE, OPT_FPS, OPT_SIZE, OPT_OVERLAY, OPT_NAMES,
@@ -117,7 +100,7 @@ static int parse_args(int argc, char **argv, struct view_args *a)
 						       optarg);
 			break;
 		case OPT_SIZE:
-			if (parse_size(optarg, &a->width, &a->height) < 0)
+			if (cli_parse_size(optarg, 16, 8192, &a->width, &a->height) < 0)
 				return cli_usage_error("view", "--size: expected WxH (16..8192), got '%s'",
 						       optarg);
 			break;
