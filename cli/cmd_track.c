@@ -30,9 +30,10 @@ static const char usage_text[] =
     "\n"
     "  -o, --output TAKE.bvh     the take (written atomically)\n"
     "      --init SKEL.bvh       skeleton and body shapes (capsules as mocap render makes them)\n"
-    "      --init-frame N        the pose of frame N of SKEL.bvh starts the track (0)\n"
-    "      --truth T.json        a render truth file: its camera, and its first frame's channel\n"
-    "                            values as the starting pose (instead of --init-frame)\n"
+    "      --init-frame N        the pose of frame N of SKEL.bvh starts the track (0);\n"
+    "                            with --truth, frame N of the truth file\n"
+    "      --truth T.json        a render truth file: its camera, and the channel values of\n"
+    "                            its first (or --init-frame) frame as the starting pose\n"
     "      --camera C.json       camera only, from a file in the render truth format\n"
     "      --shape FILE          capsule radius overrides, as mocap render --shape\n"
     "      --radius-scale F      multiply every capsule radius by F (1)\n"
@@ -199,8 +200,9 @@ static int run(const struct options *o)
 			truth->n_channels, o->init, m->n_channels);
 		goto done;
 	}
-	if (truth && !truth->n_frames) {
-		fprintf(stderr, "mocap track: %s: no frames to start from\n", o->truth);
+	if (truth && (size_t)o->init_frame >= truth->n_frames) {
+		fprintf(stderr, "mocap track: %s: no frame %ld to start from (%zu frames)\n", o->truth,
+			o->init_frame, truth->n_frames);
 		goto done;
 	}
 	if (!truth && (size_t)o->init_frame >= m->n_frames) {
@@ -209,7 +211,10 @@ static int run(const struct options *o)
 		goto done;
 	}
 	values = xcalloc((size_t)m->n_channels + 1, sizeof(double));
-	memcpy(values, truth ? truth->channels : mo_frame(m, (size_t)o->init_frame),
+	/* With --truth, --init-frame counts the truth's frames: a take recorded from a
+	 * looping replay starts wherever the clip was. */
+	memcpy(values, truth ? truth->channels + (size_t)o->init_frame * (size_t)truth->n_channels
+			     : mo_frame(m, (size_t)o->init_frame),
 	       (size_t)m->n_channels * sizeof(double));
 	world = xcalloc((size_t)m->n_joints, sizeof(*world));
 	mo_fk(m, values, world);

@@ -1,0 +1,69 @@
+#!/bin/bash
+# SPDX-License-Identifier: MIT
+# make run: the appliance's main job on its bundled default, headless, as far as the
+# modules go today:
+#   1. mocapd records a take from the bundled replay clip (a synthetic render of real
+#      CMU mocap, tests/fixtures/), exactly as a kiosk records from its webcam;
+#   2. the kinematic-chain tracker tracks the take's frames into take.bvh, starting from
+#      the clip's known pose at the take's first frame (the calibration step that would
+#      find it, the skeleton solver, has not been built yet);
+#   3. mocapd textures the shipped keyframed sketch with the take (textured-1..P.bvh);
+#   4. the preview, sketch beside enhanced take, is rendered to preview.png.
+# Everything lands in takes/<name>/ (MOCAP_TAKES overrides the folder).
+# Usage: scripts/run.sh BUILD_DIR
+set -euo pipefail
+build=${1:-build}
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+takes=${MOCAP_TAKES:-$root/takes}
+clip=tests/fixtures/walk_cmu07_320x240.y4m.xz
+truth=tests/fixtures/walk_cmu07_320x240.truth.json
+name=run-$(date +%Y%m%d-%H%M%S)
+take=$takes/$name
+rt=$(mktemp -d)
+ctl=$rt/control
+ctlcmd() { "$build/mocapctl" --control "$ctl" "$@"; }
+say() { printf 'run: %s\n' "$*"; }
+
+mkdir -p "$takes"
+# The clip played once from its first frame, so the take's frame numbers are the clip's.
+"$build/mocapd" --headless --takes "$takes" --control "$ctl" --source "file:$root/$clip?realtime=1" \
+	--paths=3 >"$rt/mocapd.log" 2>&1 &
+pid=$!
+trap 'kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; rm -rf "$rt"' EXIT
+for _ in $(seq 100); do
+	[ -S "$ctl" ] && break
+	kill -0 "$pid" 2>/dev/null || { cat "$rt/mocapd.log" >&2; say "mocapd did not start"; exit 1; }
+	sleep 0.05
+done
+say "mocapd up: $(grep -m1 'source:' "$rt/mocapd.log" | sed 's/^<[0-9]>//')"
+ctlcmd start "$name" >/dev/null
+say "recording take $name from the bundled clip (1.5 s)"
+sleep 1.5
+ctlcmd stop
+for _ in $(seq 200); do
+	[ -d "$take" ] && break
+	sleep 0.05
+done
+[ -d "$take" ] || { say "the take was not published"; exit 1; }
+
+# The first recorded frame's sequence number is its frame in the clip.
+first=$(grep -m1 -o '"seq":[0-9]*' "$take/track.jsonl" | cut -d: -f2)
+say "tracking the take's frames from the clip's pose at frame $first"
+"$build/mocap" track "$take/frames.y4m" --init data/cmu_skeleton.bvh --truth "$truth" \
+	--init-frame "$first" -o "$take/take.bvh" --log "$take/body-track.jsonl" -q
+
+say "texturing the shipped sketch with the take"
+ctlcmd texture "$name" >/dev/null
+for _ in $(seq 600); do
+	grep -q '"texture"' "$take/meta.json" 2>/dev/null && ls "$take"/textured-1.bvh >/dev/null 2>&1 && break
+	sleep 0.1
+done
+[ -f "$take/textured-1.bvh" ] || { say "texturing produced nothing:"; cat "$take/meta.json"; exit 1; }
+
+say "rendering the preview (sketch, blue; enhanced take, purple)"
+"$build/mocap" view "$build/default_sketch.bvh" "$take/textured-1.bvh" --names sketch,enhanced \
+	--snapshot "$take/preview.png" --frame 30 --size 960x540
+
+say "done: $take"
+ls -l "$take" | sed 's/^/    /'
