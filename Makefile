@@ -61,6 +61,7 @@ TEST_HELPER_SRCS := $(wildcard tests/lib/*.c)
 TEST_HELPER_OBJS := $(patsubst %.c,$(BUILD)/%.o,$(TEST_HELPER_SRCS))
 
 BENCH_SRCS := $(wildcard bench/*.c)
+BENCH_HELPER_OBJS := $(patsubst %.c,$(BUILD)/%.o,$(wildcard bench/lib/*.c))
 BENCH_BINS := $(patsubst bench/%.c,$(BUILD)/bench/%,$(BENCH_SRCS))
 
 .SECONDARY:
@@ -89,9 +90,9 @@ $(BUILD)/tests/%: tests/unit/%.c $(TEST_HELPER_OBJS) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(LINK) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(TEST_HELPER_OBJS) $(LIBS) $(LDLIBS)
 
-$(BUILD)/bench/%: bench/%.c $(LIBS)
+$(BUILD)/bench/%: bench/%.c $(BENCH_HELPER_OBJS) $(LIBS)
 	@mkdir -p $(dir $@)
-	$(LINK) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(LIBS) $(LDLIBS)
+	$(LINK) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(BENCH_HELPER_OBJS) $(LIBS) $(LDLIBS)
 
 test: all $(UNIT_BINS) $(TEST_EXTRA)
 	@BUILD=$(BUILD) SANITIZE=$(SANITIZE) tests/run.sh $(BUILD)

@@ -29,298 +29,7 @@
 #include <stdint.h>
 #include <time.h>
 
-#define NB 8
-
-struct eval_case {
-	const char *name, *data, *truth;   /* truth NULL: the data's second half */
-	const char *match, *legs, *upper;
-	int match_band;
-};
-
-static struct mo_motion *load(const char *dir, const char *file)
-{
-	char path[4096];
-	struct mo_motion *m;
-
-	snprintf(path, sizeof(path), "%s/bvh/%s", dir, file);
-	if (mo_bvh_read(path, NULL, &m))
-		exit(1);
-	return m;
-}
-
-/* Frames [a, b) of m, every step-th, as a new continuous motion. */
-static struct mo_motion *cut(const struct mo_motion *m, size_t a, size_t b, size_t step)
-{
-	struct mo_motion *c = mo_motion_clone(m);
-	size_t n = (b - a + step - 1) / step;
-
-	tex_make_continuous(c, a);
-	for (size_t i = 0; i < n; i++)
-		memmove(mo_frame(c, i), mo_frame(c, a + i * step), m->n_channels * sizeof(double));
-	mo_motion_set_frames(c, n);
-	c->frame_time = m->frame_time * step;
-	return c;
-}
-
-static int *sel(const struct mo_motion *m, const char *globs, int *n)
-{
-	int got = mo_select_channels(m, globs, NULL, 0), *out;
-
-	if (got <= 0) {
-		fprintf(stderr, "synth_eval: '%s' selects nothing\n", globs);
-		exit(1);
-	}
-	out = malloc(got * sizeof(int));
-	*n = mo_select_channels(m, globs, out, got);
-	return out;
-}
-
-static double *col(const struct mo_motion *m, int ch)
-{
-	double *x = malloc(m->n_frames * sizeof(double));
-
-	for (size_t f = 0; f < m->n_frames; f++)
-		x[f] = mo_frame(m, f)[ch];
-	return x;
-}
-
-static double corr(const double *a, const double *b, size_t n)
-{
-	double ma = 0, mb = 0, ab = 0, aa = 0, bb = 0;
-
-	for (size_t i = 0; i < n; i++)
-		ma += a[i], mb += b[i];
-	ma /= n, mb /= n;
-	for (size_t i = 0; i < n; i++) {
-		ab += (a[i] - ma) * (b[i] - mb);
-		aa += (a[i] - ma) * (a[i] - ma);
-		bb += (b[i] - mb) * (b[i] - mb);
-	}
-	return aa > 1e-12 && bb > 1e-12 ? ab / sqrt(aa * bb) : 0;
-}
-
-static double energy(const double *x, size_t n)
-{
-	double e = 0;
-
-	for (size_t i = 0; i < n; i++)
-		e += x[i] * x[i];
-	return e / n;
-}
-
-static double max_d2(const double *x, size_t n)
-{
-	double w = 0;
-
-	for (size_t i = 1; i + 1 < n; i++)
-		w = fmax(w, fabs(x[i + 1] - 2 * x[i] + x[i - 1]));
-	return w;
-}
-
-/* Catmull-Rom through keys every `every` frames (and the last frame). */
-static void keyframe(double *x, size_t n, size_t every)
-{
-	size_t nk = (n - 1 + every - 1) / every + 1;
-	size_t *kt = malloc(nk * sizeof(size_t));
-	double *kv = malloc(nk * sizeof(double));
-
-	for (size_t k = 0; k < nk; k++) {
-		kt[k] = k * every < n - 1 ? k * every : n - 1;
-		kv[k] = x[kt[k]];
-	}
-	for (size_t k = 0; k + 1 < nk; k++) {
-		double p0 = kv[k ? k - 1 : 0], p1 = kv[k], p2 = kv[k + 1];
-		double p3 = kv[k + 2 < nk ? k + 2 : nk - 1];
-
-		for (size_t f = kt[k]; f <= kt[k + 1]; f++) {
-			double t = (double)(f - kt[k]) / (double)(kt[k + 1] - kt[k]);
-
-			x[f] = 0.5 * (2 * p1 + (-p0 + p2) * t + (2 * p0 - 5 * p1 + 4 * p2 - p3) * t * t +
-				      (-p0 + 3 * p1 - 3 * p2 + p3) * t * t * t);
-		}
-	}
-	free(kt);
-	free(kv);
-}
-
-/* Every joint with three rotations: its channels replaced by the rotation vector (in
- * degrees, x into the X channel...) about ref's rotation of that joint at ref's mean, so
- * that result, truth and data are compared in one continuous representation: Euler
- * curves of the same motion can wind through turns near gimbal lock (the Bandai spine
- * and arms in the dance), and a channel-by-channel comparison of those says nothing. */
-static void to_vectors(struct mo_motion *m, const struct mo_motion *ref_motion)
-{
-	const double deg = M_PI / 180.0;
-
-	for (int j = 0; j < m->n_joints; j++) {
-		const struct mo_joint *jt = &m->joints[j];
-		int ch[3], axes[3], k = 0;
-		double sum[4] = { 0 }, q0[4], ref[9], rt[9];
-
-		for (int i = 0; i < jt->n_channels; i++)
-			if (jt->channels[i] >= MO_XROT && k < 3) {
-				axes[k] = jt->channels[i] - MO_XROT;
-				ch[k++] = jt->first_channel + i;
-			}
-		if (k != 3)
-			continue;
-		int order = mo_rot_order_from_axes(axes[0], axes[1], axes[2]);
-		for (size_t f = 0; f < ref_motion->n_frames; f++) {
-			double a[3], r[9], q[4], dot = 0;
-
-			for (int i = 0; i < 3; i++)
-				a[i] = mo_frame(ref_motion, f)[ch[i]] * deg;
-			mo_euler_to_mat(order, a, r);
-			mo_quat_from_mat(r, q);
-			if (!f)
-				memcpy(q0, q, sizeof(q0));
-			for (int i = 0; i < 4; i++)
-				dot += q[i] * q0[i];
-			for (int i = 0; i < 4; i++)
-				sum[i] += dot < 0 ? -q[i] : q[i];
-		}
-		double len = sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2] + sum[3] * sum[3]);
-		for (int i = 0; i < 4; i++)
-			sum[i] /= len;
-		mo_quat_to_mat(sum, ref);
-		mo_mat_transpose(ref, rt);
-		for (size_t f = 0; f < m->n_frames; f++) {
-			double a[3], r[9], rel[9], v[3];
-
-			for (int i = 0; i < 3; i++)
-				a[i] = mo_frame(m, f)[ch[i]] * deg;
-			mo_euler_to_mat(order, a, r);
-			mo_mat_mul(rt, r, rel);
-			mo_mat_to_rotvec(rel, v);
-			for (int i = 0; i < 3; i++)
-				mo_frame(m, f)[ch[i]] = v[axes[i]] / deg;
-		}
-	}
-}
-
-struct scores {
-	double coord[NB + 1];  /* mean correlation per band */
-	double coord_all, realism, glitch_med, glitch_max, rms;
-	int n;
-};
-
-static int cmp_double(const void *a, const void *b)
-{
-	double x = *(const double *)a, y = *(const double *)b;
-
-	return x < y ? -1 : x > y;
-}
-
-static void score(const struct mo_motion *res_e, const struct mo_motion *truth_e,
-		  const struct mo_motion *data_e, const int *ch, int n_ch, struct scores *s)
-{
-	struct mo_motion *res = mo_motion_clone(res_e), *truth = mo_motion_clone(truth_e);
-	struct mo_motion *data = mo_motion_clone(data_e);
-
-	to_vectors(res, truth_e);
-	to_vectors(truth, truth_e);
-	to_vectors(data, truth_e);
-	size_t n = truth->n_frames;
-	int nb = tex_band_count(n, NB);
-	double *br = malloc(NB * n * sizeof(double)), *bt = malloc(NB * n * sizeof(double));
-	double *scratch = malloc(2 * (n > data->n_frames ? n : data->n_frames) * sizeof(double));
-	double *gl = malloc(n_ch * sizeof(double));
-
-	memset(s, 0, sizeof(*s));
-	for (int i = 0; i < n_ch; i++) {
-		double *r = col(res, ch[i]), *t = col(truth, ch[i]), *d = col(data, ch[i]);
-		double mt = 0, sd = 0, er = 0, et = 0, k;
-
-		for (size_t f = 0; f < n; f++)
-			mt += t[f] / n;
-		for (size_t f = 0; f < n; f++)
-			sd += (t[f] - mt) * (t[f] - mt) / n;
-		if (sqrt(sd) < 1.0) {    /* a channel that does not move in the truth */
-			free(r), free(t), free(d);
-			continue;
-		}
-		if (getenv("TEXTURE_EVAL_DEBUG")) {
-			int j = mo_channel_joint(truth, ch[i]);
-
-			fprintf(stderr, "    %s ch %d: truth std %.1f\n", truth->joints[j].name, ch[i],
-				sqrt(sd));
-		}
-		/* Same turn as the truth (results may sit a whole turn away). */
-		k = 0;
-		for (size_t f = 0; f < n; f++)
-			k += (r[f] - t[f]) / n;
-		k = 360.0 * round(k / 360.0);
-		for (size_t f = 0; f < n; f++)
-			r[f] -= k;
-		tex_pyramid(r, n, nb, br, scratch);
-		tex_pyramid(t, n, nb, bt, scratch);
-		for (int b = 2; b <= nb; b++)
-			s->coord[b] += corr(br + (b - 1) * n, bt + (b - 1) * n, n);
-		s->coord_all += corr(r, t, n);
-		for (int b = 2; b <= 4 && b < nb; b++)
-			er += energy(br + (b - 1) * n, n), et += energy(bt + (b - 1) * n, n);
-		s->realism += et > 0 ? er / et : 0;
-		for (size_t f = 0; f < n; f++)
-			s->rms += (r[f] - t[f]) * (r[f] - t[f]) / n;
-		gl[s->n] = max_d2(r, n) / fmax(max_d2(d, data->n_frames), 1e-9);
-		s->n++;
-		free(r), free(t), free(d);
-	}
-	for (int b = 2; b <= nb; b++)
-		s->coord[b] /= s->n;
-	s->coord_all /= s->n;
-	s->realism /= s->n;
-	s->rms = sqrt(s->rms / s->n);
-	qsort(gl, s->n, sizeof(double), cmp_double);
-	s->glitch_med = gl[s->n / 2];
-	s->glitch_max = gl[s->n - 1];
-	free(br), free(bt), free(scratch), free(gl);
-	mo_motion_destroy(res), mo_motion_destroy(truth), mo_motion_destroy(data);
-}
-
-static void print_scores(const char *method, const struct scores *s, int nb)
-{
-	printf("  %-22s %6.2f ", method, s->coord_all);
-	for (int b = 2; b <= 6 && b <= nb; b++)
-		printf(" %5.2f", s->coord[b]);
-	printf("  %7.2f  %5.2f %6.2f  %7.2f\n", s->realism, s->glitch_med, s->glitch_max, s->rms);
-}
-
-/* Linear least squares y = w0 + sum w_i x_i (Gaussian elimination, m + 1 <= 8). */
-static void regress(const double *const *x, int m, const double *y, size_t n, double *w)
-{
-	double a[8][9] = { { 0 } };
-	int d = m + 1;
-
-	for (size_t f = 0; f < n; f++) {
-		double v[8] = { 1 };
-
-		for (int i = 0; i < m; i++)
-			v[i + 1] = x[i][f];
-		for (int i = 0; i < d; i++) {
-			for (int j = 0; j < d; j++)
-				a[i][j] += v[i] * v[j];
-			a[i][d] += v[i] * y[f];
-		}
-	}
-	for (int i = 0; i < d; i++)
-		a[i][i] += 1e-9 * (a[i][i] + 1);   /* keeps a flat input solvable */
-	for (int i = 0; i < d; i++) {
-		for (int r = i + 1; r < d; r++) {
-			double q = a[r][i] / a[i][i];
-
-			for (int j = i; j <= d; j++)
-				a[r][j] -= q * a[i][j];
-		}
-	}
-	for (int i = d - 1; i >= 0; i--) {
-		double v = a[i][d];
-
-		for (int j = i + 1; j < d; j++)
-			v -= a[i][j] * w[j];
-		w[i] = v / a[i][i];
-	}
-}
+#include "bench/lib/eval.h"
 
 
 /* --- kernel synthesis --------------------------------------------------------------- */
@@ -337,7 +46,7 @@ static int leg_channels(const struct mo_motion *d, const struct syn_leg *leg, in
 			if (jt->channels[i] < MO_XROT)
 				continue;
 			int c = jt->first_channel + i;
-			double *x = col(d, c), m = 0, v = 0;
+			double *x = ev_col(d, c), m = 0, v = 0;
 			for (size_t f = 0; f < d->n_frames; f++)
 				m += x[f] / (double)d->n_frames;
 			for (size_t f = 0; f < d->n_frames; f++)
@@ -445,18 +154,18 @@ static void glitches(const struct mo_motion *res, const struct mo_motion *data, 
 			int c = jt->first_channel + i;
 			if (jt->channels[i] < MO_XROT)
 				continue;
-			double *x = col(data, c), *y = col(res, c), m = 0, v = 0;
+			double *x = ev_col(data, c), *y = ev_col(res, c), m = 0, v = 0;
 			for (size_t f = 0; f < data->n_frames; f++)
 				m += x[f] / (double)data->n_frames;
 			for (size_t f = 0; f < data->n_frames; f++)
 				v += (x[f] - m) * (x[f] - m) / (double)data->n_frames;
 			if (sqrt(v) >= 1.0)
-				r[n++] = max_d2(y, res->n_frames) / fmax(max_d2(x, data->n_frames), 1e-9);
+				r[n++] = ev_max_d2(y, res->n_frames) / fmax(ev_max_d2(x, data->n_frames), 1e-9);
 			free(x);
 			free(y);
 		}
 	}
-	qsort(r, (size_t)n, sizeof(double), cmp_double);
+	qsort(r, (size_t)n, sizeof(double), ev_cmp_double);
 	*med = n ? r[n / 2] : NAN;
 	*worst = n ? r[n - 1] : NAN;
 	free(r);
@@ -465,7 +174,7 @@ static void glitches(const struct mo_motion *res, const struct mo_motion *data, 
 static void kernel_case(const char *dir, const char *file, double cm_per_unit, bool timing,
 			double seconds)
 {
-	struct mo_motion *dfile = load(dir, file);
+	struct mo_motion *dfile = ev_load(dir, file);
 	struct syn_options o;
 	syn_options_default(&o);
 	struct syn_model *m;
@@ -598,23 +307,23 @@ static void index_scaling(void)
 
 static void pca_case(const char *dir, const struct eval_case *c)
 {
-	struct mo_motion *dfile = load(dir, c->data), *tfile = c->truth ? load(dir, c->truth) : NULL;
+	struct mo_motion *dfile = ev_load(dir, c->data), *tfile = c->truth ? ev_load(dir, c->truth) : NULL;
 	size_t step = (size_t)fmax(1, round(1.0 / 30.0 / dfile->frame_time));
 	size_t d0 = tex_has_reference_frame(dfile), half = dfile->n_frames / 2;
 	struct mo_motion *data, *truth, *sketch;
 	int n_match, n_legs, n_up, n_root, *match, *legs, *up, *root;
 
 	if (tfile) {
-		data = cut(dfile, d0, dfile->n_frames, step);
-		truth = cut(tfile, tex_has_reference_frame(tfile), tfile->n_frames, step);
+		data = ev_cut(dfile, d0, dfile->n_frames, step);
+		truth = ev_cut(tfile, tex_has_reference_frame(tfile), tfile->n_frames, step);
 	} else {
-		data = cut(dfile, d0, half, step);
-		truth = cut(dfile, half, dfile->n_frames, step);
+		data = ev_cut(dfile, d0, half, step);
+		truth = ev_cut(dfile, half, dfile->n_frames, step);
 	}
-	match = sel(truth, c->match, &n_match);
-	legs = sel(truth, c->legs, &n_legs);
-	up = sel(truth, c->upper, &n_up);
-	root = sel(truth, "Hips", &n_root);
+	match = ev_sel(truth, c->match, &n_match);
+	legs = ev_sel(truth, c->legs, &n_legs);
+	up = ev_sel(truth, c->upper, &n_up);
+	root = ev_sel(truth, "Hips", &n_root);
 	sketch = mo_motion_clone(truth);
 	size_t n = truth->n_frames;
 	bool *keyed = calloc(truth->n_channels, sizeof(bool));
@@ -623,9 +332,9 @@ static void pca_case(const char *dir, const struct eval_case *c)
 	for (int i = 0; i < n_root; i++)
 		keyed[root[i]] = true;
 	for (int ch = 0; ch < truth->n_channels; ch++) {
-		double *x = col(truth, ch);
+		double *x = ev_col(truth, ch);
 		if (keyed[ch])
-			keyframe(x, n, 10);
+			ev_keyframe(x, n, 10);
 		for (size_t f = 0; f < n; f++)
 			mo_frame(sketch, f)[ch] = keyed[ch] ? x[f] : x[0];
 		free(x);
@@ -663,8 +372,8 @@ static void pca_case(const char *dir, const struct eval_case *c)
 		if (tex_pca_run(&pb, &o, &po, &r))
 			exit(1);
 		tex_make_continuous(r, 0);
-		score(r, truth, data, up, n_up, &s);
-		print_scores(names[k], &s, nb);
+		ev_score(r, truth, data, up, n_up, &s);
+		ev_print_scores(names[k], &s, nb);
 		mo_motion_destroy(r);
 	}
 	/* texture_eval's stand-in: least squares of each channel on the matching angles. */
@@ -672,12 +381,12 @@ static void pca_case(const char *dir, const struct eval_case *c)
 	const double *xs[8], *xk[8];
 	double w[8];
 	for (int i = 0; i < n_match && i < 7; i++) {
-		xs[i] = col(data, match[i]);
-		xk[i] = col(sketch, match[i]);
+		xs[i] = ev_col(data, match[i]);
+		xk[i] = ev_col(sketch, match[i]);
 	}
 	for (int i = 0; i < n_up; i++) {
-		double *y = col(data, up[i]);
-		regress(xs, n_match, y, data->n_frames, w);
+		double *y = ev_col(data, up[i]);
+		ev_regress(xs, n_match, y, data->n_frames, w);
 		for (size_t f = 0; f < n; f++) {
 			double v = w[0];
 			for (int j = 0; j < n_match; j++)
@@ -688,10 +397,10 @@ static void pca_case(const char *dir, const struct eval_case *c)
 	}
 	for (int i = 0; i < n_match; i++)
 		free((void *)xs[i]), free((void *)xk[i]);
-	score(base, truth, data, up, n_up, &s);
-	print_scores("linear regression", &s, nb);
-	score(truth, truth, data, up, n_up, &s);
-	print_scores("(truth)", &s, nb);
+	ev_score(base, truth, data, up, n_up, &s);
+	ev_print_scores("linear regression", &s, nb);
+	ev_score(truth, truth, data, up, n_up, &s);
+	ev_print_scores("(truth)", &s, nb);
 	mo_motion_destroy(base), mo_motion_destroy(sketch), mo_motion_destroy(data);
 	mo_motion_destroy(truth), mo_motion_destroy(dfile), mo_motion_destroy(tfile);
 	free(match), free(legs), free(up), free(root), free(keyed), free(role), free(map);

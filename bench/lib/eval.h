@@ -1,0 +1,37 @@
+/* SPDX-License-Identifier: MIT */
+/* eval: what the texture and synthesis benchmarks share: loading and cutting takes,
+ * channel selection, band-by-band scores against a hidden truth, a regression baseline. */
+#pragma once
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "motion/motion.h"
+
+#define NB 8   /* pyramid bands the scores use */
+
+struct eval_case {
+	const char *name, *data, *truth;   /* truth NULL: the data's second half */
+	const char *match, *legs, *upper;
+	int match_band;
+};
+
+struct scores {
+	double coord[NB + 1];  /* mean correlation per band */
+	double coord_all, realism, glitch_med, glitch_max, rms;
+	int n;
+};
+
+struct mo_motion *ev_load(const char *dir, const char *file);
+struct mo_motion *ev_cut(const struct mo_motion *m, size_t a, size_t b, size_t step);
+int *ev_sel(const struct mo_motion *m, const char *globs, int *n);
+double *ev_col(const struct mo_motion *m, int ch);
+double ev_corr(const double *a, const double *b, size_t n);
+double ev_energy(const double *x, size_t n);
+double ev_max_d2(const double *x, size_t n);
+void ev_keyframe(double *x, size_t n, size_t every);
+void ev_to_vectors(struct mo_motion *m, const struct mo_motion *ref_motion);
+int ev_cmp_double(const void *a, const void *b);
+void ev_score(const struct mo_motion *res_e, const struct mo_motion *truth_e,
+		  const struct mo_motion *data_e, const int *ch, int n_ch, struct scores *s);
+void ev_print_scores(const char *method, const struct scores *s, int nb);
+void ev_regress(const double *const *x, int m, const double *y, size_t n, double *w);
