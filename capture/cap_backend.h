@@ -40,6 +40,7 @@ struct cap_backend_ops {
 extern const struct cap_backend_ops cap_v4l2_ops;
 extern const struct cap_backend_ops cap_replay_ops;
 extern const struct cap_backend_ops cap_libcamera_ops;
+extern const struct cap_backend_ops cap_opencv_ops;
 
 /* Parses a URI into *uri. Returns 0 or -EINVAL (logged). */
 int cap_uri_parse(const struct cap_config *cfg, struct cap_uri *uri);

@@ -24,6 +24,9 @@ static const struct cap_backend_ops *const backends[] = {
 #ifdef HAVE_LIBCAMERA
 	&cap_libcamera_ops,
 #endif
+#ifdef HAVE_OPENCV_SOURCE
+	&cap_opencv_ops,
+#endif
 };
 #define N_BACKENDS (sizeof(backends) / sizeof(backends[0]))
 
@@ -213,6 +216,8 @@ int cap_open(const struct cap_config *cfg, struct cap_source **out)
 	}
 	if (!strcmp(uri->scheme, "libcamera"))
 		log_error("libcamera support was not built in (pkg-config found no libcamera)");
+	else if (!strcmp(uri->scheme, "opencv"))
+		log_error("the opencv: source was not built in (pkg-config found no opencv4)");
 	else
 		log_error("unknown source scheme '%s' (v4l2, file%s)", uri->scheme,
 			  N_BACKENDS > 2 ? ", libcamera" : "");

@@ -34,6 +34,22 @@ CXX_SRCS += capture/cap_libcamera.cpp
 endif
 CONFIG_LINES += libcamera=$(WITH_LIBCAMERA)
 
+# The opencv:video.mp4 source (cv::VideoCapture), built when OpenCV is (WITH_OPENCV, which
+# tracker/module.mk resolves from auto to yes/no before this file is read).
+WITH_OPENCV ?= auto
+ifeq ($(WITH_OPENCV),auto)
+WITH_OPENCV := $(call have,opencv4)
+endif
+ifneq ($(findstring fuzzer,$(SANITIZE)),)
+WITH_OPENCV := no
+endif
+ifeq ($(WITH_OPENCV),yes)
+CPPFLAGS += -DHAVE_OPENCV_SOURCE
+CXXFLAGS += $(patsubst -I%,-isystem %,$(shell $(PKG_CONFIG) --cflags opencv4))
+LDLIBS   += -Wl,--as-needed -lopencv_videoio -lopencv_imgproc -lopencv_core -Wl,--no-as-needed
+CXX_SRCS += capture/cap_opencv.cpp
+endif
+
 # The emulated V4L2 device: a preloaded library, never sanitized (it is loaded into
 # sanitized and unsanitized programs alike, and into real clients such as v4l2-ctl).
 EMU_SO := $(BUILD)/tests/emu/libv4l2emu.so
