@@ -31,41 +31,13 @@
 
 static void run_case(const char *dir, const struct eval_case *c)
 {
-	struct mo_motion *dfile = ev_load(dir, c->data), *tfile = c->truth ? ev_load(dir, c->truth) : NULL;
-	size_t step = (size_t)fmax(1, round(1.0 / 30.0 / dfile->frame_time));
-	size_t d0 = tex_has_reference_frame(dfile), half = dfile->n_frames / 2;
-	struct mo_motion *data, *truth, *sketch;
-	int n_match, n_legs, n_up, n_root, *match, *legs, *up, *root;
+	struct ev_setup es;
 
-	if (tfile) {
-		data = ev_cut(dfile, d0, dfile->n_frames, step);
-		truth = ev_cut(tfile, tex_has_reference_frame(tfile), tfile->n_frames, step);
-	} else {
-		data = ev_cut(dfile, d0, half, step);
-		truth = ev_cut(dfile, half, dfile->n_frames, step);
-	}
-	match = ev_sel(truth, c->match, &n_match);
-	legs = ev_sel(truth, c->legs, &n_legs);
-	up = ev_sel(truth, c->upper, &n_up);
-	root = ev_sel(truth, "Hips", &n_root);
-
-	/* The sketch: keyed root and legs, everything else held. */
-	sketch = mo_motion_clone(truth);
+	ev_setup_make(dir, c, &es);
+	struct mo_motion *data = es.data, *truth = es.truth, *sketch = es.sketch;
+	int n_match = es.n_match, n_legs = es.n_legs, n_up = es.n_up;
+	int *match = es.match, *legs = es.legs, *up = es.up;
 	size_t n = truth->n_frames;
-	bool *keyed = calloc(truth->n_channels, sizeof(bool));
-	for (int i = 0; i < n_legs; i++)
-		keyed[legs[i]] = true;
-	for (int i = 0; i < n_root; i++)
-		keyed[root[i]] = true;
-	for (int ch = 0; ch < truth->n_channels; ch++) {
-		double *x = ev_col(truth, ch);
-
-		if (keyed[ch])
-			ev_keyframe(x, n, 10);
-		for (size_t f = 0; f < n; f++)
-			mo_frame(sketch, f)[ch] = keyed[ch] ? x[f] : x[0];
-		free(x);
-	}
 
 	enum tex_role *role = calloc(truth->n_channels, sizeof(*role));
 	bool *needed = calloc(truth->n_channels, sizeof(bool));
@@ -155,30 +127,7 @@ static void run_case(const char *dir, const struct eval_case *c)
 	ev_score(base, truth, data, up, n_up, &s);
 	ev_print_scores("nearest frame", &s, nb);
 
-	{
-		const double *xs[8], *xk[8];
-		double w[8];
-
-		for (int i = 0; i < n_match && i < 7; i++) {
-			xs[i] = ev_col(data, match[i]);
-			xk[i] = ev_col(sketch, match[i]);
-		}
-		for (int i = 0; i < n_up; i++) {
-			double *y = ev_col(data, up[i]);
-
-			ev_regress(xs, n_match, y, data->n_frames, w);
-			for (size_t f = 0; f < n; f++) {
-				double v = w[0];
-
-				for (int j = 0; j < n_match; j++)
-					v += w[j + 1] * xk[j][f];
-				mo_frame(base, f)[up[i]] = v;
-			}
-			free(y);
-		}
-		for (int i = 0; i < n_match; i++)
-			free((void *)xs[i]), free((void *)xk[i]);
-	}
+	ev_regression_fill(&es, base);
 	ev_score(base, truth, data, up, n_up, &s);
 	ev_print_scores("linear regression", &s, nb);
 	{
@@ -227,11 +176,9 @@ static void run_case(const char *dir, const struct eval_case *c)
 	free(scratch), free(b4), free(dd);
 
 	tex_result_destroy(res);
-	mo_motion_destroy(frag), mo_motion_destroy(base), mo_motion_destroy(sketch);
-	mo_motion_destroy(data), mo_motion_destroy(truth), mo_motion_destroy(dfile);
-	mo_motion_destroy(tfile);
-	free(match), free(legs), free(up), free(root), free(keyed), free(role), free(needed);
-	free(map);
+	mo_motion_destroy(frag), mo_motion_destroy(base);
+	ev_setup_free(&es);
+	free(role), free(needed), free(map);
 }
 
 int main(int argc, char **argv)

@@ -290,3 +290,77 @@ void ev_regress(const double *const *x, int m, const double *y, size_t n, double
 		w[i] = v / a[i][i];
 	}
 }
+
+void ev_setup_make(const char *dir, const struct eval_case *c, struct ev_setup *s)
+{
+	memset(s, 0, sizeof(*s));
+	s->dfile = ev_load(dir, c->data);
+	s->tfile = c->truth ? ev_load(dir, c->truth) : NULL;
+	size_t step = (size_t)fmax(1, round(1.0 / 30.0 / s->dfile->frame_time));
+	size_t d0 = tex_has_reference_frame(s->dfile), half = s->dfile->n_frames / 2;
+
+	if (s->tfile) {
+		s->data = ev_cut(s->dfile, d0, s->dfile->n_frames, step);
+		s->truth = ev_cut(s->tfile, tex_has_reference_frame(s->tfile), s->tfile->n_frames, step);
+	} else {
+		s->data = ev_cut(s->dfile, d0, half, step);
+		s->truth = ev_cut(s->dfile, half, s->dfile->n_frames, step);
+	}
+	s->match = ev_sel(s->truth, c->match, &s->n_match);
+	s->legs = ev_sel(s->truth, c->legs, &s->n_legs);
+	s->up = ev_sel(s->truth, c->upper, &s->n_up);
+	s->root = ev_sel(s->truth, "Hips", &s->n_root);
+
+	/* The sketch: keyed root and legs, everything else held. */
+	s->sketch = mo_motion_clone(s->truth);
+	size_t n = s->truth->n_frames;
+	s->keyed = calloc(s->truth->n_channels, sizeof(bool));
+	for (int i = 0; i < s->n_legs; i++)
+		s->keyed[s->legs[i]] = true;
+	for (int i = 0; i < s->n_root; i++)
+		s->keyed[s->root[i]] = true;
+	for (int ch = 0; ch < s->truth->n_channels; ch++) {
+		double *x = ev_col(s->truth, ch);
+
+		if (s->keyed[ch])
+			ev_keyframe(x, n, 10);
+		for (size_t f = 0; f < n; f++)
+			mo_frame(s->sketch, f)[ch] = s->keyed[ch] ? x[f] : x[0];
+		free(x);
+	}
+}
+
+void ev_setup_free(struct ev_setup *s)
+{
+	mo_motion_destroy(s->sketch), mo_motion_destroy(s->data), mo_motion_destroy(s->truth);
+	mo_motion_destroy(s->dfile), mo_motion_destroy(s->tfile);
+	free(s->match), free(s->legs), free(s->up), free(s->root), free(s->keyed);
+	memset(s, 0, sizeof(*s));
+}
+
+void ev_regression_fill(const struct ev_setup *s, struct mo_motion *base)
+{
+	const double *xs[8], *xk[8];
+	double w[8];
+	size_t n = s->sketch->n_frames;
+
+	for (int i = 0; i < s->n_match && i < 7; i++) {
+		xs[i] = ev_col(s->data, s->match[i]);
+		xk[i] = ev_col(s->sketch, s->match[i]);
+	}
+	for (int i = 0; i < s->n_up; i++) {
+		double *y = ev_col(s->data, s->up[i]);
+
+		ev_regress(xs, s->n_match, y, s->data->n_frames, w);
+		for (size_t f = 0; f < n; f++) {
+			double v = w[0];
+
+			for (int j = 0; j < s->n_match; j++)
+				v += w[j + 1] * xk[j][f];
+			mo_frame(base, f)[s->up[i]] = v;
+		}
+		free(y);
+	}
+	for (int i = 0; i < s->n_match; i++)
+		free((void *)xs[i]), free((void *)xk[i]);
+}

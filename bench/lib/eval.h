@@ -35,3 +35,18 @@ void ev_score(const struct mo_motion *res_e, const struct mo_motion *truth_e,
 		  const struct mo_motion *data_e, const int *ch, int n_ch, struct scores *s);
 void ev_print_scores(const char *method, const struct scores *s, int nb);
 void ev_regress(const double *const *x, int m, const double *y, size_t n, double *w);
+
+/* One evaluation case made ready: the data and the hidden truth at ~30 fps (a CMU
+ * reference frame skipped), the channel selections on the truth, and the animator's
+ * sketch (root and legs keyed every 10 frames and spline-interpolated, the rest held). */
+struct ev_setup {
+	struct mo_motion *dfile, *tfile, *data, *truth, *sketch;
+	int n_match, n_legs, n_up, n_root;
+	int *match, *legs, *up, *root;
+	bool *keyed;
+};
+void ev_setup_make(const char *dir, const struct eval_case *c, struct ev_setup *s);
+void ev_setup_free(struct ev_setup *s);
+/* The linear-regression baseline: each of the up channels of base, as least squares on
+ * the matching angles fitted on the data and applied to the sketch's. */
+void ev_regression_fill(const struct ev_setup *s, struct mo_motion *base);
