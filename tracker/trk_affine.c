@@ -135,6 +135,16 @@ static int check_frame(const struct trk_affine *t, const struct frame *f, const 
 }
 
 /* The support map of level l: the caller's mask at level 0, then every other pixel. */
+/* Adds one row's sums sum[a][P] = sum over the row of x^a P, times y^b (yb), into the
+ * moments mom[a][b][P] with a + b <= 2. */
+static inline void fold_row_moments(const float sum[3][3], const double yb[3], double mom[3][3][3])
+{
+	for (int a = 0; a < 3; a++)
+		for (int b = 0; a + b < 3; b++)
+			for (int p = 0; p < 3; p++)
+				mom[a][b][p] += yb[b] * sum[a][p];
+}
+
 static void build_weight(struct trk_affine *t, unsigned l, const uint8_t *mask, size_t mask_stride)
 {
 	struct trk_image *w = &t->lv[l].weight;
@@ -184,12 +194,9 @@ TRK_HOT static void add_row_moments(const struct level_data *d, unsigned y, unsi
 		s21 += x2 * pxy;
 		s22 += x2 * pyy;
 	}
-	float sum[3][3] = { { s00, s01, s02 }, { s10, s11, s12 }, { s20, s21, s22 } };
+	const float sum[3][3] = { { s00, s01, s02 }, { s10, s11, s12 }, { s20, s21, s22 } };
 
-	for (int a = 0; a < 3; a++)
-		for (int b = 0; a + b < 3; b++)
-			for (int p = 0; p < 3; p++)
-				mom[a][b][p] += yb[b] * sum[a][p];
+	fold_row_moments(sum, yb, mom);
 }
 
 /* Masked gradients, bounding box, centre, per-row counts and the moments of B^T B. */
@@ -425,12 +432,9 @@ TRK_HOT static void add_row_span_robust(const struct level_data *d, unsigned y, 
 		m21 += x2 * pxy;
 		m22 += x2 * pyy;
 	}
-	float sum[3][3] = { { m00, m01, m02 }, { m10, m11, m12 }, { m20, m21, m22 } };
+	const float sum[3][3] = { { m00, m01, m02 }, { m10, m11, m12 }, { m20, m21, m22 } };
 
-	for (int a = 0; a < 3; a++)
-		for (int b = 0; a + b < 3; b++)
-			for (int p = 0; p < 3; p++)
-				acc->mom_w[a][b][p] += yb[b] * sum[a][p];
+	fold_row_moments(sum, yb, acc->mom_w);
 	acc->rhs[0] += s1;
 	acc->rhs[1] += yc * s0;
 	acc->rhs[2] += s0;
