@@ -229,6 +229,10 @@ int trk_chain_solve(struct trk_chain *chain, double damping, double *phi);
  * the exponential-map update, since exp(xi t) exp(xi dt) = exp(xi (t + dt)) for one twist. */
 void trk_chain_apply(const struct trk_chain *chain, const double *phi, double *values,
 		     struct trk_camera *cam);
+/* The normal equations gathered so far (adds, prior): btb gets the full symmetric B^T B
+ * (n x n, row-major, n = trk_chain_n_unknowns), btz gets B^T z. For tests and benchmarks;
+ * the sums are kept per segment until needed, so this is where they are formed. */
+void trk_chain_normal(struct trk_chain *chain, double *btb, double *btz);
 
 /* ---- support maps and the image-driven chain tracker (eq 2.19-2.26 on frames) --------- */
 

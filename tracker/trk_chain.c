@@ -4,8 +4,17 @@
  * At the linearization point every DOF's twist is moved into the camera frame and scaled to
  * image units (v times the camera scale), so a pixel at image offset (x, y) from the camera
  * axis and depth z moves by P (w x q + v) per unit of that DOF (eq 2.18, 2.22), q = (x, y, z).
- * A pixel's row has non-zeros only for the scale and the DOFs on its segment's chain, kept
- * per joint as a list, so adding a pixel costs (chain length)^2, not (all DOFs)^2. */
+ *
+ * Why this is cheap: a pixel's entry for DOF k, ix (w_y z - w_z y + v_x) + iy (w_z x - w_x z
+ * + v_y), is the dot product of six numbers of the pixel, f = (ix x + iy y, ix, iy, -iy z,
+ * ix z, iy x - ix y), with six numbers of the DOF, c_k = (0, v_x, v_y, w_x, w_y, w_z) (the
+ * scale column has c = e_0). So every row is f^T C, and a segment's whole contribution to
+ * B^T B is C^T (sum w f f^T) C: a pixel only adds to its joint's 6 x 6 moment matrix (27
+ * sums, whatever the chain's length), and the moments are folded into B^T B once per solve.
+ * A DOF pair (a, b) with a's joint an ancestor of (or equal to) b's is seen by exactly the
+ * pixels of b's joint's subtree, so each entry is c_a^T M_sub(b) c_b with M_sub the moments
+ * summed over that subtree. The same numbers as adding the rows one by one (exact algebra,
+ * double throughout), at 27 multiply-adds per pixel instead of (chain length)^2 / 2. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -18,19 +27,29 @@
 #include "common/xalloc.h"
 #include "motion/rot.h"
 
+/* Per joint: the upper triangle of sum w f f^T (21), sum w f it (6), and the pixel count. */
+#define MOM_M 0
+#define MOM_B 21
+#define MOM_N 27
+#define MOM_STRIDE 28
+
 struct trk_chain {
 	const struct trk_body *body;
-	int n_dofs, n;          /* n = 1 + n_dofs unknowns */
+	int n_dofs, n, n_joints; /* n = 1 + n_dofs unknowns */
 	int *chain_start, *chain_len, *chain_dofs; /* per joint: the DOFs that move it */
+	int *sub_start, *sub_len, *sub_joints;     /* per joint: the joints of its subtree */
+	int *dof_joint;
 	struct trk_camera cam;
 	struct mo_xform *world;
 	double (*twist)[6];     /* world frame, from trk_body_twists */
-	double (*cam_twist)[6]; /* camera frame, image units */
+	double (*coef)[6];      /* per DOF: c_k, its twist in the camera frame, image units */
+	double *mom;            /* n_joints x MOM_STRIDE, since the last fold */
+	double (*sub)[43];      /* per joint: scratch, its subtree's M (6 x 6 full), b (6), count */
+	int pending;            /* pixels added since the last fold */
 	double *btb, *btz;      /* n x n (upper triangle used), n */
-	double *row, *chol;     /* scratch: one row (chain length + 1), n x n */
-	int *idx;               /* scratch: the row's unknown indices */
+	double *chol;           /* scratch: n x n */
+	int *active;            /* scratch: the unknowns some pixel or prior constrains */
 };
-
 void trk_camera_project(const struct trk_camera *cam, const double x[3], double img[2], double *depth)
 {
 	double q[3];
@@ -47,11 +66,12 @@ void trk_camera_project(const struct trk_camera *cam, const double x[3], double 
 int trk_chain_create(const struct trk_body *body, struct trk_chain **out)
 {
 	struct trk_chain *c = xcalloc(1, sizeof(*c));
-	int nj = trk_body_n_joints(body), total = 0;
+	int nj = trk_body_n_joints(body), total = 0, subs = 0;
 
 	c->body = body;
 	c->n_dofs = trk_body_n_dofs(body);
 	c->n = 1 + c->n_dofs;
+	c->n_joints = nj;
 	c->chain_start = xcalloc((size_t)nj, sizeof(int));
 	c->chain_len = xcalloc((size_t)nj, sizeof(int));
 	for (int j = 0; j < nj; j++)
@@ -66,14 +86,33 @@ int trk_chain_create(const struct trk_body *body, struct trk_chain **out)
 				c->chain_dofs[total++] = k;
 		c->chain_len[j] = total - c->chain_start[j];
 	}
+	/* A joint's subtree = the joints its own DOFs move; only joints with DOFs need it. */
+	c->dof_joint = xcalloc((size_t)c->n_dofs + 1, sizeof(int));
+	for (int k = 0; k < c->n_dofs; k++)
+		c->dof_joint[k] = trk_body_dof_joint(body, k);
+	c->sub_start = xcalloc((size_t)nj, sizeof(int));
+	c->sub_len = xcalloc((size_t)nj, sizeof(int));
+	c->sub_joints = xcalloc((size_t)nj * nj + 1, sizeof(int));
+	for (int k = 0; k < c->n_dofs; k++) {
+		int owner = c->dof_joint[k];
+
+		if (c->sub_len[owner])
+			continue;
+		c->sub_start[owner] = subs;
+		for (int j = 0; j < nj; j++)
+			if (trk_body_dof_moves(body, k, j))
+				c->sub_joints[subs++] = j;
+		c->sub_len[owner] = subs - c->sub_start[owner];
+	}
 	c->world = xcalloc((size_t)nj, sizeof(*c->world));
 	c->twist = xcalloc((size_t)c->n_dofs + 1, sizeof(*c->twist));
-	c->cam_twist = xcalloc((size_t)c->n_dofs + 1, sizeof(*c->cam_twist));
+	c->coef = xcalloc((size_t)c->n_dofs + 1, sizeof(*c->coef));
+	c->mom = xcalloc((size_t)nj * MOM_STRIDE, sizeof(double));
+	c->sub = xcalloc((size_t)nj, sizeof(*c->sub));
 	c->btb = xcalloc((size_t)c->n * c->n, sizeof(double));
 	c->btz = xcalloc((size_t)c->n, sizeof(double));
 	c->chol = xcalloc((size_t)c->n * c->n, sizeof(double));
-	c->row = xcalloc((size_t)c->n, sizeof(double));
-	c->idx = xcalloc((size_t)c->n, sizeof(int));
+	c->active = xcalloc((size_t)c->n, sizeof(int));
 	*out = c;
 	return 0;
 }
@@ -85,14 +124,19 @@ void trk_chain_destroy(struct trk_chain *c)
 	free(c->chain_start);
 	free(c->chain_len);
 	free(c->chain_dofs);
+	free(c->dof_joint);
+	free(c->sub_start);
+	free(c->sub_len);
+	free(c->sub_joints);
 	free(c->world);
 	free(c->twist);
-	free(c->cam_twist);
+	free(c->coef);
+	free(c->mom);
+	free(c->sub);
 	free(c->btb);
 	free(c->btz);
 	free(c->chol);
-	free(c->row);
-	free(c->idx);
+	free(c->active);
 	free(c);
 }
 
@@ -111,17 +155,20 @@ void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const do
 	c->cam = *cam;
 	memset(c->btb, 0, (size_t)c->n * c->n * sizeof(double));
 	memset(c->btz, 0, (size_t)c->n * sizeof(double));
+	memset(c->mom, 0, (size_t)c->n_joints * MOM_STRIDE * sizeof(double));
+	c->pending = 0;
 	trk_body_twists(c->body, values, c->world, c->twist);
 	for (int k = 0; k < c->n_dofs; k++) {
 		const double *v = c->twist[k], *w = c->twist[k] + 3;
-		double rv[3], rw[3], *out = c->cam_twist[k];
+		double rv[3], rw[3], *out = c->coef[k];
 
-		/* Ad of the camera transform, then v to image units. */
+		/* Ad of the camera transform, then v to image units; laid out as c_k (see the top):
+		 * (0, v_x, v_y, w_x, w_y, w_z). v_z moves no pixel under this camera. */
 		mo_mat_vec(cam->r, v, rv);
 		mo_mat_vec(cam->r, w, rw);
-		out[0] = cam->scale * (rv[0] + cam->t[1] * rw[2] - cam->t[2] * rw[1]);
-		out[1] = cam->scale * (rv[1] + cam->t[2] * rw[0] - cam->t[0] * rw[2]);
-		out[2] = cam->scale * (rv[2] + cam->t[0] * rw[1] - cam->t[1] * rw[0]);
+		out[0] = 0;
+		out[1] = cam->scale * (rv[0] + cam->t[1] * rw[2] - cam->t[2] * rw[1]);
+		out[2] = cam->scale * (rv[1] + cam->t[2] * rw[0] - cam->t[0] * rw[2]);
 		out[3] = rw[0];
 		out[4] = rw[1];
 		out[5] = rw[2];
@@ -132,26 +179,100 @@ void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double d
 		   double iy, double it, double w)
 {
 	double x = img[0] - c->cam.cx, y = img[1] - c->cam.cy, z = depth;
-	const int *dofs = c->chain_dofs + c->chain_start[joint];
-	int len = c->chain_len[joint], m = 0;
+	/* eq 2.24's scale column, then the features eq 2.26's entries are combinations of. */
+	const double f[6] = { ix * x + iy * y, ix, iy, -iy * z, ix * z, iy * x - ix * y };
+	double *m = c->mom + (size_t)joint * MOM_STRIDE;
+	int p = MOM_M;
 
-	/* eq 2.24's scale column, then eq 2.26 for each DOF on the chain. */
-	c->idx[m] = 0;
-	c->row[m++] = ix * x + iy * y;
-	for (int i = 0; i < len; i++) {
-		const double *t = c->cam_twist[dofs[i]];
+	/* Unrolled: 27 independent multiply-adds, no loop control (the call is per pixel). */
+#pragma GCC unroll 6
+	for (int a = 0; a < 6; a++) {
+		double wa = w * f[a];
 
-		c->idx[m] = 1 + dofs[i];
-		c->row[m++] = ix * (t[4] * z - t[5] * y + t[0]) + iy * (t[5] * x - t[3] * z + t[1]);
+		m[MOM_B + a] += wa * it;
+#pragma GCC unroll 6
+		for (int b = a; b < 6; b++)
+			m[p++] += wa * f[b];
 	}
-	for (int a = 0; a < m; a++) {
-		double wa = w * c->row[a];
-		double *line = c->btb + (size_t)c->idx[a] * c->n;
+	m[MOM_N] += 1;
+	c->pending = 1;
+}
 
-		c->btz[c->idx[a]] += wa * it;
-		for (int b = a; b < m; b++)
-			line[c->idx[b]] += wa * c->row[b];
+/* Adds the moments gathered since the last fold to B^T B and B^T z, and clears them. */
+static void fold(struct trk_chain *c)
+{
+	int n = c->n, nj = c->n_joints;
+	double *btb = c->btb, tot00 = 0, tot0 = 0;
+
+	if (!c->pending)
+		return;
+	for (int j = 0; j < nj; j++) {
+		tot00 += c->mom[(size_t)j * MOM_STRIDE + MOM_M];
+		tot0 += c->mom[(size_t)j * MOM_STRIDE + MOM_B];
 	}
+	/* Subtree sums, expanded to the full 6 x 6 (and b in 36..41). */
+	for (int J = 0; J < nj; J++) {
+		double *s = c->sub[J], cnt = 0;
+
+		if (!c->sub_len[J])
+			continue;
+		memset(s, 0, sizeof(c->sub[J]));
+		for (int i = 0; i < c->sub_len[J]; i++) {
+			const double *m = c->mom + (size_t)c->sub_joints[c->sub_start[J] + i] * MOM_STRIDE;
+			int p = MOM_M;
+
+			if (!(m[MOM_N] > 0))
+				continue;
+			cnt += m[MOM_N];
+			for (int a = 0; a < 6; a++) {
+				s[36 + a] += m[MOM_B + a];
+				for (int b = a; b < 6; b++)
+					s[6 * a + b] += m[p++];
+			}
+		}
+		for (int a = 0; a < 6; a++)
+			for (int b = 0; b < a; b++)
+				s[6 * a + b] = s[6 * b + a];
+		s[42] = cnt;
+	}
+	btb[0] += tot00;
+	c->btz[0] += tot0;
+	for (int kb = 0; kb < c->n_dofs; kb++) {
+		int J = c->dof_joint[kb];
+		const double *s = c->sub[J], *cb = c->coef[kb];
+		const int *dofs = c->chain_dofs + c->chain_start[J];
+		double mc[6], zb = 0;
+
+		if (!(s[42] > 0))
+			continue;
+		/* mc = M_sub c_b; its first entry is the (scale, b) entry. */
+		for (int a = 0; a < 6; a++) {
+			double v = 0;
+
+			for (int b = 1; b < 6; b++)
+				v += s[6 * a + b] * cb[b];
+			mc[a] = v;
+			zb += s[36 + a] * cb[a];
+		}
+		c->btz[1 + kb] += zb;
+		btb[1 + kb] += mc[0];
+		for (int i = 0; i < c->chain_len[J]; i++) {
+			int ka = dofs[i], lo, hi;
+			const double *ca = c->coef[ka];
+			double v = 0;
+
+			/* Pairs within one joint once; DOFs of ancestors see b's subtree only. */
+			if (c->dof_joint[ka] == J && ka > kb)
+				continue;
+			for (int a = 1; a < 6; a++)
+				v += ca[a] * mc[a];
+			lo = ka < kb ? ka : kb;
+			hi = ka < kb ? kb : ka;
+			btb[(size_t)(1 + lo) * n + 1 + hi] += v;
+		}
+	}
+	memset(c->mom, 0, (size_t)nj * MOM_STRIDE * sizeof(double));
+	c->pending = 0;
 }
 
 void trk_chain_prior(struct trk_chain *c, double weight, double scale_weight, const double *offset)
@@ -159,6 +280,7 @@ void trk_chain_prior(struct trk_chain *c, double weight, double scale_weight, co
 	double sum = 0;
 	int used = 0;
 
+	fold(c);
 	for (int k = 1; k < c->n; k++)
 		if (c->btb[(size_t)k * c->n + k] > 0) {
 			sum += c->btb[(size_t)k * c->n + k];
@@ -181,44 +303,65 @@ void trk_chain_prior(struct trk_chain *c, double weight, double scale_weight, co
 
 int trk_chain_solve(struct trk_chain *c, double damping, double *phi)
 {
-	int n = c->n;
-	double *l = c->chol, maxd = 0;
+	int n = c->n, m = 0, *act = c->active;
+	double *l = c->chol, *btb = c->btb, maxd = 0;
 
-	/* Full symmetric matrix from the upper triangle (chain order keeps idx ascending). */
+	fold(c);
 	for (int i = 0; i < n; i++)
-		maxd = fmax(maxd, c->btb[(size_t)i * n + i]);
+		maxd = fmax(maxd, btb[(size_t)i * n + i]);
 	if (!(maxd > 0))
 		return -EDOM;
-	for (int i = 0; i < n; i++)
+	/* An unknown without off-diagonal entries (a DOF of a segment no pixel sees, held only
+	 * by the prior or by nothing) is its own 1 x 1 system; the others form the Cholesky
+	 * system, in their order. The factor of the whole matrix has zeros in exactly those
+	 * rows and columns, so this is the same arithmetic, on far fewer unknowns. */
+	for (int i = 0; i < n; i++) {
+		int coupled = 0;
+
+		for (int j = 0; j < n && !coupled; j++)
+			coupled = j != i && btb[(size_t)(i < j ? i : j) * n + (i < j ? j : i)] != 0;
+		if (coupled) {
+			act[m++] = i;
+			continue;
+		}
+		/* A DOF no pixel sees gets a tiny positive diagonal: phi = 0 for it. */
+		double v = btb[(size_t)i * n + i] * (1 + damping) + 1e-12 * maxd, d;
+
+		if (!(v > 0))
+			return -EDOM;
+		d = sqrt(v);
+		phi[i] = c->btz[i] / d / d;
+	}
+	/* Full symmetric matrix from the upper triangle (act ascending). */
+	for (int i = 0; i < m; i++)
 		for (int j = 0; j <= i; j++) {
-			double v = c->btb[(size_t)j * n + i];
+			double v = btb[(size_t)act[j] * n + act[i]];
 
 			if (i == j)
-				/* A DOF no pixel sees gets a tiny positive diagonal: phi = 0 for it. */
 				v = v * (1 + damping) + 1e-12 * maxd;
 			for (int k = 0; k < j; k++)
-				v -= l[(size_t)i * n + k] * l[(size_t)j * n + k];
+				v -= l[(size_t)i * m + k] * l[(size_t)j * m + k];
 			if (i == j) {
 				if (!(v > 0))
 					return -EDOM;
-				l[(size_t)i * n + i] = sqrt(v);
+				l[(size_t)i * m + i] = sqrt(v);
 			} else {
-				l[(size_t)i * n + j] = v / l[(size_t)j * n + j];
+				l[(size_t)i * m + j] = v / l[(size_t)j * m + j];
 			}
 		}
-	for (int i = 0; i < n; i++) {
-		double v = c->btz[i];
+	for (int i = 0; i < m; i++) {
+		double v = c->btz[act[i]];
 
 		for (int k = 0; k < i; k++)
-			v -= l[(size_t)i * n + k] * phi[k];
-		phi[i] = v / l[(size_t)i * n + i];
+			v -= l[(size_t)i * m + k] * phi[act[k]];
+		phi[act[i]] = v / l[(size_t)i * m + i];
 	}
-	for (int i = n - 1; i >= 0; i--) {
-		double v = phi[i];
+	for (int i = m - 1; i >= 0; i--) {
+		double v = phi[act[i]];
 
-		for (int k = i + 1; k < n; k++)
-			v -= l[(size_t)k * n + i] * phi[k];
-		phi[i] = v / l[(size_t)i * n + i];
+		for (int k = i + 1; k < m; k++)
+			v -= l[(size_t)k * m + i] * phi[act[k]];
+		phi[act[i]] = v / l[(size_t)i * m + i];
 	}
 	return 0;
 }
@@ -229,4 +372,16 @@ void trk_chain_apply(const struct trk_chain *c, const double *phi, double *value
 	cam->scale *= 1 + phi[0];
 	for (int k = 0; k < c->n_dofs; k++)
 		values[k] += phi[1 + k] * (trk_body_dof_rotation(c->body, k) ? 180 / M_PI : 1.0);
+}
+
+void trk_chain_normal(struct trk_chain *c, double *btb, double *btz)
+{
+	int n = c->n;
+
+	fold(c);
+	for (int i = 0; i < n; i++) {
+		for (int j = i; j < n; j++)
+			btb[(size_t)i * n + j] = btb[(size_t)j * n + i] = c->btb[(size_t)i * n + j];
+		btz[i] = c->btz[i];
+	}
 }
