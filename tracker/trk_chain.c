@@ -9,12 +9,14 @@
  * + v_y), is the dot product of six numbers of the pixel, f = (ix x + iy y, ix, iy, -iy z,
  * ix z, iy x - ix y), with six numbers of the DOF, c_k = (0, v_x, v_y, w_x, w_y, w_z) (the
  * scale column has c = e_0). So every row is f^T C, and a segment's whole contribution to
- * B^T B is C^T (sum w f f^T) C: a pixel only adds to its joint's 6 x 6 moment matrix (27
- * sums, whatever the chain's length), and the moments are folded into B^T B once per solve.
- * A DOF pair (a, b) with a's joint an ancestor of (or equal to) b's is seen by exactly the
- * pixels of b's joint's subtree, so each entry is c_a^T M_sub(b) c_b with M_sub the moments
- * summed over that subtree. The same numbers as adding the rows one by one (exact algebra,
- * double throughout), at 27 multiply-adds per pixel instead of (chain length)^2 / 2. */
+ * B^T B is C^T (sum w f f^T) C: a pixel only adds to its joint's 6 x 6 moment matrix (and
+ * sum w f it), whatever the chain's length, and the moments are folded into B^T B when the
+ * prior or the solve needs it. A DOF pair (a, b) with a's joint an ancestor of (or equal to)
+ * b's is seen by exactly the pixels of b's joint's subtree, so each entry is
+ * c_a^T M_sub(b) c_b with M_sub the moments summed over that subtree. The same numbers as
+ * adding the rows one by one (exact algebra, double throughout; the positions are taken
+ * about the root joint so that the regrouping costs no precision, see trk_chain_begin), at
+ * 12 vector multiply-adds per pixel instead of (chain length)^2 / 2 scalar ones. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -26,12 +28,14 @@
 #include "common/log.h"
 #include "common/xalloc.h"
 #include "motion/rot.h"
+#include "tracker/trk_private.h"
 
-/* Per joint: the upper triangle of sum w f f^T (21), sum w f it (6), and the pixel count. */
-#define MOM_M 0
-#define MOM_B 21
-#define MOM_N 27
-#define MOM_STRIDE 28
+/* Per joint: row a of sum w f_a [f, it, 0] (6 rows of 8: the full 6 x 6 moment matrix, then
+ * sum w f_a it). Full rows of 8 doubles rather than the 27 distinct sums: a pixel's update is
+ * then 12 vector multiply-adds and stores (AVX2) instead of 27 scalar ones, the stores being
+ * what bounds it. */
+#define MOM_ROW 8
+#define MOM_STRIDE (6 * MOM_ROW)
 
 struct trk_chain {
 	const struct trk_body *body;
@@ -43,7 +47,9 @@ struct trk_chain {
 	struct mo_xform *world;
 	double (*twist)[6];     /* world frame, from trk_body_twists */
 	double (*coef)[6];      /* per DOF: c_k, its twist in the camera frame, image units */
-	double *mom;            /* n_joints x MOM_STRIDE, since the last fold */
+	double ref[3];          /* the features' origin (x, y from the camera axis, depth) */
+	double coef_scale[6];   /* c of the scale column for that origin */
+	double *mom;            /* n_joints x MOM_STRIDE, since the last fold (aligned) */
 	double (*sub)[43];      /* per joint: scratch, its subtree's M (6 x 6 full), b (6), count */
 	int pending;            /* pixels added since the last fold */
 	double *btb, *btz;      /* n x n (upper triangle used), n */
@@ -107,7 +113,8 @@ int trk_chain_create(const struct trk_body *body, struct trk_chain **out)
 	c->world = xcalloc((size_t)nj, sizeof(*c->world));
 	c->twist = xcalloc((size_t)c->n_dofs + 1, sizeof(*c->twist));
 	c->coef = xcalloc((size_t)c->n_dofs + 1, sizeof(*c->coef));
-	c->mom = xcalloc((size_t)nj * MOM_STRIDE, sizeof(double));
+	c->mom = trk_alloc_aligned((size_t)nj * MOM_STRIDE * sizeof(double));
+	memset(c->mom, 0, (size_t)nj * MOM_STRIDE * sizeof(double));
 	c->sub = xcalloc((size_t)nj, sizeof(*c->sub));
 	c->btb = xcalloc((size_t)c->n * c->n, sizeof(double));
 	c->btz = xcalloc((size_t)c->n, sizeof(double));
@@ -158,43 +165,57 @@ void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const do
 	memset(c->mom, 0, (size_t)c->n_joints * MOM_STRIDE * sizeof(double));
 	c->pending = 0;
 	trk_body_twists(c->body, values, c->world, c->twist);
+	/* The features are taken about the root joint's image position and depth rather than
+	 * about the camera (whose depth offset is the camera distance, far larger than the body):
+	 * c_a^T M c_b then sums terms of the body's size, not of the camera distance, and keeps
+	 * the entries of barely seen DOFs to their own precision. With q = q0 + d,
+	 * w x q + v = w x d + (v + w x q0), and ix x + iy y = ix dx + iy dy + ix x0 + iy y0. */
+	trk_camera_project(cam, c->world[0].t, c->ref, &c->ref[2]);
+	c->ref[0] -= cam->cx;
+	c->ref[1] -= cam->cy;
+	memset(c->coef_scale, 0, sizeof(c->coef_scale));
+	c->coef_scale[0] = 1;
+	c->coef_scale[1] = c->ref[0];
+	c->coef_scale[2] = c->ref[1];
 	for (int k = 0; k < c->n_dofs; k++) {
 		const double *v = c->twist[k], *w = c->twist[k] + 3;
 		double rv[3], rw[3], *out = c->coef[k];
+		const double *q0 = c->ref;
 
 		/* Ad of the camera transform, then v to image units; laid out as c_k (see the top):
-		 * (0, v_x, v_y, w_x, w_y, w_z). v_z moves no pixel under this camera. */
+		 * (0, v_x, v_y, w_x, w_y, w_z) with v moved to the origin q0. v_z moves no pixel
+		 * under this camera. */
 		mo_mat_vec(cam->r, v, rv);
 		mo_mat_vec(cam->r, w, rw);
 		out[0] = 0;
-		out[1] = cam->scale * (rv[0] + cam->t[1] * rw[2] - cam->t[2] * rw[1]);
-		out[2] = cam->scale * (rv[1] + cam->t[2] * rw[0] - cam->t[0] * rw[2]);
+		out[1] = cam->scale * (rv[0] + cam->t[1] * rw[2] - cam->t[2] * rw[1]) + rw[1] * q0[2] - rw[2] * q0[1];
+		out[2] = cam->scale * (rv[1] + cam->t[2] * rw[0] - cam->t[0] * rw[2]) + rw[2] * q0[0] - rw[0] * q0[2];
 		out[3] = rw[0];
 		out[4] = rw[1];
 		out[5] = rw[2];
 	}
 }
 
-void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double depth, double ix,
-		   double iy, double it, double w)
-{
-	double x = img[0] - c->cam.cx, y = img[1] - c->cam.cy, z = depth;
-	/* eq 2.24's scale column, then the features eq 2.26's entries are combinations of. */
-	const double f[6] = { ix * x + iy * y, ix, iy, -iy * z, ix * z, iy * x - ix * y };
-	double *m = c->mom + (size_t)joint * MOM_STRIDE;
-	int p = MOM_M;
+/* Four doubles (GCC/clang vector extension): one AVX2 register, two SSE2 ones. */
+typedef double v4d __attribute__((vector_size(32)));
 
-	/* Unrolled: 27 independent multiply-adds, no loop control (the call is per pixel). */
+TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double depth, double ix,
+			   double iy, double it, double w)
+{
+	double x = img[0] - c->cam.cx - c->ref[0], y = img[1] - c->cam.cy - c->ref[1], z = depth - c->ref[2];
+	/* The features eq 2.24's and eq 2.26's entries are combinations of (about c->ref). */
+	const double f[6] = { ix * x + iy * y, ix, iy, -iy * z, ix * z, iy * x - ix * y };
+	const v4d g0 = { f[0], f[1], f[2], f[3] }, g1 = { f[4], f[5], it, 0 };
+	v4d *m = (v4d *)(c->mom + (size_t)joint * MOM_STRIDE); /* 64-byte aligned rows of 8 */
+
 #pragma GCC unroll 6
 	for (int a = 0; a < 6; a++) {
 		double wa = w * f[a];
+		v4d wv = { wa, wa, wa, wa };
 
-		m[MOM_B + a] += wa * it;
-#pragma GCC unroll 6
-		for (int b = a; b < 6; b++)
-			m[p++] += wa * f[b];
+		m[2 * a] += wv * g0;
+		m[2 * a + 1] += wv * g1;
 	}
-	m[MOM_N] += 1;
 	c->pending = 1;
 }
 
@@ -202,41 +223,40 @@ void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double d
 static void fold(struct trk_chain *c)
 {
 	int n = c->n, nj = c->n_joints;
-	double *btb = c->btb, tot00 = 0, tot0 = 0;
+	double *btb = c->btb, tot[3][4] = { { 0 } }; /* all pixels: M's first 3 x 3, and b */
+	const double *cs = c->coef_scale;
 
 	if (!c->pending)
 		return;
-	for (int j = 0; j < nj; j++) {
-		tot00 += c->mom[(size_t)j * MOM_STRIDE + MOM_M];
-		tot0 += c->mom[(size_t)j * MOM_STRIDE + MOM_B];
-	}
-	/* Subtree sums, expanded to the full 6 x 6 (and b in 36..41). */
+	for (int j = 0; j < nj; j++)
+		for (int a = 0; a < 3; a++)
+			for (int b = 0; b < 4; b++)
+				tot[a][b] += c->mom[(size_t)j * MOM_STRIDE + MOM_ROW * a + (b < 3 ? b : 6)];
+	/* Subtree sums: M (6 x 6) in 0..35, b in 36..41, and the trace in 42 (0: no pixel, or
+	 * only pixels of weight 0, which add nothing). */
 	for (int J = 0; J < nj; J++) {
-		double *s = c->sub[J], cnt = 0;
+		double *s = c->sub[J];
 
 		if (!c->sub_len[J])
 			continue;
 		memset(s, 0, sizeof(c->sub[J]));
 		for (int i = 0; i < c->sub_len[J]; i++) {
 			const double *m = c->mom + (size_t)c->sub_joints[c->sub_start[J] + i] * MOM_STRIDE;
-			int p = MOM_M;
 
-			if (!(m[MOM_N] > 0))
-				continue;
-			cnt += m[MOM_N];
 			for (int a = 0; a < 6; a++) {
-				s[36 + a] += m[MOM_B + a];
-				for (int b = a; b < 6; b++)
-					s[6 * a + b] += m[p++];
+				for (int b = 0; b < 6; b++)
+					s[6 * a + b] += m[MOM_ROW * a + b];
+				s[36 + a] += m[MOM_ROW * a + 6];
 			}
 		}
-		for (int a = 0; a < 6; a++)
-			for (int b = 0; b < a; b++)
-				s[6 * a + b] = s[6 * b + a];
-		s[42] = cnt;
+		s[42] = s[0] + s[7] + s[14] + s[21] + s[28] + s[35];
 	}
-	btb[0] += tot00;
-	c->btz[0] += tot0;
+	/* The scale column: c_s = (1, x0, y0, 0, 0, 0). */
+	for (int a = 0; a < 3; a++) {
+		c->btz[0] += cs[a] * tot[a][3];
+		for (int b = 0; b < 3; b++)
+			btb[0] += cs[a] * tot[a][b] * cs[b];
+	}
 	for (int kb = 0; kb < c->n_dofs; kb++) {
 		int J = c->dof_joint[kb];
 		const double *s = c->sub[J], *cb = c->coef[kb];
@@ -245,7 +265,7 @@ static void fold(struct trk_chain *c)
 
 		if (!(s[42] > 0))
 			continue;
-		/* mc = M_sub c_b; its first entry is the (scale, b) entry. */
+		/* mc = M_sub c_b; c_a^T mc is the (a, b) entry. */
 		for (int a = 0; a < 6; a++) {
 			double v = 0;
 
@@ -255,7 +275,7 @@ static void fold(struct trk_chain *c)
 			zb += s[36 + a] * cb[a];
 		}
 		c->btz[1 + kb] += zb;
-		btb[1 + kb] += mc[0];
+		btb[1 + kb] += mc[0] + cs[1] * mc[1] + cs[2] * mc[2];
 		for (int i = 0; i < c->chain_len[J]; i++) {
 			int ka = dofs[i], lo, hi;
 			const double *ca = c->coef[ka];

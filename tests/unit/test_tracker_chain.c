@@ -218,7 +218,7 @@ struct pixel {
 };
 
 static void reference_add(const struct trk_body *body, const double (*ctw)[6], const struct trk_camera *cam,
-			  const struct pixel *p, double *btb, double *btz)
+			  const struct pixel *p, double *btb, double *btz, double *zz)
 {
 	int nd = trk_body_n_dofs(body), n = 1 + nd;
 	double x = p->img[0] - cam->cx, y = p->img[1] - cam->cy, z = p->depth;
@@ -231,6 +231,7 @@ static void reference_add(const struct trk_body *body, const double (*ctw)[6], c
 
 			row[1 + k] = p->ix * (w[1] * z - w[2] * y + v[0]) + p->iy * (w[2] * x - w[0] * z + v[1]);
 		}
+	*zz += p->w * p->it * p->it;
 	for (int a = 0; a < n; a++) {
 		btz[a] += p->w * row[a] * p->it;
 		for (int b = 0; b < n; b++)
@@ -239,21 +240,32 @@ static void reference_add(const struct trk_body *body, const double (*ctw)[6], c
 	free(row);
 }
 
-/* Largest |B^T B - reference| over the largest reference diagonal, or |B^T z - reference|
- * over the largest |reference B^T z|, whichever is worse. */
-static double normal_gap(const double *btb, const double *btz, const double *ref, const double *refz, int n)
+/* Largest difference from the reference, each entry against its own scale (Cauchy-Schwarz:
+ * |A_ab| <= sqrt(A_aa A_bb), |(B^T z)_a| <= sqrt(A_aa z^T W z)), so that the entries of DOFs
+ * the image barely sees (small diagonals) count as much as the large ones. */
+static double normal_gap(const double *btb, const double *btz, const double *ref, const double *refz,
+			 double zz, int n)
 {
-	double gap = 0, diag = 0, gapz = 0, maxz = 0;
+	double gap = 0;
 
 	for (int i = 0; i < n; i++) {
-		diag = fmax(diag, ref[(size_t)i * n + i]);
-		maxz = fmax(maxz, fabs(refz[i]));
-		gapz = fmax(gapz, fabs(btz[i] - refz[i]));
-		for (int j = 0; j < n; j++)
-			gap = fmax(gap, fabs(btb[(size_t)i * n + j] - ref[(size_t)i * n + j]));
+		double di = ref[(size_t)i * n + i];
+
+		if (!(di > 0)) {
+			CHECK(btz[i] == 0 && btb[(size_t)i * n + i] == 0);
+			continue;
+		}
+		gap = fmax(gap, fabs(btz[i] - refz[i]) / sqrt(di * zz));
+		for (int j = 0; j < n; j++) {
+			double dj = ref[(size_t)j * n + j];
+
+			if (dj > 0)
+				gap = fmax(gap, fabs(btb[(size_t)i * n + j] - ref[(size_t)i * n + j]) / sqrt(di * dj));
+			else
+				CHECK(btb[(size_t)i * n + j] == 0);
+		}
 	}
-	CHECK(diag > 0 && maxz > 0);
-	return fmax(gap / diag, gapz / maxz);
+	return gap;
 }
 
 /* Gaussian elimination with partial pivoting of a x = b (n x n, destroyed). */
@@ -306,7 +318,7 @@ static void check_moments(const char *label, const struct mo_motion *m, const un
 	double *btb = calloc((size_t)n * n, sizeof(double)), *btz = calloc((size_t)n, sizeof(double));
 	double *ref = calloc((size_t)n * n, sizeof(double)), *refz = calloc((size_t)n, sizeof(double));
 	double *phi = calloc((size_t)n, sizeof(double)), *phi_ref = calloc((size_t)n, sizeof(double));
-	double gap_half = INFINITY, gap, gap_phi = 0, max_phi = 0, maxd = 0;
+	double gap_half = INFINITY, gap, gap_phi = 0, max_phi = 0, maxd = 0, zz = 0;
 	struct trk_camera cam = { .r = { 1, 0, 0, 0, -0.98, -0.199, 0, 0.199, -0.98 },
 				  .t = { 0.5, -1.0, 100 }, .scale = 6.0, .cx = 320, .cy = 240 };
 	int n_seen = 0, *seen_list = calloc((size_t)nj, sizeof(int));
@@ -340,14 +352,14 @@ static void check_moments(const char *label, const struct mo_motion *m, const un
 		/* Robust weights: most 1, some partial, some 0 (a rejected pixel adds nothing). */
 		p.w = i % 7 == 3 ? 0 : i % 5 == 1 ? uniform(0, 1) : 1;
 		trk_chain_add(chain, p.joint, p.img, p.depth, p.ix, p.iy, p.it, p.w);
-		reference_add(body, ctw, &cam, &p, ref, refz);
+		reference_add(body, ctw, &cam, &p, ref, refz, &zz);
 		if (i == count / 2) {
 			trk_chain_normal(chain, btb, btz);
-			gap_half = normal_gap(btb, btz, ref, refz, n);
+			gap_half = normal_gap(btb, btz, ref, refz, zz, n);
 		}
 	}
 	trk_chain_normal(chain, btb, btz);
-	gap = normal_gap(btb, btz, ref, refz, n);
+	gap = normal_gap(btb, btz, ref, refz, zz, n);
 	/* The solve: (B^T B + damping diag + 1e-12 max diag I) phi = B^T z on every unknown, by
 	 * elimination, against trk_chain_solve (which factors only the coupled unknowns). */
 	for (int i = 0; i < n; i++)
@@ -366,10 +378,11 @@ static void check_moments(const char *label, const struct mo_motion *m, const un
 		"(after half the pixels %.2g); phi gap / max |phi| %.2g\n",
 		label, n, unseen, count, gap, gap_half, gap_phi / max_phi);
 	/* Both sum the same products in double; the moments regroup them (f f^T per segment,
-	 * then c_a^T M c_b), which rounds differently: a few thousand terms give about 1e-14
-	 * relative, times the cancellation in c_a^T M c_b (depths of ~600 px against lever arms
-	 * of ~20 px: up to ~1e3). Measured: under 2e-13. 1e-10 leaves room and fails on any
-	 * missing, doubled or misplaced product (a 1e-6 error in one sum shows as 6e-7). */
+	 * then c_a^T M c_b), which rounds differently. Each entry against its own scale: a few
+	 * thousand terms give about 1e-14; measured under 1e-13 (5e-12 before the features were
+	 * taken about the root instead of the camera, whose depth offset the regrouping then
+	 * cancelled). 1e-10 leaves room for other bodies and still fails on any missing, doubled
+	 * or misplaced product (a 1e-6 error in one feature's sums shows as 1.6e-7). */
 	CHECK(gap < 1e-10);
 	CHECK(gap_half < 1e-10);
 	/* The damped system is well conditioned here (random gradients); elimination and
