@@ -15,7 +15,7 @@
  *     renderer's body gives capsules, in proportion to each capsule's outline area, as the
  *     tracker sees them (N = 20 000 and 5 700, the mean per iteration on the 640x480 walk).
  *     The old loop and trk_chain_add; then the solve: the old dense Cholesky of all unknowns
- *     and trk_chain_solve (which solves only the coupled ones).
+ *     and trk_chain_solve (factored in reverse tree order, where the tree causes no fill).
  * Each case also prints how far ours is from the reference ("gap": the largest difference of
  * a B^T B entry over sqrt of the product of its two diagonal entries, or of B^T z over its
  * largest entry).

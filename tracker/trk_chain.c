@@ -53,8 +53,10 @@ struct trk_chain {
 	double (*sub)[43];      /* per joint: scratch, its subtree's M (6 x 6 full), b (6), count */
 	int pending;            /* pixels added since the last fold */
 	double *btb, *btz;      /* n x n (upper triangle used), n */
-	double *chol;           /* scratch: n x n */
-	int *active;            /* scratch: the unknowns some pixel or prior constrains */
+	double *chol;           /* scratch: the factor U (n x n, only the structural entries) */
+	/* Per unknown u: the unknowns before it that can couple with it (the scale, the DOFs of
+	 * u's joint before u and those of its ancestors), and those after it (its descendants). */
+	int *anc_start, *anc_len, *anc, *desc_start, *desc_len, *desc;
 };
 void trk_camera_project(const struct trk_camera *cam, const double x[3], double img[2], double *depth)
 {
@@ -119,7 +121,34 @@ int trk_chain_create(const struct trk_body *body, struct trk_chain **out)
 	c->btb = xcalloc((size_t)c->n * c->n, sizeof(double));
 	c->btz = xcalloc((size_t)c->n, sizeof(double));
 	c->chol = xcalloc((size_t)c->n * c->n, sizeof(double));
-	c->active = xcalloc((size_t)c->n, sizeof(int));
+	c->anc_start = xcalloc((size_t)c->n, sizeof(int));
+	c->anc_len = xcalloc((size_t)c->n, sizeof(int));
+	c->desc_start = xcalloc((size_t)c->n, sizeof(int));
+	c->desc_len = xcalloc((size_t)c->n, sizeof(int));
+	c->anc = xcalloc((size_t)c->n * c->n + 1, sizeof(int));
+	c->desc = xcalloc((size_t)c->n * c->n + 1, sizeof(int));
+	total = 0;
+	for (int u = 1; u < c->n; u++) {
+		int k = u - 1, J = c->dof_joint[k];
+
+		c->anc_start[u] = total;
+		c->anc[total++] = 0;
+		for (int i = 0; i < c->chain_len[J]; i++)
+			if (c->chain_dofs[c->chain_start[J] + i] < k)
+				c->anc[total++] = 1 + c->chain_dofs[c->chain_start[J] + i];
+		c->anc_len[u] = total - c->anc_start[u];
+	}
+	total = 0;
+	for (int u = 0; u < c->n; u++) {
+		c->desc_start[u] = total;
+		for (int v = u + 1; v < c->n; v++)
+			for (int i = 0; i < c->anc_len[v]; i++)
+				if (c->anc[c->anc_start[v] + i] == u) {
+					c->desc[total++] = v;
+					break;
+				}
+		c->desc_len[u] = total - c->desc_start[u];
+	}
 	*out = c;
 	return 0;
 }
@@ -143,7 +172,12 @@ void trk_chain_destroy(struct trk_chain *c)
 	free(c->btb);
 	free(c->btz);
 	free(c->chol);
-	free(c->active);
+	free(c->anc_start);
+	free(c->anc_len);
+	free(c->anc);
+	free(c->desc_start);
+	free(c->desc_len);
+	free(c->desc);
 	free(c);
 }
 
@@ -323,65 +357,55 @@ void trk_chain_prior(struct trk_chain *c, double weight, double scale_weight, co
 
 int trk_chain_solve(struct trk_chain *c, double damping, double *phi)
 {
-	int n = c->n, m = 0, *act = c->active;
-	double *l = c->chol, *btb = c->btb, maxd = 0;
+	int n = c->n;
+	double *u = c->chol, *btb = c->btb, maxd = 0;
 
 	fold(c);
 	for (int i = 0; i < n; i++)
 		maxd = fmax(maxd, btb[(size_t)i * n + i]);
 	if (!(maxd > 0))
 		return -EDOM;
-	/* An unknown without off-diagonal entries (a DOF of a segment no pixel sees, held only
-	 * by the prior or by nothing) is its own 1 x 1 system; the others form the Cholesky
-	 * system, in their order. The factor of the whole matrix has zeros in exactly those
-	 * rows and columns, so this is the same arithmetic, on far fewer unknowns. */
-	for (int i = 0; i < n; i++) {
-		int coupled = 0;
+	/* A = U U^T with U upper triangular: the Cholesky factor of A in reverse order,
+	 * descendants before ancestors. In that order the kinematic tree causes no fill: the
+	 * unknowns that couple with u are its ancestors and descendants, and any two ancestors
+	 * of u couple with each other. So U_ju is non-zero only for j an ancestor of u, and the
+	 * sums run over u's descendants only: about (chain length) x (subtree size) products per
+	 * unknown instead of n^2 / 6 (97 unknowns: ~15 000 instead of ~150 000). A DOF no pixel
+	 * sees (a row of zeros) gets a tiny positive diagonal and phi = 0. */
+	for (int i = n - 1; i >= 0; i--) {
+		const int *di = c->desc + c->desc_start[i], nd = c->desc_len[i];
+		double v = btb[(size_t)i * n + i] * (1 + damping) + 1e-12 * maxd;
 
-		for (int j = 0; j < n && !coupled; j++)
-			coupled = j != i && btb[(size_t)(i < j ? i : j) * n + (i < j ? j : i)] != 0;
-		if (coupled) {
-			act[m++] = i;
-			continue;
-		}
-		/* A DOF no pixel sees gets a tiny positive diagonal: phi = 0 for it. */
-		double v = btb[(size_t)i * n + i] * (1 + damping) + 1e-12 * maxd, d;
-
+		for (int a = 0; a < nd; a++)
+			v -= u[(size_t)i * n + di[a]] * u[(size_t)i * n + di[a]];
 		if (!(v > 0))
 			return -EDOM;
-		d = sqrt(v);
-		phi[i] = c->btz[i] / d / d;
-	}
-	/* Full symmetric matrix from the upper triangle (act ascending). */
-	for (int i = 0; i < m; i++)
-		for (int j = 0; j <= i; j++) {
-			double v = btb[(size_t)act[j] * n + act[i]];
+		u[(size_t)i * n + i] = sqrt(v);
+		for (int b = 0; b < c->anc_len[i]; b++) {
+			int j = c->anc[c->anc_start[i] + b];
+			double w = btb[(size_t)j * n + i];
 
-			if (i == j)
-				v = v * (1 + damping) + 1e-12 * maxd;
-			for (int k = 0; k < j; k++)
-				v -= l[(size_t)i * m + k] * l[(size_t)j * m + k];
-			if (i == j) {
-				if (!(v > 0))
-					return -EDOM;
-				l[(size_t)i * m + i] = sqrt(v);
-			} else {
-				l[(size_t)i * m + j] = v / l[(size_t)j * m + j];
-			}
+			for (int a = 0; a < nd; a++)
+				w -= u[(size_t)j * n + di[a]] * u[(size_t)i * n + di[a]];
+			u[(size_t)j * n + i] = w / u[(size_t)i * n + i];
 		}
-	for (int i = 0; i < m; i++) {
-		double v = c->btz[act[i]];
-
-		for (int k = 0; k < i; k++)
-			v -= l[(size_t)i * m + k] * phi[act[k]];
-		phi[act[i]] = v / l[(size_t)i * m + i];
 	}
-	for (int i = m - 1; i >= 0; i--) {
-		double v = phi[act[i]];
+	/* U y = B^T z (from the last unknown), then U^T phi = y (from the first). */
+	for (int i = n - 1; i >= 0; i--) {
+		const int *di = c->desc + c->desc_start[i];
+		double v = c->btz[i];
 
-		for (int k = i + 1; k < m; k++)
-			v -= l[(size_t)k * m + i] * phi[act[k]];
-		phi[act[i]] = v / l[(size_t)i * m + i];
+		for (int a = 0; a < c->desc_len[i]; a++)
+			v -= u[(size_t)i * n + di[a]] * phi[di[a]];
+		phi[i] = v / u[(size_t)i * n + i];
+	}
+	for (int i = 0; i < n; i++) {
+		const int *ai = c->anc + c->anc_start[i];
+		double v = phi[i];
+
+		for (int b = 0; b < c->anc_len[i]; b++)
+			v -= u[(size_t)ai[b] * n + i] * phi[ai[b]];
+		phi[i] = v / u[(size_t)i * n + i];
 	}
 	return 0;
 }

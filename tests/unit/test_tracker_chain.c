@@ -361,7 +361,8 @@ static void check_moments(const char *label, const struct mo_motion *m, const un
 	trk_chain_normal(chain, btb, btz);
 	gap = normal_gap(btb, btz, ref, refz, zz, n);
 	/* The solve: (B^T B + damping diag + 1e-12 max diag I) phi = B^T z on every unknown, by
-	 * elimination, against trk_chain_solve (which factors only the coupled unknowns). */
+	 * dense elimination, against trk_chain_solve (a factorization that skips the entries the
+	 * kinematic tree keeps zero). */
 	for (int i = 0; i < n; i++)
 		maxd = fmax(maxd, ref[(size_t)i * n + i]);
 	for (int i = 0; i < n; i++) {
