@@ -47,11 +47,12 @@ struct trk_chain {
 	struct mo_xform *world;
 	double (*twist)[6];     /* world frame, from trk_body_twists */
 	double (*coef)[6];      /* per DOF: c_k, its twist in the camera frame, image units */
-	double ref[3];          /* the features' origin (x, y from the camera axis, depth) */
+	double ref[3];          /* the features' origin, joint 0 (the root): x, y from the camera
+				 * axis, depth */
 	double coef_scale[6];   /* c of the scale column for that origin */
 	double *mom;            /* n_joints x MOM_STRIDE, since the last fold (aligned) */
-	double (*sub)[43];      /* per joint: scratch, its subtree's M (6 x 6 full), b (6), count */
-	int pending;            /* pixels added since the last fold */
+	double (*sub)[43];      /* per joint: scratch, its subtree's M (6 x 6 full), b (6), trace */
+	int pending;            /* whether pixels were added since the last fold */
 	double *btb, *btz;      /* n x n (upper triangle used), n */
 	double *chol;           /* scratch: the factor U (n x n, only the structural entries) */
 	/* Per unknown u: the unknowns before it that can couple with it (the scale, the DOFs of
