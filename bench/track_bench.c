@@ -22,6 +22,9 @@
 
 struct clip {
 	const char *name, *video_xz, *truth, *bvh, *shape;
+	double contrast;         /* noise texture contrast of the render (for --ambient) */
+	const char *hold;        /* channels the tracker holds (trk_body_create_held) by default */
+	unsigned seed;
 	const char *render_args; /* non-NULL: render it first with these mocap render options */
 };
 
@@ -50,10 +53,80 @@ static double wrap180(double d)
 	return d;
 }
 
+/* A number after "key": in a JSON text (the truth's render settings), or def. */
+static double json_number(const char *path, const char *key, double def)
+{
+	FILE *fp = fopen(path, "r");
+	static char buf[1 << 16];
+	size_t n;
+	char pat[64], *p;
+
+	if (!fp)
+		return def;
+	n = fread(buf, 1, sizeof(buf) - 1, fp);
+	fclose(fp);
+	buf[n] = 0;
+	snprintf(pat, sizeof(pat), "\"%s\":", key);
+	p = strstr(buf, pat);
+	return p ? atof(p + strlen(pat)) : def;
+}
+
+/* Renders the truth's poses again with another ambient share (1: no shading, so brightness
+ * constancy holds), the same camera, texture and seed, to a mono Y4M. */
+static int rerender(const struct clip *c, const struct mo_motion *m, const struct rnd_truth *truth,
+		    const char *truth_path, double ambient, const char *out)
+{
+	struct rnd_body *rb = NULL;
+	struct rnd_renderer *rr = NULL;
+	struct rnd_look look;
+	struct trk_body *tb = NULL;
+	const struct rnd_camera *cam = &truth->camera;
+	struct mo_xform *world = calloc((size_t)m->n_joints, sizeof(*world));
+	uint8_t *luma = malloc((size_t)cam->width * cam->height);
+	FILE *fp = fopen(out, "wb");
+	int rc = -1;
+
+	if (!fp || !world || !luma || rnd_body_create(m, 0, c->shape, &rb) || trk_body_create(m, &tb))
+		goto done;
+	rnd_look_default(&look);
+	look.seed = c->seed;
+	look.contrast = c->contrast;
+	look.ambient = ambient;
+	look.texture_period = json_number(truth_path, "texture_period", 0);
+	if (rnd_renderer_create(rb, &look, cam->width, cam->height, &rr))
+		goto done;
+	fprintf(fp, "YUV4MPEG2 W%u H%u F30:1 Ip A1:1 Cmono\n", cam->width, cam->height);
+	for (size_t f = 0; f < truth->n_frames; f++) {
+		struct rnd_sample smp = { .world = world };
+		struct rnd_exposure ex = { .gain = 1, .frame_key = f };
+
+		trk_body_pose(tb, truth->channels + f * (size_t)truth->n_channels, world);
+		rnd_render_image(rr, cam, &smp, 1, &ex, luma);
+		fprintf(fp, "FRAME\n");
+		fwrite(luma, 1, (size_t)cam->width * cam->height, fp);
+	}
+	rc = 0;
+done:
+	if (fp && fclose(fp))
+		rc = -1;
+	rnd_renderer_destroy(rr);
+	rnd_body_destroy(rb);
+	trk_body_destroy(tb);
+	free(world);
+	free(luma);
+	return rc;
+}
+
+/* CMU's hip-joint and clavicle bones: three rotations each, zero in every take. The planar
+ * figure: its depth and out-of-plane root rotations, which its camera cannot see. --hold ""
+ * holds nothing. */
+#define HOLD_CMU "*HipJoint,*Shoulder"
+#define HOLD_PLANAR "Pelvis.Zposition,Pelvis.Xrotation,Pelvis.Yrotation"
+
 struct opts {
-	double radius_scale, robust, prior, scale_prior;
-	int predict, iterations, verbose;
-	const char *mocap, *tmp;
+	double radius_scale, robust, prior, scale_prior, silhouette, coverage, fg_threshold, sil_cutoff, bg_level, ambient;
+	int predict, iterations, verbose, oracle, guess_truth;
+	const char *mocap, *tmp, *hold;
 };
 
 static int run_clip(const struct clip *c, const struct opts *o)
@@ -62,8 +135,9 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	struct mo_motion *m = NULL;
 	struct rnd_truth *truth = NULL;
 	struct rnd_body *rb = NULL;
-	struct trk_body *tb = NULL;
+	struct trk_body *tb = NULL, *tbr = NULL;
 	struct trk_track *tt = NULL;
+	struct trk_bg *bg = NULL;
 	struct cap_source *src = NULL;
 	const struct frame *f;
 	int rc = -1;
@@ -86,6 +160,10 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		goto done;
 	if (rnd_body_create(m, 0, c->shape, &rb) || trk_body_create(m, &tb))
 		goto done;
+	if (o->ambient >= 0 && rerender(c, m, truth, truth_path, o->ambient, video)) {
+		fprintf(stderr, "%s: cannot render again\n", c->name);
+		goto done;
+	}
 
 	int nj = m->n_joints, nc = m->n_channels, n_caps = rb->n_segments < 254 ? rb->n_segments : 254;
 	struct trk_capsule *caps = calloc((size_t)n_caps, sizeof(*caps));
@@ -95,8 +173,12 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	size_t nf = truth->n_frames;
 	double *e2d = calloc(nf, sizeof(double)), *eang = calloc(nf, sizeof(double));
 	double *all2d = calloc(nf * (size_t)nj, sizeof(double)), *ms = calloc(nf, sizeof(double));
-	size_t n2d = 0, n = 0, st[4] = { 0 };
-	struct trk_camera cam;
+	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0;
+	double iou_sum = 0;
+	struct trk_camera cam, cam0;
+	uint8_t *prev = NULL;
+	int *map = NULL, nfree;
+	double *rv = NULL;
 	const struct rnd_camera *rcam = &truth->camera;
 
 	for (int i = 0; i < n_caps; i++) {
@@ -115,11 +197,21 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	cam.scale = rcam->scale_px;
 	cam.cx = rcam->cx;
 	cam.cy = rcam->cy;
+	cam0 = cam;
 	if (rcam->proj != RND_ORTHO) {
 		fprintf(stderr, "%s: perspective truth camera; the tracker is scaled orthographic only\n", c->name);
 		goto cleanup;
 	}
 	memcpy(values, truth->channels, (size_t)nc * sizeof(double));
+	/* The tracker's body: the skeleton without the held channels; rv its values. */
+	nfree = 0;
+	map = calloc((size_t)nc + 1, sizeof(int));
+	rv = calloc((size_t)nc + 1, sizeof(double));
+	if (trk_body_create_held(m, o->hold ? o->hold : c->hold, values, &tbr, map, &nfree))
+		goto cleanup;
+#define TO_RV(full) do { for (int k_ = 0; k_ < nfree; k_++) rv[k_] = (full)[map[k_]]; } while (0)
+#define FROM_RV() do { for (int k_ = 0; k_ < nfree; k_++) values[map[k_]] = rv[k_]; } while (0)
+	TO_RV(values);
 	snprintf(uri, sizeof(uri), "file:%s", video);
 	if (cap_open(&(struct cap_config){ .uri = uri }, &src))
 		goto cleanup;
@@ -130,19 +222,91 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			struct trk_track_config cfg = { .width = f->width, .height = f->height,
 							.iterations = (unsigned)o->iterations,
 							.robust_k = o->robust, .predict = o->predict,
-							.prior = o->prior, .scale_prior = o->scale_prior };
+							.prior = o->prior, .scale_prior = o->scale_prior,
+							.silhouette = o->silhouette, .fg_threshold = o->fg_threshold,
+							.sil_cutoff = o->sil_cutoff, .coverage = o->coverage };
 
-			if (trk_track_create(&cfg, tb, caps, n_caps, &tt) || trk_track_start(tt, f, values, &cam)) {
+			/* The renders' background is flat (mocap render's default, 90): what frames
+			 * of the empty scene would teach the model. */
+			if (o->silhouette > 0 && !bg) {
+				if (trk_bg_create(f->width, f->height, &bg)) {
+					cap_release(src, f);
+					goto cleanup;
+				}
+				trk_bg_set_flat(bg, o->bg_level);
+			}
+			if (trk_track_create(&cfg, tbr, caps, n_caps, &tt) || trk_track_set_background(tt, bg) ||
+			    trk_track_start(tt, f, rv, &cam)) {
 				cap_release(src, f);
 				goto cleanup;
 			}
 		} else {
 			double t0 = now_cpu();
 
-			trk_track_step(tt, f, values, &cam, &res);
+			if (o->oracle) {
+				/* Per-step error: frame n-1 from its true pose, so nothing accumulates. */
+				struct frame pf = *f;
+
+				pf.luma = prev;
+				pf.stride = f->width;
+				TO_RV(truth->channels + (n - 1) * (size_t)nc);
+				trk_track_start(tt, &pf, rv, &cam0);
+				cam = cam0;
+			}
+			if (o->guess_truth) {
+				TO_RV(truth->channels + n * (size_t)nc);
+				trk_track_guess(tt, rv, &cam);
+			}
+			trk_track_step(tt, f, rv, &cam, &res);
+			FROM_RV();
 			ms[n] = 1e3 * (now_cpu() - t0);
 			st[res.status]++;
+			nlost += res.lost;
+			nrec += res.recovered;
+			iou_sum += res.iou;
 		}
+		if (getenv("TB_DUMP") && n == (size_t)atoi(getenv("TB_DUMP"))) {
+			/* frame with the model's outline (white) and the truth's (black) */
+			unsigned w = f->width, h = f->height;
+			uint8_t *lab = malloc((size_t)w * h), *lab2 = malloc((size_t)w * h), *img = malloc((size_t)w * h);
+			float *dep = malloc((size_t)w * h * sizeof(float));
+			struct mo_xform *tw = calloc((size_t)nj, sizeof(*tw));
+			struct trk_camera tc0 = cam0;
+
+			trk_body_pose(tb, values, world);
+			trk_support_render(caps, n_caps, world, &cam, w, h, lab, dep);
+			trk_body_pose(tb, truth->channels + n * (size_t)nc, tw);
+			trk_support_render(caps, n_caps, tw, &tc0, w, h, lab2, dep);
+			for (unsigned y = 0; y < h; y++)
+				for (unsigned x = 0; x < w; x++) {
+					size_t k = (size_t)y * w + x;
+					int e1 = 0, e2 = 0;
+
+					img[k] = f->luma[(size_t)y * f->stride + x];
+					if (x && y && x + 1 < w && y + 1 < h) {
+						e1 = lab[k] && (!lab[k - 1] || !lab[k + 1] || !lab[k - w] || !lab[k + w]);
+						e2 = lab2[k] && (!lab2[k - 1] || !lab2[k + 1] || !lab2[k - w] || !lab2[k + w]);
+					}
+					if (e2)
+						img[k] = 0;
+					if (e1)
+						img[k] = 255;
+				}
+			FILE *pf = fopen("/tmp/trkx/dump.pgm", "wb");
+
+			fprintf(pf, "P5 %u %u 255\n", w, h);
+			fwrite(img, 1, (size_t)w * h, pf);
+			fclose(pf);
+			free(lab);
+			free(lab2);
+			free(img);
+			free(dep);
+			free(tw);
+		}
+		if (!prev)
+			prev = malloc((size_t)f->width * f->height);
+		for (unsigned y = 0; y < f->height; y++)
+			memcpy(prev + (size_t)y * f->width, f->luma + (size_t)y * f->stride, f->width);
 		cap_release(src, f);
 		/* errors of frame n */
 		double sa = 0, s2 = 0;
@@ -167,6 +331,12 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			np++;
 			if (n)
 				all2d[n2d++] = d;
+		}
+		if (getenv("TB_DOFS") && n == (size_t)atoi(getenv("TB_DOFS"))) {
+			for (int k = 0; k < nc; k++)
+				printf("    dof %2d joint %2d %s: %9.3f truth %9.3f\n", k, trk_body_dof_joint(tb, k),
+				       m->joints[trk_body_dof_joint(tb, k)].name, values[k],
+				       truth->channels[n * (size_t)nc + (size_t)k]);
 		}
 		eang[n] = na ? sa / na : 0;
 		e2d[n] = np ? s2 / np : 0;
@@ -196,13 +366,18 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			last += e2d[i] / (double)q;
 		qsort(all2d, n2d, sizeof(double), cmp_double);
 		printf("%-22s %4ux%-4u %3zu frames  angle mean %5.2f max %6.2f deg | 2D mean %6.2f p95 %6.2f max %6.2f px"
-		       " | first 1/6 %6.2f last 1/6 %6.2f px | conv %zu maxit %zu degen %zu oov %zu | %.1f ms/frame (max %.1f)\n",
+		       " | first 1/6 %6.2f last 1/6 %6.2f px | conv %zu maxit %zu degen %zu oov %zu | lost %zu recovered %zu iou %.2f"
+		       " | %.1f ms/frame (max %.1f)\n",
 		       c->name, rcam->width, rcam->height, n, ma / (double)(n - 1), xa, m2 / (double)(n - 1),
 		       n2d ? all2d[(size_t)(0.95 * (double)(n2d - 1))] : 0, x2, first, last, st[TRK_CONVERGED],
-		       st[TRK_MAX_ITERATIONS], st[TRK_DEGENERATE], st[TRK_OUT_OF_VIEW], mt / (double)(n - 1), xt);
+		       st[TRK_MAX_ITERATIONS], st[TRK_DEGENERATE], st[TRK_OUT_OF_VIEW], nlost, nrec,
+		       iou_sum / (double)(n - 1), mt / (double)(n - 1), xt);
 		rc = 0;
 	}
 cleanup:
+	free(map);
+	free(rv);
+	free(prev);
 	free(caps);
 	free(major);
 	free(owns);
@@ -215,7 +390,9 @@ cleanup:
 done:
 	cap_close(src);
 	trk_track_destroy(tt);
+	trk_bg_destroy(bg);
 	trk_body_destroy(tb);
+	trk_body_destroy(tbr);
 	rnd_body_destroy(rb);
 	rnd_truth_destroy(truth);
 	mo_motion_destroy(m);
@@ -225,7 +402,7 @@ done:
 
 int main(int argc, char **argv)
 {
-	struct opts o = { .radius_scale = 1, .iterations = 8, .mocap = "build/mocap" };
+	struct opts o = { .radius_scale = 1, .iterations = 8, .mocap = "build/mocap", .bg_level = 90, .ambient = -1 };
 	const char *data = getenv("MOCAP_DATA") ? getenv("MOCAP_DATA") : "/work/shared/data";
 	char walk[512], dance[512];
 	int only = -1;
@@ -248,10 +425,29 @@ int main(int argc, char **argv)
 			only = atoi(argv[++i]);
 		else if (!strcmp(argv[i], "--predict"))
 			o.predict = 1;
+		else if (!strcmp(argv[i], "--silhouette") && i + 1 < argc)
+			o.silhouette = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--coverage") && i + 1 < argc)
+			o.coverage = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--fg-threshold") && i + 1 < argc)
+			o.fg_threshold = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--sil-cutoff") && i + 1 < argc)
+			o.sil_cutoff = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--bg-level") && i + 1 < argc)
+			o.bg_level = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--hold") && i + 1 < argc)
+			o.hold = argv[++i];
+		else if (!strcmp(argv[i], "--ambient") && i + 1 < argc)
+			o.ambient = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--oracle"))
+			o.oracle = 1;
+		else if (!strcmp(argv[i], "--guess-truth"))
+			o.guess_truth = 1;
 		else if (!strcmp(argv[i], "-v"))
 			o.verbose = 1;
 		else {
-			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict]"
+			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
+				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}
@@ -260,17 +456,20 @@ int main(int argc, char **argv)
 	snprintf(dance, sizeof(dance), "%s/bvh/cmu_05_02_dance-expressive-arms-pirouette.bvh", data);
 	const struct clip clips[] = {
 		{ "planar_hop", "tests/fixtures/planar_hop_320x240.y4m.xz", "tests/fixtures/planar_hop_320x240.truth.json",
-		  "tests/fixtures/planar_hop.bvh", "tests/fixtures/planar_hop.shape", NULL },
+		  "tests/fixtures/planar_hop.bvh", "tests/fixtures/planar_hop.shape", 0.6, HOLD_PLANAR, 3, NULL },
 		{ "walk_cmu07", "tests/fixtures/walk_cmu07_320x240.y4m.xz", "tests/fixtures/walk_cmu07_320x240.truth.json",
-		  walk, NULL, NULL },
+		  walk, NULL, 0.5, HOLD_CMU, 7, NULL },
 		{ "dance_cmu05", "tests/fixtures/dance_cmu05_320x240.y4m.xz", "tests/fixtures/dance_cmu05_320x240.truth.json",
-		  dance, NULL, NULL },
-		{ "walk_cmu07_640", NULL, NULL, walk, NULL, "--size 640x480 --fps 30 --frames 1:61 --view 30,5 --seed 7" },
+		  dance, NULL, 0.5, HOLD_CMU, 11, NULL },
+		{ "walk_cmu07_640", NULL, NULL, walk, NULL, 0.5, HOLD_CMU, 7, "--size 640x480 --fps 30 --frames 1:61 --view 30,5 --seed 7" },
 	};
 	int fails = 0;
 
-	printf("track_bench: radius scale %.2f, robust %.1f, iterations %d/level, predict %d, prior %g, scale prior %g\n",
-	       o.radius_scale, o.robust, o.iterations, o.predict, o.prior, o.scale_prior);
+	printf("track_bench: radius scale %.2f, robust %.1f, iterations %d/level, predict %d, prior %g, scale prior %g,"
+	       " silhouette %g coverage %g (threshold %g, cut-off %g), hold %s%s%s\n",
+	       o.radius_scale, o.robust, o.iterations, o.predict, o.prior, o.scale_prior, o.silhouette, o.coverage,
+	       o.fg_threshold, o.sil_cutoff, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
+	       o.guess_truth ? ", steps start at the true pose" : "");
 	for (size_t i = 0; i < sizeof(clips) / sizeof(clips[0]); i++)
 		if (only < 0 || (size_t)only == i)
 			fails += run_clip(&clips[i], &o) != 0;

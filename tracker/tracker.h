@@ -260,6 +260,23 @@ struct trk_track_config {
 	double min_step_deg;     /* a level is done when no angle moves more than this, 0: 0.01 */
 	double robust_k;         /* > 0: Tukey biweight on It with this cut-off (gray levels) */
 	int predict;             /* 1: start each frame from a constant-velocity prediction */
+	double silhouette;       /* > 0 (needs trk_track_set_background): weight of the silhouette
+				  * rows, which pull the model's outline pixels onto the outline of
+				  * the frame's foreground (signed distance, trk_signed_distance); 1
+				  * makes one outline pixel count as much as one textured pixel
+				  * (the mean squared image gradient); 0: none */
+	double fg_threshold;     /* foreground: |I - background| above this (gray levels) plus 3
+				  * of the pixel's sigmas; 0: 10 */
+	double sil_cutoff;       /* Tukey cut-off of the silhouette rows, pixels of the level; 0: 4;
+				  * the coverage rows use twice it */
+	double coverage;         /* > 0 (with silhouette): weight, relative to the silhouette rows',
+				  * of the coverage rows: every foreground pixel the model misses
+				  * pulls the model's nearest outline pixel towards it; 0: none */
+	double lost_iou;         /* with silhouette: a frame whose model support and foreground
+				  * overlap less than this (intersection over union) is lost, and
+				  * the track recovers from the last good pose; 0: 0.5 */
+	double good_iou;         /* a frame at least this good is remembered as the last good
+				  * pose; 0: 0.7 */
 	int no_smoothing;        /* 1: level 0 is the raw luma */
 };
 
@@ -273,6 +290,13 @@ struct trk_track_result {
 				  * last linearization point */
 	size_t pixels;           /* support pixels used at the finest level */
 	double quality;          /* 0..1: share of support pixels with |It| under 10 gray levels */
+	size_t foreground;       /* foreground pixels of frame t+1 (silhouette rows on), else 0 */
+	double iou;              /* with silhouette: model support (at the estimate) against the
+				  * foreground, intersection over union; else 0 */
+	int lost;                /* with silhouette: iou under lost_iou */
+	int recovered;           /* the frame was lost and the pose was reset to the last good
+				  * one, moved with the foreground's centroid (values and cam say
+				  * where); the next step starts there */
 };
 
 struct trk_track; /* opaque: both frames' pyramids and gradients, the support data per level */
@@ -294,6 +318,54 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
  * -EINVAL (wrong size; logged) or -ENODATA (not started). */
 int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, struct trk_camera *cam,
 		   struct trk_track_result *res);
+
+/* A body for tracking with some channels held fixed (trk_limits.c): the skeleton rebuilt
+ * without the channels that patterns select (mo_select_channels syntax, NULL or "" for none),
+ * a held position at its value in `values` (the skeleton's channel values, e.g. the first
+ * pose), a held rotation only at 0. map (skel->n_channels entries) gets, for every DOF of the
+ * new body, the skeleton channel it is; *n_free their count. Returns 0, or -EINVAL (a
+ * malformed pattern or one that matches nothing, a held rotation not 0; logged). */
+int trk_body_create_held(const struct mo_motion *skel, const char *patterns, const double *values,
+			 struct trk_body **out, int *map, int *n_free);
+
+/* Background model and foreground silhouettes (trk_silhouette.c). */
+struct trk_bg; /* opaque: per-pixel mean and spread of the empty scene, and scratch */
+/* Returns 0 and sets *out, or -EINVAL (logged). */
+int trk_bg_create(unsigned width, unsigned height, struct trk_bg **out);
+void trk_bg_destroy(struct trk_bg *bg); /* NULL is fine */
+/* Adds one frame of the empty scene. Returns 0 or -EINVAL (wrong size; logged). */
+int trk_bg_add(struct trk_bg *bg, const struct frame *f);
+/* A known flat background (a rendered scene, a plain wall): every pixel this level, no spread. */
+void trk_bg_set_flat(struct trk_bg *bg, double level);
+size_t trk_bg_frames(const struct trk_bg *bg); /* frames added (1 after set_flat) */
+void trk_bg_size(const struct trk_bg *bg, unsigned *width, unsigned *height);
+/* Foreground mask of a frame (width * height bytes, 1 = foreground): |I - mean| above
+ * threshold + 3 sigma of the pixel, then closed with a 3x3 square and its holes (background
+ * not connected to the image border) filled. Returns the foreground pixel
+ * count, -EINVAL (wrong size) or -ENODATA (no background frame); logged. Does not allocate. */
+int trk_bg_foreground(struct trk_bg *bg, const struct frame *f, double threshold, uint8_t *mask);
+/* Signed distance (pixels) to the mask's outline: -0.5 on the last foreground pixels, +0.5 on
+ * the first background ones, more negative inside, positive outside (exact Euclidean). out has
+ * the model's size. Uses bg's scratch; does not allocate. */
+void trk_signed_distance(struct trk_bg *bg, const uint8_t *mask, struct trk_image *out);
+
+/* For every pixel, the index (y * width + x) of the nearest pixel with sites[] != 0 (exact
+ * Euclidean; ties either way), in nearest (width * height). Returns 0, or -ENODATA (no site:
+ * every entry -1). Uses bg's scratch (bg of the same size); does not allocate. */
+int trk_nearest_site(struct trk_bg *bg, const uint8_t *sites, int32_t *nearest);
+
+/* The background the silhouette rows use (borrowed; its size must be the frames'). NULL: none.
+ * Returns 0 or -EINVAL (logged). */
+int trk_track_set_background(struct trk_track *t, struct trk_bg *bg);
+
+/* Share (0..1) of joint j's support pixels at the last frame that are foreground, or -1 (no
+ * pixel, or no silhouette): a segment's own quality. */
+double trk_track_segment_quality(const struct trk_track *t, int joint);
+
+/* Sets where the next trk_track_step starts (instead of frame t's pose or the prediction):
+ * an outside prediction, or a pose to recover from. Only the camera's scale is taken from
+ * cam. Returns 0 or -ENODATA (not started). */
+int trk_track_guess(struct trk_track *t, const double *values, const struct trk_camera *cam);
 
 #ifdef __cplusplus
 }

@@ -30,6 +30,9 @@ struct level_support {
 	int *joint;
 	float *i0;       /* I(t) at the pixel */
 	size_t *count;   /* support pixels per joint */
+	size_t nb;       /* outline pixels (a 4-neighbour is background), for the silhouette rows */
+	float *bp;       /* 3 per outline pixel: the point in its joint's frame */
+	int *bjoint;
 };
 
 /* A segment with fewer support pixels at a level (a hand at the coarsest) does not vote
@@ -43,14 +46,31 @@ struct trk_track {
 	int n_caps, n_joints, n_dofs;
 	unsigned levels;
 	struct trk_pyramid *pyr[2]; /* [cur]: frame t */
-	int cur, started, have_prev;
+	int cur, started, have_prev, have_guess;
 	struct trk_image gx[TRK_MAX_LEVELS], gy[TRK_MAX_LEVELS]; /* of frame t+1 */
 	struct level_support sup[TRK_MAX_LEVELS];
 	struct trk_chain *chain;
-	double *values, *prev_values, *est, *best, *phi;
-	struct trk_camera cam, prev_cam;
+	double *values, *prev_values, *est, *best, *phi, *guess;
+	struct trk_camera cam, prev_cam, guess_cam;
 	struct mo_xform *world;
 	double (*m)[12];            /* per joint: image-scaled camera from joint frame */
+	struct trk_bg *bg;          /* borrowed: the silhouette's background, or NULL */
+	uint8_t *fg;                /* frame t+1's foreground mask */
+
+	struct trk_image sd, sdx, sdy; /* its signed distance map and gradients, level 0 */
+	/* Coverage: foreground pixels of frame t+1 the model misses, each paired with the
+	 * model's nearest outline pixel (level 0) that should move onto it. */
+	uint8_t *osite;             /* level-0 outline pixels of the model at frame t */
+	int32_t *oidx, *near;       /* per pixel: outline point index or -1; nearest site */
+	float *cov;                 /* 4 per pair: foreground x, y, unit direction */
+	int32_t *cov_b;             /* outline point of the pair */
+	size_t ncov;
+	/* Loss detection and recovery (needs the foreground). */
+	size_t *seg_pixels, *seg_fg; /* per joint, at the last frame */
+	double *good, fg_cx, fg_cy, good_cx, good_cy;
+	struct trk_camera good_cam;
+	int have_good;
+	double (*twist)[6];
 };
 
 static struct trk_camera level_camera(const struct trk_camera *cam, unsigned l)
@@ -100,7 +120,13 @@ static void build_support(struct trk_track *t)
 		const struct trk_image *img = trk_pyramid_level(t->pyr[t->cur], l);
 
 		trk_support_render(t->caps, t->n_caps, t->world, &c, s->w, s->h, s->labels, s->depth);
+		if (l == 0) {
+			memset(t->osite, 0, (size_t)s->w * s->h);
+			for (size_t k = 0; k < (size_t)s->w * s->h; k++)
+				t->oidx[k] = -1;
+		}
 		s->n = 0;
+		s->nb = 0;
 		memset(s->count, 0, (size_t)t->n_joints * sizeof(size_t));
 		for (unsigned y = 1; y + 1 < s->h; y++)
 			for (unsigned x = 1; x + 1 < s->w; x++) {
@@ -117,9 +143,13 @@ static void build_support(struct trk_track *t)
 				 * the outline's, which the background does not follow. Keeping the
 				 * outline measured a 1-3 % bias in the recovered motion of a
 				 * textured leg (tests/unit/test_tracker_track.c). */
-				for (int i = 0; i < 4; i++)
+				int outline = 0;
+
+				for (int i = 0; i < 4; i++) {
 					ambiguous |= nb[i] != lab;
-				if (ambiguous)
+					outline |= nb[i] == 0;
+				}
+				if (ambiguous && !outline)
 					continue;
 				const struct trk_capsule *cp = &t->caps[lab - 1];
 				const struct mo_xform *w = &t->world[cp->joint];
@@ -134,6 +164,17 @@ static void build_support(struct trk_track *t)
 					d[i] = wx[i] - w->t[i];
 				for (int i = 0; i < 3; i++)
 					p[i] = w->r[i] * d[0] + w->r[3 + i] * d[1] + w->r[6 + i] * d[2];
+				if (outline && l == 0) {
+					t->osite[k] = 1;
+					t->oidx[k] = (int32_t)s->nb;
+				}
+				if (outline) {
+					/* Outline pixels feed the silhouette rows only. */
+					for (int i = 0; i < 3; i++)
+						s->bp[3 * s->nb + i] = (float)p[i];
+					s->bjoint[s->nb++] = cp->joint;
+					continue;
+				}
 				for (int i = 0; i < 3; i++)
 					s->p[3 * s->n + i] = (float)p[i];
 				s->joint[s->n] = cp->joint;
@@ -207,12 +248,36 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 		s->joint = xcalloc(n, sizeof(int));
 		s->i0 = xcalloc(n, sizeof(float));
 		s->count = xcalloc((size_t)nj, sizeof(size_t));
+		s->bp = xcalloc(3 * n, sizeof(float));
+		s->bjoint = xcalloc(n, sizeof(int));
 	}
+	t->fg = xcalloc((size_t)cfg->width * cfg->height, 1);
+	t->osite = xcalloc((size_t)cfg->width * cfg->height, 1);
+	t->oidx = xcalloc((size_t)cfg->width * cfg->height, sizeof(int32_t));
+	t->near = xcalloc((size_t)cfg->width * cfg->height, sizeof(int32_t));
+	t->cov = xcalloc(4 * (size_t)cfg->width * cfg->height, sizeof(float));
+	t->cov_b = xcalloc((size_t)cfg->width * cfg->height, sizeof(int32_t));
+	t->seg_pixels = xcalloc((size_t)nj, sizeof(size_t));
+	t->seg_fg = xcalloc((size_t)nj, sizeof(size_t));
+	t->good = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->twist = xcalloc((size_t)t->n_dofs + 1, sizeof(*t->twist));
+	if (!(t->cfg.lost_iou > 0))
+		t->cfg.lost_iou = 0.5;
+	if (!(t->cfg.good_iou > 0))
+		t->cfg.good_iou = 0.7;
+	trk_image_create(&t->sd, cfg->width, cfg->height);
+	trk_image_create(&t->sdx, cfg->width, cfg->height);
+	trk_image_create(&t->sdy, cfg->width, cfg->height);
+	if (!(t->cfg.fg_threshold > 0))
+		t->cfg.fg_threshold = 10;
+	if (!(t->cfg.sil_cutoff > 0))
+		t->cfg.sil_cutoff = 4;
 	trk_chain_create(body, &t->chain);
 	t->values = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->prev_values = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->est = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->best = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->guess = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->phi = xcalloc((size_t)t->n_dofs + 2, sizeof(double));
 	t->world = xcalloc((size_t)nj, sizeof(*t->world));
 	t->m = xcalloc((size_t)nj, sizeof(*t->m));
@@ -235,12 +300,28 @@ void trk_track_destroy(struct trk_track *t)
 		free(t->sup[l].joint);
 		free(t->sup[l].i0);
 		free(t->sup[l].count);
+		free(t->sup[l].bp);
+		free(t->sup[l].bjoint);
 	}
+	free(t->fg);
+	free(t->osite);
+	free(t->oidx);
+	free(t->near);
+	free(t->cov);
+	free(t->cov_b);
+	free(t->seg_pixels);
+	free(t->seg_fg);
+	free(t->good);
+	free(t->twist);
+	trk_image_destroy(&t->sd);
+	trk_image_destroy(&t->sdx);
+	trk_image_destroy(&t->sdy);
 	trk_chain_destroy(t->chain);
 	free(t->values);
 	free(t->prev_values);
 	free(t->est);
 	free(t->best);
+	free(t->guess);
 	free(t->phi);
 	free(t->world);
 	free(t->m);
@@ -269,7 +350,101 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
 	t->cam = *cam;
 	t->started = 1;
 	t->have_prev = 0;
+	t->have_guess = 0;
+	t->have_good = 0;
 	build_support(t);
+	return 0;
+}
+
+/* Overall and per-segment agreement of the model (level-0 support at the new pose) with the
+ * foreground of frame t+1: intersection over union, and per joint the share of its pixels that
+ * are foreground. Remembers the pose as the last good one, or flags the frame lost. */
+static void check_track(struct trk_track *t, struct trk_track_result *res)
+{
+	const struct level_support *s0 = &t->sup[0];
+	size_t both = 0, either = 0, n = (size_t)s0->w * s0->h;
+	double sx = 0, sy = 0;
+	size_t nf = 0;
+
+	memset(t->seg_pixels, 0, (size_t)t->n_joints * sizeof(size_t));
+	memset(t->seg_fg, 0, (size_t)t->n_joints * sizeof(size_t));
+	for (size_t k = 0; k < n; k++) {
+		uint8_t lab = s0->labels[k];
+
+		both += lab && t->fg[k];
+		either += lab || t->fg[k];
+		if (t->fg[k]) {
+			sx += (double)(k % s0->w);
+			sy += (double)(k / s0->w);
+			nf++;
+		}
+		if (lab && lab != 255) {
+			int j = t->caps[lab - 1].joint;
+
+			t->seg_pixels[j]++;
+			t->seg_fg[j] += t->fg[k];
+		}
+	}
+	res->iou = either ? (double)both / (double)either : 0;
+	res->lost = res->iou < t->cfg.lost_iou;
+	t->fg_cx = nf ? sx / (double)nf : 0;
+	t->fg_cy = nf ? sy / (double)nf : 0;
+	if (res->iou >= t->cfg.good_iou && nf) {
+		memcpy(t->good, t->values, (size_t)t->n_dofs * sizeof(double));
+		t->good_cam = t->cam;
+		t->good_cx = t->fg_cx;
+		t->good_cy = t->fg_cy;
+		t->have_good = 1;
+	}
+}
+
+static void recover(struct trk_track *t)
+{
+	double d[3] = { (t->fg_cx - t->good_cx) / t->good_cam.scale, (t->fg_cy - t->good_cy) / t->good_cam.scale, 0 };
+	double dw[3];
+
+	memcpy(t->values, t->good, (size_t)t->n_dofs * sizeof(double));
+	t->cam = t->good_cam;
+	/* Image shift -> world shift (camera to world is r^T), onto the root's position axes. */
+	for (int i = 0; i < 3; i++)
+		dw[i] = t->cam.r[i] * d[0] + t->cam.r[3 + i] * d[1] + t->cam.r[6 + i] * d[2];
+	trk_body_twists(t->body, t->values, t->world, t->twist);
+	for (int k = 0; k < t->n_dofs; k++)
+		if (trk_body_dof_joint(t->body, k) == 0 && !trk_body_dof_rotation(t->body, k))
+			t->values[k] += t->twist[k][0] * dw[0] + t->twist[k][1] * dw[1] + t->twist[k][2] * dw[2];
+	t->have_prev = 0; /* no velocity across a recovery */
+}
+
+double trk_track_segment_quality(const struct trk_track *t, int joint)
+{
+	if (joint < 0 || joint >= t->n_joints || !t->seg_pixels[joint])
+		return -1;
+	return (double)t->seg_fg[joint] / (double)t->seg_pixels[joint];
+}
+
+int trk_track_set_background(struct trk_track *t, struct trk_bg *bg)
+{
+	if (bg) {
+		unsigned w, h;
+
+		trk_bg_size(bg, &w, &h);
+		if (w != t->cfg.width || h != t->cfg.height || !trk_bg_frames(bg)) {
+			log_error("tracker: background model of %ux%u pixels and %zu frames for %ux%u frames",
+				  w, h, trk_bg_frames(bg), t->cfg.width, t->cfg.height);
+			return -EINVAL;
+		}
+	}
+	t->bg = bg;
+	return 0;
+}
+
+int trk_track_guess(struct trk_track *t, const double *values, const struct trk_camera *cam)
+{
+	if (!t->started)
+		return -ENODATA;
+	memcpy(t->guess, values, (size_t)t->n_dofs * sizeof(double));
+	t->guess_cam = *cam;
+	t->have_guess = 1;
 	return 0;
 }
 
@@ -306,8 +481,45 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 	trk_pyramid_build(t->pyr[nxt], f1->luma, f1->stride, !t->cfg.no_smoothing);
 	for (unsigned l = 0; l < t->levels; l++)
 		trk_gradient(trk_pyramid_level(t->pyr[nxt], l), &t->gx[l], &t->gy[l]);
+	int sil = t->bg && t->cfg.silhouette > 0;
+
+	if (sil) {
+		rc = trk_bg_foreground(t->bg, f1, t->cfg.fg_threshold, t->fg);
+		if (rc < 0)
+			return rc;
+		res->foreground = (size_t)rc;
+		trk_signed_distance(t->bg, t->fg, &t->sd);
+		trk_gradient(&t->sd, &t->sdx, &t->sdy);
+		t->ncov = 0;
+		if (t->cfg.coverage > 0 && trk_nearest_site(t->bg, t->osite, t->near) == 0) {
+			const struct level_support *s0 = &t->sup[0];
+			unsigned w = s0->w;
+
+			for (size_t k = 0; k < (size_t)w * s0->h; k++) {
+				if (!t->fg[k] || s0->labels[k])
+					continue;
+				int32_t site = t->near[k], b = site >= 0 ? t->oidx[site] : -1;
+				double dx = (double)(k % w) - (double)(site % (int32_t)w);
+				double dy = (double)(k / w) - (double)(site / (int32_t)w), d = hypot(dx, dy);
+
+				if (b < 0 || !(d > 0))
+					continue;
+				float *cv = t->cov + 4 * t->ncov;
+
+				cv[0] = (float)(k % w);
+				cv[1] = (float)(k / w);
+				cv[2] = (float)(dx / d);
+				cv[3] = (float)(dy / d);
+				t->cov_b[t->ncov++] = b;
+			}
+		}
+	}
 	memcpy(t->est, t->values, (size_t)t->n_dofs * sizeof(double));
-	if (t->cfg.predict && t->have_prev) {
+	if (t->have_guess) {
+		memcpy(t->est, t->guess, (size_t)t->n_dofs * sizeof(double));
+		est_cam.scale = t->guess_cam.scale;
+		t->have_guess = 0;
+	} else if (t->cfg.predict && t->have_prev) {
 		/* Constant velocity: the last frame's motion again. */
 		for (int k = 0; k < t->n_dofs; k++)
 			t->est[k] += t->values[k] - t->prev_values[k];
@@ -317,14 +529,15 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 		const struct level_support *s = &t->sup[l];
 		const struct trk_image *i1 = trk_pyramid_level(t->pyr[nxt], (unsigned)l);
 		struct trk_camera c = level_camera(&est_cam, (unsigned)l), best_cam = c;
-		double lambda = t->cfg.damping, best_cost = INFINITY;
-		int done = 0;
+		double lambda = t->cfg.damping, best_cost = INFINITY, wsil = -1;
+		double lscale = ldexp(1.0, l), cut = t->cfg.sil_cutoff, cut2 = cut * cut;
+		int done = 0, retry = 0;
 
 		memcpy(t->best, t->est, (size_t)t->n_dofs * sizeof(double));
 
 		for (unsigned it = 0; it < t->cfg.iterations && !done; it++) {
 			size_t inside = 0, good = 0;
-			double ss = 0, step = 0, cost;
+			double ss = 0, step = 0, cost, g2 = 0, ssb = 0;
 
 			trk_chain_begin(t->chain, &c, t->est);
 			joint_maps(t, &c);
@@ -343,6 +556,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 
 				inside++;
 				ss += r * r;
+				g2 += (double)v[1] * v[1] + (double)v[2] * v[2];
 				good += fabs(r) < 10;
 				if (k2 > 0) {
 					double u = r * r / k2;
@@ -352,6 +566,65 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 					w = (1 - u) * (1 - u);
 				}
 				trk_chain_add(t->chain, s->joint[i], img, z, v[1], v[2], r, w);
+			}
+			/* Silhouette rows: each model outline pixel, moved with its joint, should land
+			 * on the foreground's outline pixels (signed distance -0.5 there, at this
+			 * level's pixel size). Weighted like a textured pixel (the level's mean
+			 * squared gradient, fixed at its first iteration so the cost stays one
+			 * function), Tukey above the cut-off: a far outline is another limb's. */
+			if (sil && inside) {
+				if (wsil < 0)
+					wsil = t->cfg.silhouette * g2 / (double)inside;
+				for (size_t i = 0; i < s->nb; i++) {
+					const double *m = t->m[s->bjoint[i]];
+					const float *p = s->bp + 3 * i;
+					double img[2], z;
+					float v[3];
+
+					img[0] = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9] + c.cx;
+					img[1] = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10] + c.cy;
+					z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
+					if (!sample3(&t->sd, &t->sdx, &t->sdy, img[0] * lscale, img[1] * lscale, v))
+						continue;
+					double r = (-0.5 * lscale - v[0]) / lscale, u = r * r / cut2;
+
+					if (u >= 1) {
+						ssb += cut2 / 3;
+						continue;
+					}
+					ssb += cut2 / 3 * (1 - (1 - u) * (1 - u) * (1 - u));
+					trk_chain_add(t->chain, s->bjoint[i], img, z, v[1], v[2], r,
+						      wsil * (1 - u) * (1 - u));
+				}
+				/* Coverage rows: a foreground pixel the model misses pulls the model's
+				 * nearest outline pixel towards it, along the line between them, so a
+				 * limb that slid off its image comes back (the rows above only pull
+				 * outline pixels onto some outline, and a model limb has none where it
+				 * is absent). */
+				const struct level_support *s0 = &t->sup[0];
+				double cc = 2 * cut, cc2 = cc * cc;
+
+				for (size_t i = 0; i < t->ncov; i++) {
+					int32_t b = t->cov_b[i];
+					const double *m = t->m[s0->bjoint[b]];
+					const float *p = s0->bp + 3 * b, *cv = t->cov + 4 * i;
+					double img[2], z;
+
+					img[0] = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9] + c.cx;
+					img[1] = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10] + c.cy;
+					z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
+					double r = cv[2] * (cv[0] / lscale - img[0]) + cv[3] * (cv[1] / lscale - img[1]);
+					double u = r * r / cc2;
+
+					if (u >= 1) {
+						ssb += t->cfg.coverage * cc2 / 3;
+						continue;
+					}
+					ssb += t->cfg.coverage * cc2 / 3 * (1 - (1 - u) * (1 - u) * (1 - u));
+					trk_chain_add(t->chain, s0->bjoint[b], img, z, cv[2], cv[3], r,
+						      t->cfg.coverage * wsil * (1 - u) * (1 - u));
+				}
+				ssb *= wsil;
 			}
 			if (l == 0) {
 				res->pixels = inside;
@@ -368,16 +641,23 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 			}
 			/* Levenberg-Marquardt: an update that raised the mean squared It is undone
 			 * and retried with more damping (the step is re-solved at the best point). */
-			cost = ss / (double)inside;
+			cost = (ss + ssb) / (double)inside;
 			if (cost > best_cost * (1 + 1e-4)) {
 				memcpy(t->est, t->best, (size_t)t->n_dofs * sizeof(double));
 				c = best_cam;
 				lambda *= 10;
+				retry = 1;
 				res->iterations++;
 				if (lambda > 1e6)
 					break;
 				continue;
 			}
+			/* The last step was good: less damping. Not after a retry, which only
+			 * re-formed the equations at the best point: lowering the damping there
+			 * undid the raise, and the same rejected step came back forever. */
+			if (!retry && best_cost < INFINITY)
+				lambda = fmax(lambda / 10, t->cfg.damping);
+			retry = 0;
 			memcpy(t->best, t->est, (size_t)t->n_dofs * sizeof(double));
 			best_cam = c;
 			best_cost = cost;
@@ -392,7 +672,6 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 				goto out;
 			}
 			trk_chain_apply(t->chain, t->phi, t->est, &c);
-			lambda = fmax(lambda / 10, t->cfg.damping);
 			res->iterations++;
 			for (int k = 0; k < t->n_dofs; k++) {
 				double d = fabs(t->phi[1 + k]);
@@ -421,9 +700,20 @@ out:
 		memcpy(t->values, t->est, (size_t)t->n_dofs * sizeof(double));
 		t->cam = est_cam;
 	}
-	memcpy(values, t->values, (size_t)t->n_dofs * sizeof(double));
-	*cam = t->cam;
 	t->cur = nxt;
 	build_support(t);
+	if (sil) {
+		check_track(t, res);
+		if (res->lost && t->have_good) {
+			/* Recovery without a restart: the last good pose, moved by the shift of the
+			 * foreground's centroid since then, becomes frame t+1's pose, and the next
+			 * step starts from it. */
+			recover(t);
+			build_support(t);
+			res->recovered = 1;
+		}
+	}
+	memcpy(values, t->values, (size_t)t->n_dofs * sizeof(double));
+	*cam = t->cam;
 	return 0;
 }

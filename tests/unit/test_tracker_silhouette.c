@@ -1,0 +1,200 @@
+/* SPDX-License-Identifier: MIT */
+/* trk_silhouette, trk_limits: the background model, foreground masks, the signed distance map
+ * against brute force, and a body with held channels against the full one. */
+#include "tracker/tracker.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "motion/motion.h"
+#include "tests/check.h"
+
+#define W 41
+#define H 29
+
+static uint64_t rng = 88172645463325252ull;
+
+static unsigned next_rand(void)
+{
+	rng ^= rng << 13;
+	rng ^= rng >> 7;
+	rng ^= rng << 17;
+	return (unsigned)(rng >> 32);
+}
+
+/* The definition, by brute force: distance between pixel centres to the nearest pixel of the
+ * other class, minus half a pixel, negative inside. */
+static double brute_sd(const uint8_t *mask, int x, int y)
+{
+	double best = INFINITY;
+	uint8_t me = mask[y * W + x];
+
+	for (int yy = 0; yy < H; yy++)
+		for (int xx = 0; xx < W; xx++)
+			if (mask[yy * W + xx] != me)
+				best = fmin(best, hypot(xx - x, yy - y));
+	if (best == INFINITY)
+		return NAN;
+	return me ? -(best - 0.5) : best - 0.5;
+}
+
+static void test_signed_distance(struct trk_bg *bg)
+{
+	static uint8_t mask[W * H];
+	struct trk_image sd;
+
+	CHECK(trk_image_create(&sd, W, H) == 0);
+	/* Random blobs: several disjoint regions, holes, pixels at the border. */
+	for (int trial = 0; trial < 4; trial++) {
+		double worst = 0;
+
+		memset(mask, 0, sizeof(mask));
+		for (int b = 0; b < 3 + trial; b++) {
+			int cx = (int)(next_rand() % W), cy = (int)(next_rand() % H), r = 2 + (int)(next_rand() % 7);
+
+			for (int y = 0; y < H; y++)
+				for (int x = 0; x < W; x++)
+					if ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= r * r)
+						mask[y * W + x] = (uint8_t)(b != 2); /* blob 2 cuts a hole */
+		}
+		trk_signed_distance(bg, mask, &sd);
+		for (int y = 0; y < H; y++)
+			for (int x = 0; x < W; x++) {
+				double want = brute_sd(mask, x, y);
+
+				if (!isnan(want))
+					worst = fmax(worst, fabs(sd.data[y * sd.stride + x] - want));
+			}
+		fprintf(stderr, "signed distance, trial %d: largest gap to brute force %.2g px\n", trial, worst);
+		/* Exact squared distances (integers below 2^24) through a float square root. */
+		CHECK(worst < 1e-4);
+	}
+	/* On the outline the map is -0.5 inside and +0.5 outside, slope 1 across. */
+	memset(mask, 0, sizeof(mask));
+	for (int y = 5; y < 20; y++)
+		for (int x = 10; x < 30; x++)
+			mask[y * W + x] = 1;
+	trk_signed_distance(bg, mask, &sd);
+	CHECK_NEAR(sd.data[12 * sd.stride + 10], -0.5, 1e-6);
+	CHECK_NEAR(sd.data[12 * sd.stride + 9], 0.5, 1e-6);
+	CHECK_NEAR(sd.data[12 * sd.stride + 3], 6.5, 1e-6);
+	CHECK_NEAR(sd.data[12 * sd.stride + 15], -5.5, 1e-6);
+	trk_image_destroy(&sd);
+}
+
+static void test_foreground(struct trk_bg *bg)
+{
+	static uint8_t luma[W * H], mask[W * H];
+	struct frame f = { .luma = luma, .width = W, .height = H, .stride = W };
+
+	/* The empty scene: a ramp with +-2 grey levels of flicker over 4 frames. */
+	for (int i = 0; i < 4; i++) {
+		for (int k = 0; k < W * H; k++)
+			luma[k] = (uint8_t)(60 + k % W + (i & 1 ? 2 : -2));
+		CHECK(trk_bg_add(bg, &f) == 0);
+	}
+	CHECK(trk_bg_frames(bg) == 4);
+	/* A body: a box 40 levels above the scene, a 3x3 hole that matches the scene exactly, and
+	 * a pixel outside it 12 levels off (below threshold 10 + 3 sigma = 16). */
+	for (int k = 0; k < W * H; k++)
+		luma[k] = (uint8_t)(60 + k % W);
+	for (int y = 8; y < 20; y++)
+		for (int x = 12; x < 30; x++)
+			luma[y * W + x] += 40;
+	for (int y = 12; y < 15; y++)
+		for (int x = 18; x < 21; x++)
+			luma[y * W + x] -= 40;
+	luma[3 * W + 3] += 12;
+	int n = trk_bg_foreground(bg, &f, 10, mask);
+
+	CHECK(n == 12 * 18); /* the box, hole filled, nothing else */
+	for (int y = 0; y < H; y++)
+		for (int x = 0; x < W; x++)
+			CHECK(mask[y * W + x] == (x >= 12 && x < 30 && y >= 8 && y < 20));
+	/* Flat background: every pixel that level, no spread. */
+	trk_bg_set_flat(bg, 90);
+	memset(luma, 90, sizeof(luma));
+	CHECK(trk_bg_foreground(bg, &f, 10, mask) == 0);
+	f.width = W - 1;
+	CHECK(trk_bg_foreground(bg, &f, 10, mask) == -EINVAL);
+	CHECK(trk_bg_add(bg, &f) == -EINVAL);
+}
+
+static void test_held(void)
+{
+	const char *path = test_data_path("bvh/cmu_07_01_walk.bvh");
+	struct mo_motion *m;
+	struct trk_body *full, *held;
+	int map[256], n = 0;
+
+	if (mo_bvh_read(path, NULL, &m))
+		SKIP("no %s", path);
+	CHECK(m->n_channels <= 256);
+	CHECK(trk_body_create(m, &full) == 0);
+	CHECK(trk_body_create_held(m, "*HipJoint,*Shoulder", mo_frame(m, 0), &held, map, &n) == 0);
+	CHECK(n == m->n_channels - 12); /* 4 joints x 3 rotations */
+	CHECK(trk_body_n_dofs(held) == n);
+	struct mo_xform *a = calloc((size_t)m->n_joints, sizeof(*a)), *b = calloc((size_t)m->n_joints, sizeof(*b));
+	double *rv = calloc((size_t)n, sizeof(double)), worst = 0;
+
+	/* CMU holds those rotations at zero in every frame, so the poses must agree exactly. */
+	for (size_t f = 0; f < m->n_frames; f += 37) {
+		for (int k = 0; k < n; k++)
+			rv[k] = mo_frame(m, f)[map[k]];
+		trk_body_pose(full, mo_frame(m, f), a);
+		trk_body_pose(held, rv, b);
+		for (int j = 0; j < m->n_joints; j++)
+			for (int i = 0; i < 3; i++)
+				worst = fmax(worst, fabs(a[j].t[i] - b[j].t[i]));
+	}
+	fprintf(stderr, "held body: largest joint gap %.2g units\n", worst);
+	CHECK(worst < 1e-9);
+	for (int k = 0; k < n; k++)
+		CHECK(trk_body_dof_joint(held, k) == mo_channel_joint(m, map[k]));
+	trk_body_destroy(held);
+	/* A held position keeps its value; a held non-zero rotation is refused. */
+	CHECK(trk_body_create_held(m, "Hips.Xposition", mo_frame(m, 5), &held, map, &n) == 0);
+	for (int k = 0; k < n; k++)
+		rv[k] = mo_frame(m, 5)[map[k]];
+	trk_body_pose(held, rv, b);
+	trk_body_pose(full, mo_frame(m, 5), a);
+	CHECK_NEAR(a[0].t[0], b[0].t[0], 1e-12);
+	trk_body_destroy(held);
+	CHECK(trk_body_create_held(m, "LeftUpLeg.Xrotation", mo_frame(m, 5), &held, map, &n) == -EINVAL);
+	CHECK(held == NULL);
+	CHECK(trk_body_create_held(m, "NoSuchJoint", mo_frame(m, 5), &held, map, &n) == -EINVAL);
+	/* Nothing held: the same DOFs in the same order. */
+	CHECK(trk_body_create_held(m, NULL, mo_frame(m, 5), &held, map, &n) == 0);
+	CHECK(n == m->n_channels);
+	for (int k = 0; k < n; k++)
+		CHECK(map[k] == k);
+	trk_body_destroy(held);
+	free(a);
+	free(b);
+	free(rv);
+	trk_body_destroy(full);
+	mo_motion_destroy(m);
+}
+
+int main(void)
+{
+	struct trk_bg *bg;
+
+	CHECK(trk_bg_create(0, 10, &bg) == -EINVAL);
+	CHECK(trk_bg_create(W, H, &bg) == 0);
+	{
+		uint8_t mask[W * H] = { 0 };
+		uint8_t luma[W * H] = { 0 };
+		struct frame f = { .luma = luma, .width = W, .height = H, .stride = W };
+
+		CHECK(trk_bg_foreground(bg, &f, 10, mask) == -ENODATA);
+	}
+	test_signed_distance(bg);
+	test_foreground(bg);
+	trk_bg_destroy(bg);
+	test_held();
+	return 0;
+}
