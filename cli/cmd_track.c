@@ -4,6 +4,7 @@
 #include "cli/cli.h"
 
 #include <errno.h>
+#include <fnmatch.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
@@ -21,13 +22,33 @@
 #include "tracker/tracker.h"
 
 static const char usage_text[] =
-    "usage: mocap track F.y4m --init SKEL.bvh (--truth T.json | --camera C.json) -o TAKE.bvh [options]\n"
+    "usage: mocap track F.y4m --init SKEL.bvh (--truth T.json | --camera C.json | --calibrate N)\n"
+    "                   -o TAKE.bvh [options]\n"
     "\n"
     "Tracks a body through the frames of F.y4m, frame to frame, with the gradient\n"
     "kinematic-chain tracker (thesis 2.2.4), from a known pose of the first frame, and\n"
     "writes the channel values of every frame as BVH on the skeleton of SKEL.bvh.\n"
-    "Frame-to-frame tracking drifts; there is no drift control or loss recovery yet.\n"
+    "With a background (--background, or --calibrate) the model's outline is also held\n"
+    "to the foreground silhouette every frame (drift control), lost frames are detected\n"
+    "and the track recovers from the last good pose.\n"
     "\n"
+    "      --calibrate N         kiosk start: frames 0..N-1 are the empty scene (background\n"
+    "                            model), frame N shows the dancer in the pose of frame\n"
+    "                            --init-frame of SKEL.bvh (A- or T-pose), facing the camera;\n"
+    "                            the camera's scale comes from the silhouette's height and\n"
+    "                            its position from the silhouette's box. The take starts at N\n"
+    "      --init-box X0,Y0,X1,Y1  a hand-given start without a camera or background: the\n"
+    "                            dancer's box in the first frame (pixels), fitted as with\n"
+    "                            --calibrate, in the pose of --init-frame of SKEL.bvh\n"
+    "      --background B        flat:LEVEL or E.y4m (frames of the empty scene)\n"
+    "      --silhouette W        weight of the silhouette rows (1 with a background)\n"
+    "      --coverage W          weight of the rows that pull the model over foreground it\n"
+    "                            misses, relative to the silhouette's (0.3)\n"
+    "      --fg-threshold T      foreground: more than T grey levels from the background (10)\n"
+    "      --hold PATTERNS       channels held at their first value (JOINT.CHANNEL globs,\n"
+    "                            comma-separated; default: *HipJoint,*Shoulder if the\n"
+    "                            skeleton has them, the CMU bones that never move; \"\" none)\n"
+    "      --overlay OUT.y4m     the frames with the model's outline, bones and joints drawn\n"
     "  -o, --output TAKE.bvh     the take (written atomically)\n"
     "      --init SKEL.bvh       skeleton and body shapes (capsules as mocap render makes them)\n"
     "      --init-frame N        the pose of frame N of SKEL.bvh starts the track (0);\n"
@@ -43,15 +64,19 @@ static const char usage_text[] =
     "      --prior W             weight of the pull towards the previous frame's pose (0.001)\n"
     "      --free-scale          let the camera scale change (default: held, as for a dancer\n"
     "                            at a constant distance from the camera)\n"
-    "      --log L.jsonl         per frame: status, iterations, residual, quality, 2D joints, channels\n"
+    "      --log L.jsonl         per frame: status, iterations, residual, quality, IoU with the\n"
+    "                            silhouette, lost/recovered, per-joint quality, 2D joints, channels\n"
     "  -q, --quiet               no progress line\n";
 
 struct options {
-	const char *video, *out, *init, *truth, *camera, *shape, *log;
-	long init_frame, iterations;
-	double radius_scale, robust, prior;
+	const char *video, *out, *init, *truth, *camera, *shape, *log, *background, *hold, *overlay;
+	long init_frame, iterations, calibrate;
+	double box[4];
+	int have_box;
+	double radius_scale, robust, prior, silhouette, coverage, fg_threshold;
 	int predict, quiet, free_scale;
 };
+
 
 /* The tracker's camera from a render camera. A perspective camera becomes the scaled
  * orthographic one that matches it at the depth of point x (the body). */
@@ -77,7 +102,8 @@ static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct
 
 static int parse(int argc, char **argv, struct options *o)
 {
-	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE };
+	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE,
+	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX };
 	static const struct option opts[] = {
 		{ "output", required_argument, NULL, 'o' },     { "init", required_argument, NULL, O_INIT },
 		{ "init-frame", required_argument, NULL, O_INIT_FRAME },
@@ -87,6 +113,10 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "robust", required_argument, NULL, O_ROBUST }, { "predict", no_argument, NULL, O_PREDICT },
 		{ "prior", required_argument, NULL, O_PRIOR }, { "free-scale", no_argument, NULL, O_FREE },
 		{ "log", required_argument, NULL, O_LOG },      { "quiet", no_argument, NULL, 'q' },
+		{ "calibrate", required_argument, NULL, O_CALIB }, { "background", required_argument, NULL, O_BG },
+		{ "silhouette", required_argument, NULL, O_SIL }, { "coverage", required_argument, NULL, O_COV },
+		{ "fg-threshold", required_argument, NULL, O_FGT }, { "hold", required_argument, NULL, O_HOLD },
+		{ "overlay", required_argument, NULL, O_OVERLAY }, { "init-box", required_argument, NULL, O_BOX },
 		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -95,6 +125,9 @@ static int parse(int argc, char **argv, struct options *o)
 	o->radius_scale = 1;
 	o->iterations = 8;
 	o->prior = 1e-3;
+	o->silhouette = -1;
+	o->coverage = 0.3;
+	o->fg_threshold = 10;
 	optind = 1;
 	opterr = 0;
 	while ((c = getopt_long(argc, argv, "o:q", opts, NULL)) != -1) {
@@ -134,6 +167,32 @@ static int parse(int argc, char **argv, struct options *o)
 				return cli_usage_error("track", "--prior %s: expected W >= 0", optarg);
 			break;
 		case O_LOG: o->log = optarg; break;
+		case O_CALIB:
+			if (cli_parse_long("--calibrate", optarg, 1, 100000, &o->calibrate))
+				return 2;
+			break;
+		case O_BG: o->background = optarg; break;
+		case O_HOLD: o->hold = optarg; break;
+		case O_OVERLAY: o->overlay = optarg; break;
+		case O_BOX:
+			if (sscanf(optarg, "%lf,%lf,%lf,%lf", &o->box[0], &o->box[1], &o->box[2], &o->box[3]) != 4 ||
+			    !(o->box[2] - o->box[0] >= 8 && o->box[3] - o->box[1] >= 8 && o->box[0] >= 0 && o->box[1] >= 0))
+				return cli_usage_error("track", "--init-box %s: expected X0,Y0,X1,Y1 pixels, at least 8 apart",
+						       optarg);
+			o->have_box = 1;
+			break;
+		case O_SIL:
+		case O_COV:
+		case O_FGT: {
+			const char *name = c == O_SIL ? "--silhouette" : c == O_COV ? "--coverage" : "--fg-threshold";
+			double *v = c == O_SIL ? &o->silhouette : c == O_COV ? &o->coverage : &o->fg_threshold;
+
+			if (cli_parse_double(name, optarg, v))
+				return 2;
+			if (*v < 0)
+				return cli_usage_error("track", "%s %s: expected a number >= 0", name, optarg);
+			break;
+		}
 		default:
 			return cli_usage_error("track", "unknown option '%s' (see mocap track --help)", argv[optind - 1]);
 		}
@@ -145,18 +204,37 @@ static int parse(int argc, char **argv, struct options *o)
 		return cli_usage_error("track", "no output: give -o TAKE.bvh");
 	if (!o->init)
 		return cli_usage_error("track", "no initial pose: give --init SKEL.bvh (with --truth or --camera)");
-	if (!o->truth && !o->camera)
-		return cli_usage_error("track", "no camera: give --truth T.json or --camera C.json");
+	if (!o->truth && !o->camera && !o->calibrate && !o->have_box)
+		return cli_usage_error("track", "no camera: give --truth T.json, --camera C.json, --calibrate N or --init-box");
+	if ((o->calibrate || o->have_box) && (o->truth || o->camera || (o->calibrate && o->background) ||
+					      (o->calibrate && o->have_box)))
+		return cli_usage_error("track", "--calibrate and --init-box find the camera (--calibrate also the "
+					       "background): not with --truth, --camera, each other, or --calibrate --background");
 	return 0;
 }
 
 static void log_frame(FILE *fp, size_t index, const struct trk_track_result *res, const struct trk_camera *cam,
-		      const struct mo_motion *m, const double *values, const struct mo_xform *world)
+		      const struct mo_motion *m, const double *values, const struct mo_xform *world,
+		      const struct trk_track *tt, int sil)
 {
 	fprintf(fp, "{\"frame\":%zu,\"status\":\"%s\",\"iterations\":%u,\"rms\":%.4g,\"quality\":%.4g,"
-		"\"pixels\":%zu,\"scale\":%.9g,\"uv\":[", index, res ? trk_status_name(res->status) : "start",
+		"\"pixels\":%zu,\"scale\":%.9g", index, res ? trk_status_name(res->status) : "start",
 		res ? res->iterations : 0, res ? res->rms_residual : 0, res ? res->quality : 1,
 		res ? res->pixels : 0, cam->scale);
+	if (sil && res) {
+		fprintf(fp, ",\"iou\":%.4f,\"lost\":%s,\"recovered\":%s,\"segment_quality\":[", res->iou,
+			res->lost ? "true" : "false", res->recovered ? "true" : "false");
+		for (int j = 0; j < m->n_joints; j++) {
+			double q = trk_track_segment_quality(tt, j);
+
+			if (q < 0)
+				fprintf(fp, "%snull", j ? "," : "");
+			else
+				fprintf(fp, "%s%.3f", j ? "," : "", q);
+		}
+		fprintf(fp, "]");
+	}
+	fprintf(fp, ",\"uv\":[");
 	for (int j = 0; j < m->n_joints; j++) {
 		double uv[2];
 
@@ -169,6 +247,151 @@ static void log_frame(FILE *fp, size_t index, const struct trk_track_result *res
 	fprintf(fp, "]}\n");
 }
 
+/* The empty scene from --background: flat:LEVEL or the frames of a Y4M file. */
+static int load_background(const char *spec, unsigned w, unsigned h, struct trk_bg *bg)
+{
+	struct cap_source *src = NULL;
+	const struct frame *f;
+	char *uri;
+	size_t n = 0;
+	int rc = -1;
+
+	if (!strncmp(spec, "flat:", 5)) {
+		double level;
+
+		if (cli_parse_double("--background flat:", spec + 5, &level))
+			return -1;
+		if (!(level >= 0 && level <= 255)) {
+			fprintf(stderr, "mocap track: --background %s: a level in 0..255\n", spec);
+			return -1;
+		}
+		trk_bg_set_flat(bg, level);
+		return 0;
+	}
+	uri = xmalloc(strlen(spec) + 8);
+	sprintf(uri, "file:%s", spec);
+	if (cap_open(&(struct cap_config){ .uri = uri }, &src))
+		goto done;
+	while (cap_next(src, -1, &f) == 0) {
+		if (f->width != w || f->height != h) {
+			fprintf(stderr, "mocap track: %s: background frames are %ux%u, the video's %ux%u\n", spec,
+				f->width, f->height, w, h);
+			cap_release(src, f);
+			goto done;
+		}
+		trk_bg_add(bg, f);
+		cap_release(src, f);
+		n++;
+	}
+	if (!n) {
+		fprintf(stderr, "mocap track: %s: no background frames\n", spec);
+		goto done;
+	}
+	rc = 0;
+done:
+	cap_close(src);
+	free(uri);
+	return rc;
+}
+
+/* Kiosk calibration: the dancer stands facing the camera (looking along -Z, +Y up) in the
+ * pose `world`; the scaled orthographic camera is the one that puts the body's image box
+ * (capsules with their radii) onto the foreground's box: scale from the heights, position
+ * from the centres. (A default body scaled by the silhouette's height, until the skeleton
+ * solver gives proportions.) */
+static int calibrate_camera(const struct trk_capsule *caps, int n_caps, const struct mo_xform *world,
+			    const uint8_t *fg, unsigned w, unsigned h, struct trk_camera *cam)
+{
+	static const double r[9] = { 1, 0, 0, 0, -1, 0, 0, 0, -1 };
+	double lo[2] = { INFINITY, INFINITY }, hi[2] = { -INFINITY, -INFINITY };
+	long fx0 = w, fx1 = -1, fy0 = h, fy1 = -1;
+
+	for (unsigned y = 0; y < h; y++)
+		for (unsigned x = 0; x < w; x++)
+			if (fg[(size_t)y * w + x]) {
+				fx0 = x < fx0 ? x : fx0;
+				fx1 = (long)x > fx1 ? (long)x : fx1;
+				fy0 = y < fy0 ? y : fy0;
+				fy1 = (long)y > fy1 ? (long)y : fy1;
+			}
+	if (fy1 - fy0 < 8)
+		return -ENODATA;
+	for (int c = 0; c < n_caps; c++) {
+		const struct mo_xform *wj = &world[caps[c].joint];
+		const double *ends[2] = { caps[c].a, caps[c].b };
+
+		for (int e = 0; e < 2; e++) {
+			double p[3], q[3];
+
+			mo_mat_vec(wj->r, ends[e], p);
+			for (int i = 0; i < 3; i++)
+				p[i] += wj->t[i];
+			mo_mat_vec(r, p, q);
+			for (int i = 0; i < 2; i++) {
+				lo[i] = fmin(lo[i], q[i] - caps[c].radius);
+				hi[i] = fmax(hi[i], q[i] + caps[c].radius);
+			}
+		}
+	}
+	memset(cam, 0, sizeof(*cam));
+	memcpy(cam->r, r, sizeof(r));
+	cam->cx = (w - 1) / 2.0;
+	cam->cy = (h - 1) / 2.0;
+	/* The box of pixel centres spans the silhouette less one pixel. */
+	cam->scale = (double)(fy1 - fy0 + 1) / (hi[1] - lo[1]);
+	cam->t[0] = ((fx0 + fx1) / 2.0 - cam->cx) / cam->scale - (lo[0] + hi[0]) / 2;
+	cam->t[1] = ((fy0 + fy1) / 2.0 - cam->cy) / cam->scale - (lo[1] + hi[1]) / 2;
+	return 0;
+}
+
+static void put(uint8_t *img, unsigned w, unsigned h, long x, long y, uint8_t v)
+{
+	if (x >= 0 && y >= 0 && x < (long)w && y < (long)h)
+		img[(size_t)y * w + (size_t)x] = v;
+}
+
+/* The overlay: the model's outline (white, from the support map at the estimate), bones
+ * (black lines) and joints (white squares with a black dot) over the frame. */
+static void draw_overlay(uint8_t *img, const struct frame *f, const uint8_t *labels, const struct mo_motion *m,
+			 const struct mo_xform *world, const struct trk_camera *cam)
+{
+	unsigned w = f->width, h = f->height;
+
+	for (unsigned y = 0; y < h; y++)
+		memcpy(img + (size_t)y * w, f->luma + (size_t)y * f->stride, w);
+	for (unsigned y = 1; y + 1 < h; y++)
+		for (unsigned x = 1; x + 1 < w; x++) {
+			size_t k = (size_t)y * w + x;
+
+			if (labels[k] && (!labels[k - 1] || !labels[k + 1] || !labels[k - w] || !labels[k + w]))
+				img[k] = 255;
+		}
+	for (int j = 0; j < m->n_joints; j++) {
+		double a[2], b[2];
+		int p = m->joints[j].parent;
+
+		trk_camera_project(cam, world[j].t, a, NULL);
+		if (p >= 0) {
+			trk_camera_project(cam, world[p].t, b, NULL);
+			int steps = (int)fmin(2000, ceil(hypot(a[0] - b[0], a[1] - b[1])));
+
+			for (int i = 0; i <= steps; i++) {
+				double u = steps ? (double)i / steps : 0;
+
+				put(img, w, h, lround(b[0] + u * (a[0] - b[0])), lround(b[1] + u * (a[1] - b[1])), 0);
+			}
+		}
+	}
+	for (int j = 0; j < m->n_joints; j++) {
+		double a[2];
+
+		trk_camera_project(cam, world[j].t, a, NULL);
+		for (int dy = -1; dy <= 1; dy++)
+			for (int dx = -1; dx <= 1; dx++)
+				put(img, w, h, lround(a[0]) + dx, lround(a[1]) + dy, dx || dy ? 255 : 0);
+	}
+}
+
 static int run(const struct options *o)
 {
 	struct mo_motion *m = NULL;
@@ -177,21 +400,28 @@ static int run(const struct options *o)
 	struct trk_capsule *caps = NULL;
 	struct trk_body *tb = NULL;
 	struct trk_track *tt = NULL;
+	struct trk_bg *bg = NULL;
 	struct cap_source *src = NULL;
-	struct atomic_file out = { 0 }, logf = { 0 };
+	struct atomic_file out = { 0 }, logf = { 0 }, ovf = { 0 };
 	struct mo_xform *world = NULL;
 	struct trk_camera cam;
-	double *values = NULL;
+	double *values = NULL, *rv = NULL;
+	int *map = NULL, n_free = 0;
+	uint8_t *fg = NULL, *labels = NULL, *ovimg = NULL;
+	float *depth = NULL;
 	char *uri = NULL;
-	size_t n = 0, unconverged = 0, lost = 0;
-	int rc = 1, n_caps = 0;
+	const char *hold = o->hold;
+	char *hold_buf = NULL;
+	size_t n = 0, index = 0, unconverged = 0, lost = 0, recovered = 0;
+	int rc = 1, n_caps = 0, sil = 0;
 	const struct frame *f;
 	bool tty = !o->quiet && isatty(2);
 	struct timespec t0, t1;
+	const struct rnd_camera *rc_cam = NULL;
 
 	if (mo_bvh_read(o->init, NULL, &m))
 		goto done;
-	if (!truth && o->truth && rnd_truth_read(o->truth, &truth))
+	if (o->truth && rnd_truth_read(o->truth, &truth))
 		goto done;
 	if (o->camera && rnd_truth_read(o->camera, &camfile))
 		goto done;
@@ -211,6 +441,8 @@ static int run(const struct options *o)
 		goto done;
 	}
 	values = xcalloc((size_t)m->n_channels + 1, sizeof(double));
+	rv = xcalloc((size_t)m->n_channels + 1, sizeof(double));
+	map = xcalloc((size_t)m->n_channels + 1, sizeof(int));
 	/* With --truth, --init-frame counts the truth's frames: a take recorded from a
 	 * looping replay starts wherever the clip was. */
 	memcpy(values, truth ? truth->channels + (size_t)o->init_frame * (size_t)truth->n_channels
@@ -218,9 +450,10 @@ static int run(const struct options *o)
 	       (size_t)m->n_channels * sizeof(double));
 	world = xcalloc((size_t)m->n_joints, sizeof(*world));
 	mo_fk(m, values, world);
-	const struct rnd_camera *rc_cam = camfile ? &camfile->camera : &truth->camera;
-
-	to_trk_camera(rc_cam, world[0].t, &cam);
+	if (!o->calibrate && !o->have_box) {
+		rc_cam = camfile ? &camfile->camera : &truth->camera;
+		to_trk_camera(rc_cam, world[0].t, &cam);
+	}
 	if (rnd_body_create(m, truth ? 0 : (size_t)o->init_frame, o->shape, &rb))
 		goto done;
 	caps = xcalloc((size_t)rb->n_segments, sizeof(*caps));
@@ -230,8 +463,33 @@ static int run(const struct options *o)
 		memcpy(caps[n_caps].b, rb->seg[i].b, sizeof(caps->b));
 		caps[n_caps].radius = rb->seg[i].radius * o->radius_scale;
 	}
-	if (trk_body_create(m, &tb))
+	if (!hold) {
+		/* Default: CMU's hip-joint and clavicle bones, those of them at zero in the first
+		 * pose (some takes do move the clavicles). */
+		size_t len = 0;
+
+		hold_buf = xcalloc(1, 1);
+		for (int j = 0; j < m->n_joints; j++) {
+			const struct mo_joint *jt = &m->joints[j];
+			int zero = jt->n_channels > 0;
+
+			if (fnmatch("*HipJoint", jt->name, 0) && fnmatch("*Shoulder", jt->name, 0))
+				continue;
+			for (int c = 0; c < jt->n_channels; c++)
+				zero &= values[jt->first_channel + c] == 0;
+			if (!zero)
+				continue;
+			hold_buf = xreallocarray(hold_buf, len + strlen(jt->name) + 2, 1);
+			len += (size_t)sprintf(hold_buf + len, "%s%s", len ? "," : "", jt->name);
+		}
+		hold = hold_buf;
+	}
+	if (trk_body_create_held(m, hold, values, &tb, map, &n_free)) {
+		fprintf(stderr, "mocap track: --hold %s: cannot hold those channels of %s\n", hold, o->init);
 		goto done;
+	}
+	for (int k = 0; k < n_free; k++)
+		rv[k] = values[map[k]];
 
 	size_t ulen = strlen(o->video) + 8;
 
@@ -241,48 +499,117 @@ static int run(const struct options *o)
 		goto done;
 	if (o->log && atomic_file_open(&logf, o->log))
 		goto done;
+	if (o->overlay && atomic_file_open(&ovf, o->overlay))
+		goto done;
 	clock_gettime(CLOCK_MONOTONIC, &t0);
-	for (;;) {
+	for (;; index++) {
 		int r = cap_next(src, -1, &f);
 		struct trk_track_result res;
 
 		if (r == -ENODATA)
 			break;
 		if (r) {
-			fprintf(stderr, "mocap track: %s: cannot read frame %zu\n", o->video, n);
+			fprintf(stderr, "mocap track: %s: cannot read frame %zu\n", o->video, index);
 			goto done;
 		}
+		if (!bg && (o->calibrate || o->background)) {
+			if (trk_bg_create(f->width, f->height, &bg) ||
+			    (o->background && load_background(o->background, f->width, f->height, bg))) {
+				cap_release(src, f);
+				goto done;
+			}
+			fg = xcalloc((size_t)f->width * f->height, 1);
+		}
+		if (o->calibrate && index < (size_t)o->calibrate) {
+			/* The empty scene: the background model, not part of the take. */
+			r = trk_bg_add(bg, f);
+			cap_release(src, f);
+			if (r) {
+				fprintf(stderr, "mocap track: %s: frame %zu: frame size changed\n", o->video, index);
+				goto done;
+			}
+			continue;
+		}
 		if (!tt) {
+			sil = bg && (o->silhouette < 0 || o->silhouette > 0);
 			struct trk_track_config cfg = { .width = f->width, .height = f->height,
 							.iterations = (unsigned)o->iterations,
 							.robust_k = o->robust, .predict = o->predict,
 							.prior = o->prior,
-							.scale_prior = o->free_scale ? 0 : 1e6 };
+							.scale_prior = o->free_scale ? 0 : 1e6,
+							.silhouette = sil ? (o->silhouette < 0 ? 1 : o->silhouette) : 0,
+							.coverage = o->coverage, .fg_threshold = o->fg_threshold };
 
-			if (f->width != rc_cam->width || f->height != rc_cam->height) {
+			if (rc_cam && (f->width != rc_cam->width || f->height != rc_cam->height)) {
 				fprintf(stderr, "mocap track: %s: frames are %ux%u, the camera of %s is %ux%u\n",
 					o->video, f->width, f->height, o->truth ? o->truth : o->camera,
 					rc_cam->width, rc_cam->height);
 				cap_release(src, f);
 				goto done;
 			}
-			if (trk_track_create(&cfg, tb, caps, n_caps, &tt) || trk_track_start(tt, f, values, &cam)) {
+			if (o->have_box) {
+				uint8_t *boxm = xcalloc((size_t)f->width * f->height, 1);
+
+				for (unsigned y = 0; y < f->height; y++)
+					for (unsigned x = 0; x < f->width; x++)
+						boxm[(size_t)y * f->width + x] = x >= o->box[0] && x <= o->box[2] &&
+										y >= o->box[1] && y <= o->box[3];
+				r = calibrate_camera(caps, n_caps, world, boxm, f->width, f->height, &cam);
+				free(boxm);
+				if (r) {
+					fprintf(stderr, "mocap track: --init-box outside the %ux%u frame\n", f->width,
+						f->height);
+					cap_release(src, f);
+					goto done;
+				}
+			}
+			if (o->calibrate) {
+				int nfg = trk_bg_foreground(bg, f, o->fg_threshold, fg);
+
+				if (nfg < 0 || calibrate_camera(caps, n_caps, world, fg, f->width, f->height, &cam)) {
+					fprintf(stderr, "mocap track: %s: frame %zu: no dancer to calibrate on "
+						"(%d foreground pixels after %ld empty frames)\n", o->video, index,
+						nfg, o->calibrate);
+					cap_release(src, f);
+					goto done;
+				}
+			}
+			if (trk_track_create(&cfg, tb, caps, n_caps, &tt) || trk_track_set_background(tt, sil ? bg : NULL) ||
+			    trk_track_start(tt, f, rv, &cam)) {
 				cap_release(src, f);
 				goto done;
 			}
+			labels = xcalloc((size_t)f->width * f->height, 1);
+			depth = xcalloc((size_t)f->width * f->height, sizeof(float));
+			ovimg = xcalloc((size_t)f->width * f->height, 1);
+			if (ovf.fp) {
+				unsigned num = 0, den = 0;
+
+				cap_frame_rate(src, &num, &den);
+				fprintf(ovf.fp, "YUV4MPEG2 W%u H%u F%u:%u Ip A1:1 Cmono\n", f->width, f->height,
+					num ? num : 30, den ? den : 1);
+			}
 			if (logf.fp)
-				log_frame(logf.fp, 0, NULL, &cam, m, values, world);
-		} else if (trk_track_step(tt, f, values, &cam, &res)) {
-			fprintf(stderr, "mocap track: %s: frame %zu: tracking failed\n", o->video, n);
+				log_frame(logf.fp, index, NULL, &cam, m, values, world, tt, sil);
+		} else if (trk_track_step(tt, f, rv, &cam, &res)) {
+			fprintf(stderr, "mocap track: %s: frame %zu: tracking failed\n", o->video, index);
 			cap_release(src, f);
 			goto done;
 		} else {
+			for (int k = 0; k < n_free; k++)
+				values[map[k]] = rv[k];
+			mo_fk(m, values, world);
 			unconverged += res.status == TRK_MAX_ITERATIONS;
-			lost += res.status == TRK_DEGENERATE || res.status == TRK_OUT_OF_VIEW;
-			if (logf.fp) {
-				mo_fk(m, values, world);
-				log_frame(logf.fp, n, &res, &cam, m, values, world);
-			}
+			lost += res.status == TRK_DEGENERATE || res.status == TRK_OUT_OF_VIEW || res.lost;
+			recovered += res.recovered;
+			if (logf.fp)
+				log_frame(logf.fp, index, &res, &cam, m, values, world, tt, sil);
+		}
+		if (ovf.fp) {
+			trk_support_render(caps, n_caps, world, &cam, f->width, f->height, labels, depth);
+			draw_overlay(ovimg, f, labels, m, world, &cam);
+			fprintf(ovf.fp, "FRAME\n");
+			fwrite(ovimg, 1, (size_t)f->width * f->height, ovf.fp);
 		}
 		cap_release(src, f);
 		mo_motion_set_frames(m, n + 1);
@@ -295,7 +622,11 @@ static int run(const struct options *o)
 	if (tty)
 		fprintf(stderr, "\r");
 	if (!n) {
-		fprintf(stderr, "mocap track: %s: no frames\n", o->video);
+		if (o->calibrate && index)
+			fprintf(stderr, "mocap track: %s: only %zu frames, all of them calibration (--calibrate %ld)\n",
+				o->video, index, o->calibrate);
+		else
+			fprintf(stderr, "mocap track: %s: no frames\n", o->video);
 		goto done;
 	}
 	{
@@ -315,18 +646,22 @@ static int run(const struct options *o)
 	}
 	if (logf.fp && atomic_file_commit(&logf))
 		goto done;
+	if (ovf.fp && atomic_file_commit(&ovf))
+		goto done;
 	if (!o->quiet) {
 		double s = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
 
-		fprintf(stderr, "track: %zu frames, %zu not converged, %zu lost, %.1f ms/frame -> %s\n", n,
-			unconverged, lost, 1e3 * s / (double)n, o->out);
+		fprintf(stderr, "track: %zu frames, %zu not converged, %zu lost, %zu recovered, %.1f ms/frame -> %s\n",
+			n, unconverged, lost, recovered, 1e3 * s / (double)n, o->out);
 	}
 	rc = 0;
 done:
 	atomic_file_abort(&out);
 	atomic_file_abort(&logf);
+	atomic_file_abort(&ovf);
 	cap_close(src);
 	trk_track_destroy(tt);
+	trk_bg_destroy(bg);
 	trk_body_destroy(tb);
 	rnd_body_destroy(rb);
 	rnd_truth_destroy(truth);
@@ -334,8 +669,15 @@ done:
 	mo_motion_destroy(m);
 	free(caps);
 	free(values);
+	free(rv);
+	free(map);
 	free(world);
 	free(uri);
+	free(fg);
+	free(labels);
+	free(depth);
+	free(ovimg);
+	free(hold_buf);
 	return rc;
 }
 

@@ -1,8 +1,10 @@
 #!/bin/bash
 # SPDX-License-Identifier: MIT
 # mocap track: help, a take tracked from the walk render fixture (BVH frames, per-frame log,
-# 2D joints near the truth over the first frames), and errors that name the file, exit
-# non-zero and leave an existing output untouched.
+# 2D joints near the truth over the first frames), the same with the silhouette of a known
+# background and an overlay video, the kiosk start (--calibrate) on a rendered clip with
+# empty-scene frames, and errors that name the file, exit non-zero and leave an existing
+# output untouched.
 set -u
 fail() { echo "FAIL: $*"; exit 1; }
 fx=$MOCAP_ROOT/tests/fixtures
@@ -41,6 +43,65 @@ sys.exit(0 if mean < 6 else 1)
 PY
 fi
 
+# Drift control: the same clip with the silhouette of a known flat background (the render's 90).
+"$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" -o "$t/take2.bvh" --log "$t/log2.jsonl" -q \
+	--background flat:90 --overlay "$t/overlay.y4m" || fail "track the walk with a background"
+# The overlay: a mono Y4M of the 60 tracked frames.
+[ "$(head -c 9 "$t/overlay.y4m")" = YUV4MPEG2 ] || fail "overlay header"
+hdr=$(head -n1 "$t/overlay.y4m" | wc -c)
+[ "$(stat -c %s "$t/overlay.y4m")" = $((hdr + 60 * (6 + 320 * 240))) ] || fail "overlay size $(stat -c %s "$t/overlay.y4m")"
+if command -v python3 >/dev/null; then
+	# Measured 1.1 px over frames 1-10 with the silhouette (without it 2.4 px), IoU of the
+	# model with the foreground 0.85-0.9; a model that left the body has IoU under 0.5.
+	python3 - "$t/log2.jsonl" "$truth" <<'PY' || fail "silhouette run: 2D joints or IoU"
+import json, math, sys
+log = [json.loads(l) for l in open(sys.argv[1])]
+truth = json.load(open(sys.argv[2]))
+errs = []
+for d, tf in zip(log[1:11], truth["frames"][1:11]):
+    for uv, tuv, vis in zip(d["uv"], tf["uv"], tf["visible"]):
+        if vis:
+            errs.append(math.dist(uv, tuv))
+mean = sum(errs) / len(errs)
+iou = min(d["iou"] for d in log[1:11])
+print(f"with the silhouette: mean 2D joint error over frames 1-10 {mean:.2f} px, lowest IoU {iou:.2f}")
+assert all(len(d["segment_quality"]) == len(d["uv"]) for d in log[1:])
+sys.exit(0 if mean < 3 and iou > 0.7 else 1)
+PY
+fi
+
+# Kiosk start: 4 frames of the empty scene (rendered with every bone hidden but a speck),
+# then the planar hopper; the camera is fitted from the silhouette alone.
+hop=$fx/planar_hop.bvh
+cam="--eye -38.64,43.44,286.3 --look-at -38.64,43.44,0 --scale 2.3 --size 320x240 --seed 3"
+cam="$cam --background texture:90:0.3 --noise 1.5"
+printf 'TailTip 0.001\n* 0\n' > "$t/empty.shape"
+"$MOCAP" render "$hop" --shape "$t/empty.shape" --frames 0:4 $cam -q -o "$t/empty4.y4m" || fail "render the empty scene"
+"$MOCAP" render "$hop" --shape "$fx/planar_hop.shape" --texture noise:0.6 --frames 0:6 $cam -q \
+	-o "$t/hop6.y4m" --truth "$t/hop6.json" || fail "render the hop"
+{ cat "$t/empty4.y4m"; tail -c +$(( $(head -n1 "$t/hop6.y4m" | wc -c) + 1 )) "$t/hop6.y4m"; } > "$t/calib.y4m"
+"$MOCAP" track "$t/calib.y4m" --calibrate 4 --init "$hop" --shape "$fx/planar_hop.shape" \
+	--hold Pelvis.Zposition,Pelvis.Xrotation,Pelvis.Yrotation -o "$t/calib.bvh" --log "$t/calib.jsonl" -q \
+	|| fail "track with --calibrate"
+"$MOCAP" bvh info "$t/calib.bvh" | grep -q "frames:    6" || fail "calibrated take frames"
+if command -v python3 >/dev/null; then
+	# Measured: scale 2.309 px/unit against 2.3 (the silhouette box is whole pixels), joints
+	# 0.25 px from the truth at the calibration frame. A camera fitted by width, or off by a
+	# pixel row at each end, fails.
+	python3 - "$t/calib.jsonl" "$t/hop6.json" <<'PY' || fail "calibration"
+import json, math, sys
+log = [json.loads(l) for l in open(sys.argv[1])]
+truth = json.load(open(sys.argv[2]))
+d, tf = log[0], truth["frames"][0]
+assert d["frame"] == 4, d["frame"]
+errs = [math.dist(uv, tuv) for uv, tuv, vis in zip(d["uv"], tf["uv"], tf["visible"]) if vis]
+mean = sum(errs) / len(errs)
+scale = truth["camera"]["scale_px"]
+print(f"calibration: scale {d['scale']:.4f} (truth {scale:.4f}), joints {mean:.2f} px from the truth")
+sys.exit(0 if abs(d["scale"] / scale - 1) < 0.01 and mean < 1 else 1)
+PY
+fi
+
 echo keep > "$t/keep.bvh"
 : > "$t/empty.y4m"
 out=$("$MOCAP" track "$t/empty.y4m" --init "$walk" --truth "$truth" -o "$t/keep.bvh" 2>&1) && fail "empty file accepted"
@@ -56,5 +117,22 @@ echo "$out" | grep -q "channels" || fail "channel mismatch message: $out"
 "$MOCAP" track "$t/walk.y4m" --init "$walk" -o "$t/keep.bvh" 2>/dev/null; [ $? = 2 ] || fail "no camera: usage error"
 "$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$t/nope.json" -o "$t/keep.bvh" 2>&1 | grep -q "nope.json" \
 	|| fail "missing truth file not named"
+out=$("$MOCAP" track "$t/empty4.y4m" --calibrate 4 --init "$hop" -o "$t/keep.bvh" 2>&1) && fail "all-calibration clip accepted"
+echo "$out" | grep -q "all of them calibration" || fail "all-calibration message: $out"
+out=$("$MOCAP" track "$t/empty4.y4m" --calibrate 2 --init "$hop" -o "$t/keep.bvh" 2>&1) && fail "empty dancer accepted"
+echo "$out" | grep -q "no dancer" || fail "no dancer message: $out"
+"$MOCAP" track "$t/walk.y4m" --calibrate 4 --truth "$truth" --init "$walk" -o "$t/keep.bvh" 2>/dev/null
+[ $? = 2 ] || fail "--calibrate with --truth: usage error"
+"$MOCAP" track "$t/walk.y4m" --init-box 1,2,3 --init "$walk" -o "$t/keep.bvh" 2>/dev/null
+[ $? = 2 ] || fail "bad --init-box: usage error"
+out=$("$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" --background "$t/nobg.y4m" -o "$t/keep.bvh" 2>&1) \
+	&& fail "missing background accepted"
+echo "$out" | grep -q "nobg.y4m" || fail "missing background not named: $out"
+out=$("$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" --background "$t/small.y4m" -o "$t/keep.bvh" 2>&1) \
+	&& fail "background of the wrong size accepted"
+echo "$out" | grep -q "160x120" || fail "wrong-size background message: $out"
+out=$("$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" --hold NoSuchJoint -o "$t/keep.bvh" 2>&1) \
+	&& fail "bad --hold accepted"
+echo "$out" | grep -q "NoSuchJoint" || fail "bad --hold message: $out"
 [ "$(cat "$t/keep.bvh")" = keep ] || fail "failed runs touched the output"
 echo "PASS"
