@@ -6,8 +6,12 @@
  * from the true pose of its first frame, frame to frame, with the renderer's capsule shapes
  * (times --radius-scale). Per clip: joint-angle error (rotation channels of joints that own a
  * capsule, degrees), 2D joint position error against the truth's uv (visible joints, pixels),
- * its growth over the clip (drift), statuses, and tracking time per frame (thread CPU time,
- * the machine is shared). */
+ * its growth over the clip (drift), statuses, lost/recovered frames and the IoU with the
+ * silhouette, and tracking time per frame (thread CPU time, the machine is shared).
+ * Diagnostics: --oracle starts every step from the true previous pose (the error of one step),
+ * --guess-truth starts it at the true pose of the new frame (is the minimum there?), --ambient A
+ * renders the clip again with another ambient share (1: no shading). The silhouette's
+ * background is the renders' flat level (--bg-level, 90). */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -265,44 +269,6 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			nrec += res.recovered;
 			iou_sum += res.iou;
 		}
-		if (getenv("TB_DUMP") && n == (size_t)atoi(getenv("TB_DUMP"))) {
-			/* frame with the model's outline (white) and the truth's (black) */
-			unsigned w = f->width, h = f->height;
-			uint8_t *lab = malloc((size_t)w * h), *lab2 = malloc((size_t)w * h), *img = malloc((size_t)w * h);
-			float *dep = malloc((size_t)w * h * sizeof(float));
-			struct mo_xform *tw = calloc((size_t)nj, sizeof(*tw));
-			struct trk_camera tc0 = cam0;
-
-			trk_body_pose(tb, values, world);
-			trk_support_render(caps, n_caps, world, &cam, w, h, lab, dep);
-			trk_body_pose(tb, truth->channels + n * (size_t)nc, tw);
-			trk_support_render(caps, n_caps, tw, &tc0, w, h, lab2, dep);
-			for (unsigned y = 0; y < h; y++)
-				for (unsigned x = 0; x < w; x++) {
-					size_t k = (size_t)y * w + x;
-					int e1 = 0, e2 = 0;
-
-					img[k] = f->luma[(size_t)y * f->stride + x];
-					if (x && y && x + 1 < w && y + 1 < h) {
-						e1 = lab[k] && (!lab[k - 1] || !lab[k + 1] || !lab[k - w] || !lab[k + w]);
-						e2 = lab2[k] && (!lab2[k - 1] || !lab2[k + 1] || !lab2[k - w] || !lab2[k + w]);
-					}
-					if (e2)
-						img[k] = 0;
-					if (e1)
-						img[k] = 255;
-				}
-			FILE *pf = fopen("/tmp/trkx/dump.pgm", "wb");
-
-			fprintf(pf, "P5 %u %u 255\n", w, h);
-			fwrite(img, 1, (size_t)w * h, pf);
-			fclose(pf);
-			free(lab);
-			free(lab2);
-			free(img);
-			free(dep);
-			free(tw);
-		}
 		if (!prev)
 			prev = malloc((size_t)f->width * f->height);
 		for (unsigned y = 0; y < f->height; y++)
@@ -331,12 +297,6 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			np++;
 			if (n)
 				all2d[n2d++] = d;
-		}
-		if (getenv("TB_DOFS") && n == (size_t)atoi(getenv("TB_DOFS"))) {
-			for (int k = 0; k < nc; k++)
-				printf("    dof %2d joint %2d %s: %9.3f truth %9.3f\n", k, trk_body_dof_joint(tb, k),
-				       m->joints[trk_body_dof_joint(tb, k)].name, values[k],
-				       truth->channels[n * (size_t)nc + (size_t)k]);
 		}
 		eang[n] = na ? sa / na : 0;
 		e2d[n] = np ? s2 / np : 0;

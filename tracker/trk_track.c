@@ -429,7 +429,7 @@ int trk_track_set_background(struct trk_track *t, struct trk_bg *bg)
 
 		trk_bg_size(bg, &w, &h);
 		if (w != t->cfg.width || h != t->cfg.height || !trk_bg_frames(bg)) {
-			log_error("tracker: background model of %ux%u pixels and %zu frames for %ux%u frames",
+			log_error("background model of %ux%u pixels and %zu frames for %ux%u frames",
 				  w, h, trk_bg_frames(bg), t->cfg.width, t->cfg.height);
 			return -EINVAL;
 		}
