@@ -138,7 +138,7 @@ static void test_held(void)
 	CHECK(n == m->n_channels - 12); /* 4 joints x 3 rotations */
 	CHECK(trk_body_n_dofs(held) == n);
 	struct mo_xform *a = calloc((size_t)m->n_joints, sizeof(*a)), *b = calloc((size_t)m->n_joints, sizeof(*b));
-	double *rv = calloc((size_t)n, sizeof(double)), worst = 0;
+	double *rv = calloc((size_t)m->n_channels, sizeof(double)), worst = 0;
 
 	/* CMU holds those rotations at zero in every frame, so the poses must agree exactly. */
 	for (size_t f = 0; f < m->n_frames; f += 37) {
