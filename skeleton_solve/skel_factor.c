@@ -20,6 +20,7 @@ const char *skel_status_name(enum skel_status status)
 	case SKEL_NO_MOTION: return "no_motion";
 	case SKEL_NOT_REVOLUTE: return "not_revolute";
 	case SKEL_BAD_INPUT: return "bad_input";
+	case SKEL_IMPLAUSIBLE: return "implausible";
 	}
 	return "unknown";
 }

@@ -16,6 +16,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "common/frame.h"
 #include "motion/motion.h"
 #include "tracker/tracker.h"
 
@@ -31,6 +32,8 @@ enum skel_status {
 	SKEL_NO_MOTION,       /* the joint never turned more than min_rotation_rad */
 	SKEL_NOT_REVOLUTE,    /* the first singular vector has no rotation part: a translation */
 	SKEL_BAD_INPUT,       /* NaN or infinite entries */
+	SKEL_IMPLAUSIBLE,     /* (image side) a fit the checks reject: confidence under the
+			       * threshold, or the joint further from the prior than any bone error */
 };
 const char *skel_status_name(enum skel_status status);
 
@@ -79,6 +82,62 @@ void skel_rigid2_invert(const struct skel_rigid2 *m, struct skel_rigid2 *out);
  * col[1..2] = theta v with v = -omega x (q - o) for a rotation about q: the column of A of
  * eq 2.39 in the planar case, exact for any angle (no first-order approximation). */
 void skel_rigid2_log(const struct skel_rigid2 *m, const double o[2], double col[3]);
+
+/* ---- the planar image side (eq 2.27-2.38 with omega_x = omega_y = 0) ------------------ */
+
+/* Each segment (the pixels of the capsules one joint owns, from trk_support_render at the prior
+ * pose of frame 0) is followed from frame 0 to every frame j by a rigid motion of the image
+ * plane: the 3 planar unknowns of eq 2.27 (omega_z theta, v1 theta, v2 theta) fitted to the
+ * rows J~ of eq 2.29, [Iy x - Ix y, Ix, Iy], over the segment's pixels, iterated with warping
+ * and coarse to fine (with an offset for the shading, and Tukey weights for pixels an
+ * occluder covers). A joint's motion is its segment's motion seen from its parent's segment,
+ * M_parent^-1 M_joint: a rotation about the joint's fixed point in frame 0's image, whatever
+ * the parent does, so one A per joint holds every frame pair (0, j) and is rank 1. The fitted
+ * joint locations then give new offsets; support maps are redrawn with them and the whole
+ * is repeated (passes), since a prior 20 % off puts the first maps partly on the wrong limb. */
+struct skel_planar_config {
+	unsigned width, height;  /* frame size */
+	unsigned levels;         /* pyramid levels, 0: automatic (trk_pyramid_create) */
+	unsigned iterations;     /* per level at most, 0: 30 */
+	unsigned passes;         /* support maps redrawn from the solved skeleton, 0: 1 (more
+				  * passes measured worse: a wrong joint spoils the next maps) */
+	double robust_k;         /* Tukey cut-off, grey levels; 0: 20, < 0: least squares */
+	double erode_px;         /* pixels nearer a segment's outline than this are not used, 0: 1.5 */
+	double min_rotation_deg; /* a joint that turns less is reported as not moving, 0: 2 */
+	size_t min_pixels;       /* fewer support pixels: the segment is not followed, 0: 100 */
+	double min_confidence;   /* a fit below this (1 - s2/s1) is rejected, 0: 0.75 */
+	double max_move;         /* a joint moving further from the prior than this share of the
+				  * prior's distance to its parent joint (+ 3 px) is rejected, 0: 0.5 */
+};
+
+struct skel_joint_fit {
+	int joint;               /* index in the skeleton */
+	int parent_segment;      /* the joint whose segment the motion is measured against, -1 */
+	enum skel_status status; /* SKEL_SOLVED or why not (no pixels count as SKEL_NO_MOTION) */
+	double uv[2];            /* solved image position at frame 0 (the prior's if unsolved) */
+	double prior_uv[2];      /* where the prior skeleton put it */
+	struct skel_hinge hinge; /* q relative to prior_uv, image pixels */
+	size_t pixels;           /* support pixels of the joint's segment at level 0 */
+	double rms_residual;     /* of the segment's fits over the frames, grey levels */
+};
+
+struct skel_planar;
+
+int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar **out);
+void skel_planar_destroy(struct skel_planar *sp); /* NULL is fine */
+/* Solves the joint locations from frames[0..n_frames) (n_frames - 1 frame pairs (0, j)).
+ * skel: the prior skeleton (offsets to correct); values0: its channel values at frame 0 (the
+ * tracked or initial pose); cam: the camera; caps: its capsules (as the tracker takes them),
+ * whose ends at a child's offset follow the solved offsets between passes. fits gets
+ * skel->n_joints entries (a joint with no rotation channel, an End Site or the root: status
+ * SKEL_NO_MOTION, uv = prior). *out (may be NULL) gets a copy of skel with every solved joint's
+ * OFFSET moved so that it projects to the solved uv at frame 0 (depth kept), End Sites and
+ * unsolved joints kept. Returns 0 (even if some joints are unsolved: see fits), -EINVAL
+ * (logged: sizes, too few frames) or -ENODATA (no joint solved). */
+int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames, int n_frames,
+		      const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+		      const struct trk_capsule *caps, int n_caps, struct skel_joint_fit *fits,
+		      struct mo_motion **out);
 
 #ifdef __cplusplus
 }

@@ -1,0 +1,659 @@
+/* SPDX-License-Identifier: MIT */
+/* skel_planar: joint locations from frames in the planar case (thesis 2.3-2.4): every segment
+ * followed by a rigid image motion, each joint's motion taken relative to its parent's, and
+ * the 3 x t matrix of every joint factored by skel_factor_hinge. */
+#include "skeleton_solve/skeleton_solve.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/log.h"
+#include "common/xalloc.h"
+#include "motion/rot.h"
+
+#define TAG "skeleton_solve"
+
+struct px {
+	float x, y, t, gx, gy; /* level coordinates, template value and gradients */
+};
+
+struct skel_planar {
+	struct skel_planar_config cfg;
+	struct trk_pyramid *p0, *p1;
+	unsigned levels;
+	struct trk_image gx[TRK_MAX_LEVELS], gy[TRK_MAX_LEVELS];
+	uint8_t *labels;
+	float *depth, *dist;
+};
+
+int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar **out)
+{
+	struct skel_planar *sp;
+
+	if (!cfg || cfg->width < 16 || cfg->height < 16 || cfg->width > 16384 || cfg->height > 16384) {
+		log_write(LOG_LEVEL_ERROR, TAG, "planar solver: bad frame size");
+		return -EINVAL;
+	}
+	sp = xcalloc(1, sizeof(*sp));
+	sp->cfg = *cfg;
+	if (!sp->cfg.iterations)
+		sp->cfg.iterations = 30;
+	if (!sp->cfg.passes)
+		sp->cfg.passes = 1;
+	if (sp->cfg.robust_k == 0)
+		sp->cfg.robust_k = 20;
+	if (sp->cfg.erode_px <= 0)
+		sp->cfg.erode_px = 1.5;
+	if (sp->cfg.min_rotation_deg <= 0)
+		sp->cfg.min_rotation_deg = 2;
+	if (!sp->cfg.min_pixels)
+		sp->cfg.min_pixels = 100;
+	if (sp->cfg.min_confidence <= 0)
+		sp->cfg.min_confidence = 0.75;
+	if (sp->cfg.max_move <= 0)
+		sp->cfg.max_move = 0.5;
+	if (trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &sp->p0) ||
+	    trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &sp->p1)) {
+		skel_planar_destroy(sp);
+		return -EINVAL;
+	}
+	sp->levels = trk_pyramid_levels(sp->p0);
+	for (unsigned l = 0; l < sp->levels; l++) {
+		const struct trk_image *im = trk_pyramid_level(sp->p0, l);
+		trk_image_create(&sp->gx[l], im->width, im->height);
+		trk_image_create(&sp->gy[l], im->width, im->height);
+	}
+	size_t n = (size_t)cfg->width * cfg->height;
+	sp->labels = xmalloc(n);
+	sp->depth = xmalloc(n * sizeof(float));
+	sp->dist = xmalloc(n * sizeof(float));
+	*out = sp;
+	return 0;
+}
+
+void skel_planar_destroy(struct skel_planar *sp)
+{
+	if (!sp)
+		return;
+	trk_pyramid_destroy(sp->p0);
+	trk_pyramid_destroy(sp->p1);
+	for (unsigned l = 0; l < TRK_MAX_LEVELS; l++) {
+		trk_image_destroy(&sp->gx[l]);
+		trk_image_destroy(&sp->gy[l]);
+	}
+	free(sp->labels);
+	free(sp->depth);
+	free(sp->dist);
+	free(sp);
+}
+
+/* Chamfer (3-4) distance of every pixel to the nearest pixel of another segment (the
+ * background and the image border count): how far inside its own segment a pixel is. */
+static void distance_map(const uint8_t *seg, unsigned w, unsigned h, float *d)
+{
+	const float big = 1e9f;
+
+	for (unsigned y = 0; y < h; y++)
+		for (unsigned x = 0; x < w; x++) {
+			size_t i = (size_t)y * w + x;
+			d[i] = seg[i] ? big : 0;
+		}
+	for (unsigned y = 0; y < h; y++)
+		for (unsigned x = 0; x < w; x++) {
+			size_t i = (size_t)y * w + x;
+			if (!d[i])
+				continue;
+			float v = d[i];
+			uint8_t s = seg[i];
+			/* a neighbour of another label (or outside) is at distance 3 (one pixel) */
+			float l = x ? (seg[i - 1] == s ? d[i - 1] + 3 : 3) : 3;
+			float u = y ? (seg[i - w] == s ? d[i - w] + 3 : 3) : 3;
+			float ul = x && y ? (seg[i - w - 1] == s ? d[i - w - 1] + 4 : 4) : 4;
+			float ur = y && x + 1 < w ? (seg[i - w + 1] == s ? d[i - w + 1] + 4 : 4) : 4;
+			v = fminf(fminf(v, l), fminf(u, fminf(ul, ur)));
+			d[i] = v;
+		}
+	for (unsigned y = h; y-- > 0;)
+		for (unsigned x = w; x-- > 0;) {
+			size_t i = (size_t)y * w + x;
+			if (!d[i])
+				continue;
+			float v = d[i];
+			uint8_t s = seg[i];
+			float r = x + 1 < w ? (seg[i + 1] == s ? d[i + 1] + 3 : 3) : 3;
+			float dn = y + 1 < h ? (seg[i + w] == s ? d[i + w] + 3 : 3) : 3;
+			float dr = x + 1 < w && y + 1 < h ? (seg[i + w + 1] == s ? d[i + w + 1] + 4 : 4) : 4;
+			float dl = x && y + 1 < h ? (seg[i + w - 1] == s ? d[i + w - 1] + 4 : 4) : 4;
+			v = fminf(fminf(v, r), fminf(dn, fminf(dr, dl)));
+			d[i] = v;
+		}
+	for (size_t i = 0; i < (size_t)w * h; i++)
+		d[i] /= 3;
+}
+
+static int sample(const struct trk_image *im, double x, double y, double *v)
+{
+	if (!(x >= 0 && y >= 0 && x <= im->width - 1 && y <= im->height - 1))
+		return 0;
+	int x0 = (int)x, y0 = (int)y;
+	if (x0 > (int)im->width - 2)
+		x0 = (int)im->width - 2;
+	if (y0 > (int)im->height - 2)
+		y0 = (int)im->height - 2;
+	double fx = x - x0, fy = y - y0;
+	const float *r0 = im->data + (size_t)y0 * im->stride + x0, *r1 = r0 + im->stride;
+	*v = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+	return 1;
+}
+
+/* Solves the n x n system a x = b in place (Gaussian elimination, partial pivoting).
+ * Returns 0 or -1 if singular. */
+static int solve_small(double *a, double *b, int n)
+{
+	for (int c = 0; c < n; c++) {
+		int p = c;
+		for (int r = c + 1; r < n; r++)
+			if (fabs(a[r * n + c]) > fabs(a[p * n + c]))
+				p = r;
+		if (!(fabs(a[p * n + c]) > 1e-12 * (fabs(a[0]) + 1e-30)))
+			return -1;
+		if (p != c) {
+			for (int k = 0; k < n; k++) {
+				double tmp = a[c * n + k];
+				a[c * n + k] = a[p * n + k];
+				a[p * n + k] = tmp;
+			}
+			double tmp = b[c];
+			b[c] = b[p];
+			b[p] = tmp;
+		}
+		for (int r = c + 1; r < n; r++) {
+			double f = a[r * n + c] / a[c * n + c];
+			for (int k = c; k < n; k++)
+				a[r * n + k] -= f * a[c * n + k];
+			b[r] -= f * b[c];
+		}
+	}
+	for (int c = n - 1; c >= 0; c--) {
+		for (int k = c + 1; k < n; k++)
+			b[c] -= a[c * n + k] * b[k];
+		b[c] /= a[c * n + c];
+	}
+	return 0;
+}
+
+/* Support pixels a level needs: the configured count at level 0, fewer at coarse levels
+ * (a quarter per level, at least 12), which carry large motion to the fine ones. */
+static size_t level_min(const struct skel_planar *sp, int l)
+{
+	size_t n = sp->cfg.min_pixels >> (2 * l);
+	return n < 12 ? 12 : n;
+}
+
+struct seg_px {
+	struct px *p[TRK_MAX_LEVELS];
+	size_t n[TRK_MAX_LEVELS];
+	double c0[2];   /* centroid, level-0 pixels */
+	double r0;      /* largest distance of a pixel from it */
+};
+
+/* Follows one segment from frame 0 (the template) to the frame in sp->p1: the rigid motion m
+ * (level-0 pixels; the prediction on entry) and a brightness offset, inverse compositional
+ * (Baker & Matthews) per level: the rows [Iy (x - c) - Ix (y - c), Ix, Iy, 1] are eq 2.29's
+ * planar J~ with the offset's column. (A gain column as well was tried: at coarse levels the
+ * smoothed template is nearly flat, gain and offset become collinear and the fit ran away.) Returns the rms residual
+ * at level 0, or -1 if no level had pixels enough. */
+static double track_segment(const struct skel_planar *sp, const struct seg_px *s, struct skel_rigid2 *m)
+{
+	double bias = 0, rms = -1;
+	int used = 0;
+
+	for (int l = (int)sp->levels - 1; l >= 0; l--) {
+		if (s->n[l] < level_min(sp, l))
+			continue;
+		const struct trk_image *im = trk_pyramid_level(sp->p1, (unsigned)l);
+		double sc = 1.0 / (double)(1u << l);
+		double c[2] = { s->c0[0] * sc, s->c0[1] * sc }, rad = s->r0 * sc + 1;
+		struct skel_rigid2 ml = { m->angle, { m->d[0] * sc, m->d[1] * sc } };
+
+		for (unsigned it = 0; it < sp->cfg.iterations; it++) {
+			double h[16] = { 0 }, b[4] = { 0 }, ss = 0, wsum = 0;
+			size_t inside = 0;
+			double co = cos(ml.angle), si = sin(ml.angle);
+			int robust = it > 0 && sp->cfg.robust_k > 0;
+			double k2 = sp->cfg.robust_k * sp->cfg.robust_k;
+
+			for (int pass = 0; pass < 2; pass++) {
+				for (size_t i = 0; i < s->n[l]; i++) {
+					const struct px *p = &s->p[l][i];
+					double wx = co * p->x - si * p->y + ml.d[0];
+					double wy = si * p->x + co * p->y + ml.d[1];
+					double v;
+					if (!sample(im, wx, wy, &v))
+						continue;
+					double r = v - (p->t + bias);
+					double w = 1;
+					if (robust) {
+						if (r * r >= k2)
+							continue;
+						double u = 1 - r * r / k2;
+						w = u * u;
+					}
+					double row[4] = { p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]), p->gx,
+							  p->gy, 1 };
+					for (int a = 0; a < 4; a++) {
+						b[a] += w * row[a] * r;
+						for (int q = a; q < 4; q++)
+							h[a * 4 + q] += w * row[a] * row[q];
+					}
+					ss += w * r * r;
+					wsum += w;
+					inside++;
+				}
+				/* Tukey rejected nearly everything (a bad start): least squares once */
+				if (robust && wsum < 0.2 * (double)s->n[l]) {
+					robust = 0;
+					memset(h, 0, sizeof(h));
+					memset(b, 0, sizeof(b));
+					ss = wsum = 0;
+					inside = 0;
+					continue;
+				}
+				break;
+			}
+			if (inside < level_min(sp, l) / 2 + 6)
+				break;
+			for (int a = 0; a < 4; a++)
+				for (int q = 0; q < a; q++)
+					h[a * 4 + q] = h[q * 4 + a];
+			if (solve_small(h, b, 4))
+				break;
+			/* m <- m o W(dp)^-1, W(dp)(x) = R(dth) (x - c) + c + dt */
+			struct skel_rigid2 wd = { b[0], { 0, 0 } }, wi;
+			double rc[2];
+			skel_rigid2_apply(&wd, c, rc);
+			wd.d[0] = c[0] - rc[0] + b[1];
+			wd.d[1] = c[1] - rc[1] + b[2];
+			skel_rigid2_invert(&wd, &wi);
+			skel_rigid2_compose(&ml, &wi, &ml);
+			bias += b[3];
+			rms = sqrt(ss / (wsum > 0 ? wsum : 1));
+			used = 1;
+			if (fabs(b[0]) * rad + hypot(b[1], b[2]) < 0.002)
+				break;
+		}
+		m->angle = ml.angle;
+		m->d[0] = ml.d[0] / sc;
+		m->d[1] = ml.d[1] / sc;
+	}
+	return used ? rms : -1;
+}
+
+/* Mean Tukey cost (in units of k^2) of the segment under map m at level l, over its pixels
+ * that land inside the frame: how well a candidate start fits. */
+static double segment_cost(const struct skel_planar *sp, const struct seg_px *s, int l,
+			   const struct skel_rigid2 *m)
+{
+	const struct trk_image *im = trk_pyramid_level(sp->p1, (unsigned)l);
+	double sc = 1.0 / (double)(1u << l), co = cos(m->angle), si = sin(m->angle);
+	double k2 = 400, sum = 0, mean = 0;
+	size_t n = 0;
+
+	/* the offset first (shading), so that a brightness change does not pick the angle */
+	for (int pass = 0; pass < 2; pass++) {
+		for (size_t i = 0; i < s->n[l]; i++) {
+			const struct px *p = &s->p[l][i];
+			double v;
+			if (!sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
+				continue;
+			double r = v - p->t;
+			if (pass == 0) {
+				mean += r;
+				n++;
+				continue;
+			}
+			r -= mean;
+			sum += r * r < k2 ? 1 - (1 - r * r / k2) * (1 - r * r / k2) * (1 - r * r / k2) : 1;
+		}
+		if (pass == 0) {
+			if (n < s->n[l] / 2 + 1)
+				return 1e9;
+			mean /= (double)n;
+		}
+	}
+	return sum / (double)n;
+}
+
+/* Gathers every segment's support pixels (capsule owner = segment) per level. */
+static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n_joints, struct seg_px *segs)
+{
+	unsigned w = sp->cfg.width, h = sp->cfg.height;
+	size_t n = (size_t)w * h;
+	uint8_t *seg = xmalloc(n);
+
+	/* a label per owner joint (+1), so capsules of one joint form one segment */
+	for (size_t i = 0; i < n; i++) {
+		int lab = sp->labels[i];
+		seg[i] = lab ? (uint8_t)(caps[lab - 1].joint % 255 + 1) : 0;
+	}
+	distance_map(seg, w, h, sp->dist);
+	for (int j = 0; j < n_joints; j++) {
+		memset(&segs[j], 0, sizeof(segs[j]));
+	}
+	for (unsigned l = 0; l < sp->levels; l++) {
+		const struct trk_image *im = trk_pyramid_level(sp->p0, l);
+		double thr = sp->cfg.erode_px + 0.5 * (double)((1u << l) - 1);
+		size_t *count = xcalloc((size_t)n_joints, sizeof(size_t));
+		for (int pass = 0; pass < 2; pass++) {
+			for (unsigned y = 0; y < im->height; y++)
+				for (unsigned x = 0; x < im->width; x++) {
+					unsigned x0 = x << l, y0 = y << l;
+					if (x0 >= w || y0 >= h)
+						continue;
+					size_t i0 = (size_t)y0 * w + x0;
+					int lab = sp->labels[i0];
+					if (!lab || sp->dist[i0] <= thr)
+						continue;
+					int j = caps[lab - 1].joint;
+					if (j < 0 || j >= n_joints)
+						continue;
+					if (pass == 0) {
+						count[j]++;
+						continue;
+					}
+					struct px *p = &segs[j].p[l][segs[j].n[l]++];
+					size_t ii = (size_t)y * im->stride + x;
+					p->x = (float)x;
+					p->y = (float)y;
+					p->t = im->data[ii];
+					p->gx = sp->gx[l].data[ii];
+					p->gy = sp->gy[l].data[ii];
+				}
+			if (pass == 0)
+				for (int j = 0; j < n_joints; j++)
+					segs[j].p[l] = count[j] ? xmalloc(count[j] * sizeof(struct px)) : NULL;
+		}
+		free(count);
+	}
+	for (int j = 0; j < n_joints; j++) {
+		struct seg_px *s = &segs[j];
+		double sx = 0, sy = 0;
+		for (size_t i = 0; i < s->n[0]; i++) {
+			sx += s->p[0][i].x;
+			sy += s->p[0][i].y;
+		}
+		if (s->n[0]) {
+			s->c0[0] = sx / (double)s->n[0];
+			s->c0[1] = sy / (double)s->n[0];
+		}
+		for (size_t i = 0; i < s->n[0]; i++)
+			s->r0 = fmax(s->r0, hypot(s->p[0][i].x - s->c0[0], s->p[0][i].y - s->c0[1]));
+	}
+	free(seg);
+}
+
+static void free_segs(struct seg_px *segs, int n_joints)
+{
+	for (int j = 0; j < n_joints; j++)
+		for (int l = 0; l < TRK_MAX_LEVELS; l++)
+			free(segs[j].p[l]);
+}
+
+static int has_rotation(const struct mo_joint *jt)
+{
+	for (int c = 0; c < jt->n_channels; c++)
+		if (jt->channels[c] == MO_XROT || jt->channels[c] == MO_YROT || jt->channels[c] == MO_ZROT)
+			return 1;
+	return 0;
+}
+
+/* Moves solved joints' offsets so they project to their solved uv at frame 0 (camera depth
+ * kept); unsolved joints ride along with their parents. Capsule ends at a child's old offset
+ * follow it. */
+static void apply_offsets(struct mo_motion *m, const struct mo_xform *world, const struct trk_camera *cam,
+			  const struct skel_joint_fit *fits, struct trk_capsule *caps, int n_caps)
+{
+	int nj = m->n_joints;
+	double (*pos)[3] = xcalloc((size_t)nj, sizeof(*pos));
+	double (*old)[3] = xcalloc((size_t)nj, sizeof(*old));
+
+	for (int k = 0; k < nj; k++) {
+		struct mo_joint *jt = &m->joints[k];
+		int p = jt->parent;
+		memcpy(old[k], jt->offset, sizeof(old[k]));
+		if (p < 0) {
+			memcpy(pos[k], world[k].t, sizeof(pos[k]));
+			continue;
+		}
+		if (fits[k].status != SKEL_SOLVED) {
+			double d[3];
+			mo_mat_vec(world[p].r, jt->offset, d);
+			for (int i = 0; i < 3; i++)
+				pos[k][i] = pos[p][i] + d[i];
+			continue;
+		}
+		double q[3], x[3], rt[9], d[3];
+		mo_mat_vec(cam->r, world[k].t, q);
+		q[0] = (fits[k].uv[0] - cam->cx) / cam->scale - cam->t[0];
+		q[1] = (fits[k].uv[1] - cam->cy) / cam->scale - cam->t[1];
+		/* q[2] stays r X (the prior joint's depth); x = r^T (q) */
+		mo_mat_transpose(cam->r, rt);
+		mo_mat_vec(rt, q, x);
+		memcpy(pos[k], x, sizeof(pos[k]));
+		for (int i = 0; i < 3; i++)
+			d[i] = x[i] - pos[p][i];
+		mo_mat_transpose(world[p].r, rt);
+		mo_mat_vec(rt, d, jt->offset);
+		/* position channels on a child replace offsets: none here (hinged joints) */
+	}
+	for (int c = 0; c < n_caps; c++) {
+		int o = caps[c].joint;
+		for (int k = 0; k < nj; k++) {
+			if (m->joints[k].parent != o)
+				continue;
+			for (int e = 0; e < 2; e++) {
+				double *pt = e ? caps[c].b : caps[c].a;
+				if (fabs(pt[0] - old[k][0]) + fabs(pt[1] - old[k][1]) + fabs(pt[2] - old[k][2]) < 1e-6)
+					memcpy(pt, m->joints[k].offset, sizeof(double) * 3);
+			}
+		}
+	}
+	free(pos);
+	free(old);
+}
+
+int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames, int n_frames,
+		      const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+		      const struct trk_capsule *caps, int n_caps, struct skel_joint_fit *fits,
+		      struct mo_motion **out)
+{
+	if (!sp || !frames || !skel || !values0 || !cam || !caps || !fits || n_caps < 1 || n_caps > 254) {
+		log_write(LOG_LEVEL_ERROR, TAG, "planar solve: missing input");
+		return -EINVAL;
+	}
+	if (n_frames < 3) {
+		log_write(LOG_LEVEL_ERROR, TAG, "planar solve: %d frames; at least 3 (2 frame pairs)", n_frames);
+		return -EINVAL;
+	}
+	for (int j = 0; j < n_frames; j++)
+		if (frames[j]->width != sp->cfg.width || frames[j]->height != sp->cfg.height) {
+			log_write(LOG_LEVEL_ERROR, TAG, "planar solve: frame %d is %ux%u, the solver %ux%u", j,
+				  frames[j]->width, frames[j]->height, sp->cfg.width, sp->cfg.height);
+			return -EINVAL;
+		}
+	int nj = skel->n_joints, t = n_frames - 1, n_solved = 0;
+	struct mo_motion *cur = mo_motion_clone(skel);
+	struct trk_capsule *cc = xmalloc((size_t)n_caps * sizeof(*cc));
+	struct mo_xform *world = xcalloc((size_t)nj, sizeof(*world));
+	struct seg_px *segs = xcalloc((size_t)nj, sizeof(*segs));
+	struct skel_rigid2 *mot = xcalloc((size_t)nj * (size_t)n_frames, sizeof(*mot));
+	double *rms = xcalloc((size_t)nj, sizeof(double));
+	int *ok = xcalloc((size_t)nj, sizeof(int));
+	double *a = xmalloc(sizeof(double) * 3 * (size_t)t);
+	struct skel_factor_config fcfg = { .min_rotation_rad = sp->cfg.min_rotation_deg * M_PI / 180 };
+
+	memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+	mo_fk(skel, values0, world);
+	for (int k = 0; k < nj; k++) {
+		memset(&fits[k], 0, sizeof(fits[k]));
+		fits[k].joint = k;
+		fits[k].parent_segment = -1;
+		fits[k].status = SKEL_NO_MOTION;
+		trk_camera_project(cam, world[k].t, fits[k].prior_uv, NULL);
+		memcpy(fits[k].uv, fits[k].prior_uv, sizeof(fits[k].uv));
+	}
+	trk_pyramid_build(sp->p0, frames[0]->luma, frames[0]->stride, 1);
+	for (unsigned l = 0; l < sp->levels; l++)
+		trk_gradient(trk_pyramid_level(sp->p0, l), &sp->gx[l], &sp->gy[l]);
+
+	for (unsigned pass = 0; pass < sp->cfg.passes; pass++) {
+		mo_fk(cur, values0, world);
+		trk_support_render(cc, n_caps, world, cam, sp->cfg.width, sp->cfg.height, sp->labels, sp->depth);
+		free_segs(segs, nj);
+		gather(sp, cc, nj, segs);
+		for (int k = 0; k < nj; k++) {
+			ok[k] = segs[k].n[0] >= sp->cfg.min_pixels;
+			rms[k] = 0;
+			for (int j = 0; j < n_frames; j++)
+				mot[(size_t)k * n_frames + j] = (struct skel_rigid2){ 0, { 0, 0 } };
+		}
+		for (int j = 1; j < n_frames; j++) {
+			trk_pyramid_build(sp->p1, frames[j]->luma, frames[j]->stride, 1);
+			for (int k = 0; k < nj; k++) {
+				if (!ok[k])
+					continue;
+				struct skel_rigid2 *mk = &mot[(size_t)k * n_frames];
+				struct skel_rigid2 pred = mk[j - 1], inv, rel;
+				int p = cur->joints[k].parent;
+				while (p >= 0 && !ok[p])
+					p = cur->joints[p].parent;
+				if (p >= 0) {
+					/* the parent is done (joints come parent first): the segment rides
+					 * on it with the relative motion of the previous frame, or that
+					 * relative motion extrapolated */
+					const struct skel_rigid2 *mp = &mot[(size_t)p * n_frames];
+					skel_rigid2_invert(&mp[j - 1], &inv);
+					skel_rigid2_compose(&inv, &mk[j - 1], &rel);
+					if (j >= 2) {
+						struct skel_rigid2 rel2, inv2, step;
+						skel_rigid2_invert(&mp[j - 2], &inv2);
+						skel_rigid2_compose(&inv2, &mk[j - 2], &rel2);
+						skel_rigid2_invert(&rel2, &inv2);
+						skel_rigid2_compose(&rel, &inv2, &step);
+						skel_rigid2_compose(&step, &rel, &rel);
+					}
+					skel_rigid2_compose(&mp[j], &rel, &pred);
+				} else if (j >= 2) { /* constant velocity: m(j-1) m(j-2)^-1 m(j-1) */
+					skel_rigid2_invert(&mk[j - 2], &inv);
+					skel_rigid2_compose(&mk[j - 1], &inv, &pred);
+					skel_rigid2_compose(&pred, &mk[j - 1], &pred);
+				}
+				if (p >= 0) {
+					/* a hinge turns about the joint: try starts turned about its prior
+					 * position, the gradient fit's reach being a few degrees only */
+					double o[2], best = 1e18;
+					struct skel_rigid2 start = pred;
+					int lv = 0;
+					while (lv + 1 < (int)sp->levels && segs[k].n[lv + 1] >= 60)
+						lv++;
+					trk_camera_project(cam, world[k].t, o, NULL);
+					for (int c = -4; c <= 4; c++) {
+						struct skel_rigid2 rot = { c * 6.0 * M_PI / 180, { 0, 0 } }, cand;
+						double ro[2];
+						skel_rigid2_apply(&rot, o, ro);
+						rot.d[0] = o[0] - ro[0];
+						rot.d[1] = o[1] - ro[1];
+						skel_rigid2_compose(&pred, &rot, &cand);
+						double cost = segment_cost(sp, &segs[k], lv, &cand);
+						if (cost < best) {
+							best = cost;
+							start = cand;
+						}
+					}
+					pred = start;
+				}
+				double r = track_segment(sp, &segs[k], &pred);
+				if (r < 0) {
+					ok[k] = 0;
+					continue;
+				}
+				mk[j] = pred;
+				rms[k] += r / t;
+			}
+		}
+		n_solved = 0;
+		for (int k = 0; k < nj; k++) {
+			struct skel_joint_fit *f = &fits[k];
+			const struct mo_joint *jt = &cur->joints[k];
+			f->pixels = segs[k].n[0];
+			f->rms_residual = rms[k];
+			f->status = SKEL_NO_MOTION;
+			f->parent_segment = -1;
+			memcpy(f->uv, f->prior_uv, sizeof(f->uv));
+			if (jt->parent < 0 || jt->end_site || !has_rotation(jt) || !ok[k])
+				continue;
+			/* Only against the parent's own segment: against a grandparent the motion
+			 * compounds two hinges and A is not rank 1 (a joint whose parent shows no
+			 * pixels, like a chest hidden inside the pelvis, stays unsolved). */
+			int p = jt->parent;
+			if (!ok[p])
+				continue;
+			f->parent_segment = p;
+			/* this pass's prior location: where the current skeleton puts the joint */
+			double o[2];
+			trk_camera_project(cam, world[k].t, o, NULL);
+			for (int j = 1; j < n_frames; j++) {
+				struct skel_rigid2 inv, rel;
+				double col[3];
+				skel_rigid2_invert(&mot[(size_t)p * n_frames + j], &inv);
+				skel_rigid2_compose(&inv, &mot[(size_t)k * n_frames + j], &rel);
+				skel_rigid2_log(&rel, o, col);
+				a[0 * t + j - 1] = col[0];
+				a[1 * t + j - 1] = col[1];
+				a[2 * t + j - 1] = col[2];
+			}
+			double qp[3] = { 0, 0, 0 };
+			double op[2];
+			trk_camera_project(cam, world[p].t, op, NULL);
+			double reach = sp->cfg.max_move * hypot(o[0] - op[0], o[1] - op[1]) + 3;
+			int fr = skel_factor_hinge(a, 3, t, qp, &fcfg, &f->hinge, NULL);
+			if (fr == 0 && (f->hinge.confidence < sp->cfg.min_confidence ||
+					hypot(f->hinge.q[0], f->hinge.q[1]) > reach)) {
+				f->status = SKEL_IMPLAUSIBLE;
+				continue;
+			}
+			if (fr == 0) {
+				f->status = SKEL_SOLVED;
+				f->uv[0] = o[0] + f->hinge.q[0];
+				f->uv[1] = o[1] + f->hinge.q[1];
+				/* q relative to the original prior, as the header says */
+				f->hinge.q[0] = f->uv[0] - f->prior_uv[0];
+				f->hinge.q[1] = f->uv[1] - f->prior_uv[1];
+				n_solved++;
+			} else {
+				f->status = f->hinge.status;
+			}
+		}
+		apply_offsets(cur, world, cam, fits, cc, n_caps);
+	}
+	free_segs(segs, nj);
+	free(segs);
+	free(mot);
+	free(rms);
+	free(ok);
+	free(a);
+	free(world);
+	free(cc);
+	if (!n_solved) {
+		mo_motion_destroy(cur);
+		log_write(LOG_LEVEL_WARN, TAG, "planar solve: no joint could be solved");
+		return -ENODATA;
+	}
+	if (out)
+		*out = cur;
+	else
+		mo_motion_destroy(cur);
+	return 0;
+}
