@@ -199,15 +199,18 @@ struct seg_px {
 	double r0;      /* largest distance of a pixel from it */
 };
 
-/* Follows one segment from frame 0 (the template) to the frame in sp->p1: the rigid motion m
- * (level-0 pixels; the prediction on entry) and a brightness offset, inverse compositional
- * (Baker & Matthews) per level: the rows [Iy (x - c) - Ix (y - c), Ix, Iy, 1] are eq 2.29's
- * planar J~ with the offset's column. (A gain column as well was tried: at coarse levels the
- * smoothed template is nearly flat, gain and offset become collinear and the fit ran away.) Returns the rms residual
- * at level 0, or -1 if no level had pixels enough. */
+/* Follows one segment from frame j-1 (its pixels carried there, in s) to frame j (sp->p1):
+ * the rigid step m (level-0 pixels; the prediction on entry) and the brightness change
+ * b0 + b1 ex + b2 ey (ex, ey: position across the segment in units of its size), inverse
+ * compositional (Baker & Matthews) per level: the rows [Iy (x - c) - Ix (y - c), Ix, Iy,
+ * 1, ex, ey] are eq 2.29's planar J~ with the brightness columns. (Without the ramp, Lambert
+ * shading of a turning limb biased joints by 2-5 px at 640x480; a gain on T instead was
+ * tried and ran away at coarse levels, where the smoothed template is nearly flat and gain
+ * and offset are collinear.) Returns the rms residual at the finest level used, or -1 if
+ * no level had pixels enough. */
 static double track_segment(const struct skel_planar *sp, const struct seg_px *s, struct skel_rigid2 *m)
 {
-	double bias = 0, rms = -1;
+	double br[3] = { 0, 0, 0 }, rms = -1;
 	int used = 0;
 
 	for (int l = (int)sp->levels - 1; l >= 0; l--) {
@@ -219,7 +222,7 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 		struct skel_rigid2 ml = { m->angle, { m->d[0] * sc, m->d[1] * sc } };
 
 		for (unsigned it = 0; it < sp->cfg.iterations; it++) {
-			double h[16] = { 0 }, b[4] = { 0 }, ss = 0, wsum = 0;
+			double h[36] = { 0 }, b[6] = { 0 }, ss = 0, wsum = 0;
 			size_t inside = 0;
 			double co = cos(ml.angle), si = sin(ml.angle);
 			int robust = it > 0 && sp->cfg.robust_k > 0;
@@ -233,7 +236,8 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 					double v;
 					if (!sample(im, wx, wy, &v))
 						continue;
-					double r = v - (p->t + bias);
+					double ex = (p->x - c[0]) / rad, ey = (p->y - c[1]) / rad;
+					double r = v - (p->t + br[0] + br[1] * ex + br[2] * ey);
 					double w = 1;
 					if (robust) {
 						if (r * r >= k2)
@@ -241,12 +245,12 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 						double u = 1 - r * r / k2;
 						w = u * u;
 					}
-					double row[4] = { p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]), p->gx,
-							  p->gy, 1 };
-					for (int a = 0; a < 4; a++) {
+					double row[6] = { p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]), p->gx,
+							  p->gy, 1, ex, ey };
+					for (int a = 0; a < 6; a++) {
 						b[a] += w * row[a] * r;
-						for (int q = a; q < 4; q++)
-							h[a * 4 + q] += w * row[a] * row[q];
+						for (int q = a; q < 6; q++)
+							h[a * 6 + q] += w * row[a] * row[q];
 					}
 					ss += w * r * r;
 					wsum += w;
@@ -265,10 +269,10 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 			}
 			if (inside < level_min(sp, l) / 2 + 6)
 				break;
-			for (int a = 0; a < 4; a++)
+			for (int a = 0; a < 6; a++)
 				for (int q = 0; q < a; q++)
-					h[a * 4 + q] = h[q * 4 + a];
-			if (solve_small(h, b, 4))
+					h[a * 6 + q] = h[q * 6 + a];
+			if (solve_small(h, b, 6))
 				break;
 			/* m <- m o W(dp)^-1, W(dp)(x) = R(dth) (x - c) + c + dt */
 			struct skel_rigid2 wd = { b[0], { 0, 0 } }, wi;
@@ -278,7 +282,11 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 			wd.d[1] = c[1] - rc[1] + b[2];
 			skel_rigid2_invert(&wd, &wi);
 			skel_rigid2_compose(&ml, &wi, &ml);
-			bias += b[3];
+			/* the ramp is in units of the segment's size at this level, so it carries
+			 * across levels unchanged */
+			br[0] += b[3];
+			br[1] += b[4];
+			br[2] += b[5];
 			rms = sqrt(ss / (wsum > 0 ? wsum : 1));
 			used = 1;
 			if (fabs(b[0]) * rad + hypot(b[1], b[2]) < 0.002)
@@ -394,6 +402,45 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 	free(seg);
 }
 
+/* The segment's frame-0 pixels carried into frame j-1 (sp->p0 and its gradients) by m, the
+ * segment's motion from frame 0 to frame j-1: the template of the pair (j-1, j), sampled
+ * there. out's arrays hold base's counts. */
+static void carry_pixels(const struct skel_planar *sp, const struct seg_px *base, const struct skel_rigid2 *m,
+			 struct seg_px *out)
+{
+	double co = cos(m->angle), si = sin(m->angle);
+	double sx = 0, sy = 0;
+
+	for (unsigned l = 0; l < sp->levels; l++) {
+		const struct trk_image *im = trk_pyramid_level(sp->p0, l);
+		double sc = 1.0 / (double)(1u << l), dx = m->d[0] * sc, dy = m->d[1] * sc;
+		size_t n = 0;
+		for (size_t i = 0; i < base->n[l]; i++) {
+			const struct px *b = &base->p[l][i];
+			double x = co * b->x - si * b->y + dx, y = si * b->x + co * b->y + dy, v, gx, gy;
+			if (!sample(im, x, y, &v) || !sample(&sp->gx[l], x, y, &gx) || !sample(&sp->gy[l], x, y, &gy))
+				continue;
+			out->p[l][n++] = (struct px){ (float)x, (float)y, (float)v, (float)gx, (float)gy };
+		}
+		out->n[l] = n;
+	}
+	for (size_t i = 0; i < out->n[0]; i++) {
+		sx += out->p[0][i].x;
+		sy += out->p[0][i].y;
+	}
+	out->c0[0] = out->n[0] ? sx / (double)out->n[0] : 0;
+	out->c0[1] = out->n[0] ? sy / (double)out->n[0] : 0;
+	out->r0 = 0;
+	for (size_t i = 0; i < out->n[0]; i++)
+		out->r0 = fmax(out->r0, hypot(out->p[0][i].x - out->c0[0], out->p[0][i].y - out->c0[1]));
+}
+
+static void build_level_gradients(struct skel_planar *sp)
+{
+	for (unsigned l = 0; l < sp->levels; l++)
+		trk_gradient(trk_pyramid_level(sp->p0, l), &sp->gx[l], &sp->gy[l]);
+}
+
 static void free_segs(struct seg_px *segs, int n_joints)
 {
 	for (int j = 0; j < n_joints; j++)
@@ -504,15 +551,24 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 		trk_camera_project(cam, world[k].t, fits[k].prior_uv, NULL);
 		memcpy(fits[k].uv, fits[k].prior_uv, sizeof(fits[k].uv));
 	}
-	trk_pyramid_build(sp->p0, frames[0]->luma, frames[0]->stride, 1);
-	for (unsigned l = 0; l < sp->levels; l++)
-		trk_gradient(trk_pyramid_level(sp->p0, l), &sp->gx[l], &sp->gy[l]);
+	struct seg_px carried;
+	memset(&carried, 0, sizeof(carried));
 
 	for (unsigned pass = 0; pass < sp->cfg.passes; pass++) {
+		/* p0 holds frame j-1 during the loop over frames: frame 0 at the start */
+		trk_pyramid_build(sp->p0, frames[0]->luma, frames[0]->stride, 1);
+		build_level_gradients(sp);
 		mo_fk(cur, values0, world);
 		trk_support_render(cc, n_caps, world, cam, sp->cfg.width, sp->cfg.height, sp->labels, sp->depth);
 		free_segs(segs, nj);
 		gather(sp, cc, nj, segs);
+		for (int l = 0; l < TRK_MAX_LEVELS; l++) {
+			size_t most = 0;
+			for (int k = 0; k < nj; k++)
+				most = segs[k].n[l] > most ? segs[k].n[l] : most;
+			free(carried.p[l]);
+			carried.p[l] = most ? xmalloc(most * sizeof(struct px)) : NULL;
+		}
 		for (int k = 0; k < nj; k++) {
 			ok[k] = segs[k].n[0] >= sp->cfg.min_pixels;
 			rms[k] = 0;
@@ -550,13 +606,24 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 					skel_rigid2_compose(&mk[j - 1], &inv, &pred);
 					skel_rigid2_compose(&pred, &mk[j - 1], &pred);
 				}
+				/* the pair (j-1, j): the template is frame j-1 where the segment was, and
+				 * pred becomes the step from there (drift grows slowly; appearance
+				 * changes between neighbours are small) */
+				carry_pixels(sp, &segs[k], &mk[j - 1], &carried);
+				if (p < 0) {
+					struct skel_rigid2 back;
+					skel_rigid2_invert(&mk[j - 1], &back);
+					skel_rigid2_compose(&pred, &back, &pred);
+				}
 				if (p >= 0) {
 					/* a hinge turns about the joint: try starts turned about its prior
 					 * position, the gradient fit's reach being a few degrees only */
 					double o[2], best = 1e18;
-					struct skel_rigid2 start = pred;
+					struct skel_rigid2 start = pred, back;
+					skel_rigid2_invert(&mk[j - 1], &back);
+					skel_rigid2_compose(&pred, &back, &start);
 					int lv = 0;
-					while (lv + 1 < (int)sp->levels && segs[k].n[lv + 1] >= 60)
+					while (lv + 1 < (int)sp->levels && carried.n[lv + 1] >= 60)
 						lv++;
 					trk_camera_project(cam, world[k].t, o, NULL);
 					for (int c = -4; c <= 4; c++) {
@@ -566,7 +633,8 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 						rot.d[0] = o[0] - ro[0];
 						rot.d[1] = o[1] - ro[1];
 						skel_rigid2_compose(&pred, &rot, &cand);
-						double cost = segment_cost(sp, &segs[k], lv, &cand);
+						skel_rigid2_compose(&cand, &back, &cand);
+						double cost = segment_cost(sp, &carried, lv, &cand);
 						if (cost < best) {
 							best = cost;
 							start = cand;
@@ -574,14 +642,18 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 					}
 					pred = start;
 				}
-				double r = track_segment(sp, &segs[k], &pred);
+				double r = track_segment(sp, &carried, &pred);
 				if (r < 0) {
 					ok[k] = 0;
 					continue;
 				}
-				mk[j] = pred;
+				skel_rigid2_compose(&pred, &mk[j - 1], &mk[j]);
 				rms[k] += r / t;
 			}
+			struct trk_pyramid *tmp = sp->p0;
+			sp->p0 = sp->p1;
+			sp->p1 = tmp;
+			build_level_gradients(sp);
 		}
 		n_solved = 0;
 		for (int k = 0; k < nj; k++) {
@@ -639,6 +711,7 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 		apply_offsets(cur, world, cam, fits, cc, n_caps);
 	}
 	free_segs(segs, nj);
+	free_segs(&carried, 1);
 	free(segs);
 	free(mot);
 	free(rms);

@@ -86,15 +86,16 @@ void skel_rigid2_log(const struct skel_rigid2 *m, const double o[2], double col[
 /* ---- the planar image side (eq 2.27-2.38 with omega_x = omega_y = 0) ------------------ */
 
 /* Each segment (the pixels of the capsules one joint owns, from trk_support_render at the prior
- * pose of frame 0) is followed from frame 0 to every frame j by a rigid motion of the image
+ * pose of frame 0) is followed frame pair by frame pair (j-1, j) by a rigid motion of the image
  * plane: the 3 planar unknowns of eq 2.27 (omega_z theta, v1 theta, v2 theta) fitted to the
- * rows J~ of eq 2.29, [Iy x - Ix y, Ix, Iy], over the segment's pixels, iterated with warping
- * and coarse to fine (with an offset for the shading, and Tukey weights for pixels an
- * occluder covers). A joint's motion is its segment's motion seen from its parent's segment,
- * M_parent^-1 M_joint: a rotation about the joint's fixed point in frame 0's image, whatever
- * the parent does, so one A per joint holds every frame pair (0, j) and is rank 1. The fitted
- * joint locations then give new offsets; support maps are redrawn with them and the whole
- * is repeated (passes), since a prior 20 % off puts the first maps partly on the wrong limb. */
+ * rows J~ of eq 2.29, [Iy x - Ix y, Ix, Iy], over the segment's frame-0 pixels carried into
+ * frame j-1 by its motion so far; iterated with warping, coarse to fine, with an offset and a
+ * linear ramp of brightness across the segment (the shading of a turning limb changes) and
+ * Tukey weights (pixels an occluder covers). The pair motions compose into the motion from
+ * frame 0 to frame j. A joint's motion is its segment's seen from its parent's segment,
+ * M_parent^-1 M_joint: a rotation about the joint's fixed point in frame 0's image whatever
+ * the parent does, so one A per joint holds all t pairs and is rank 1. The fitted locations
+ * give new offsets; with passes > 1 support maps are redrawn from them and all is repeated. */
 struct skel_planar_config {
 	unsigned width, height;  /* frame size */
 	unsigned levels;         /* pyramid levels, 0: automatic (trk_pyramid_create) */

@@ -135,21 +135,24 @@ int main(void)
 	}
 	fprintf(stderr, "solved %d joints: worst %.2f px, sum %.2f px (prior %.2f px)\n", n_hinges, worst,
 		sum, sum_prior);
-	/* Measured at 320x240 from 10 frames: tail tip 0.60 px (prior 6.5 px); thigh 1.06, knee
-	 * 2.34 px; chest, arm and hand have too few visible pixels to be followed, the head's
-	 * parent (the chest) none, and the tail fails the confidence check. The bounds leave
-	 * room for other compilers' rounding, not for a different outcome. */
-	CHECK(n_hinges >= 2);
-	CHECK(fits[tailtip].status == SKEL_SOLVED);
+	/* Measured at 320x240 from 10 frames: tail tip 0.49 px (prior 6.5 px), knee 0.30 (4.7),
+	 * thigh 0.23 (0.8), tail 2.4 (1.1: its support map, 20 % off, takes pixels that move with
+	 * the pelvis); chest, arm and hand show too few pixels to be followed and the head's
+	 * parent (the chest) none, so they stay at the prior, reported. The bounds leave room for
+	 * other compilers' rounding, not for another outcome. */
+	int knee = mo_find_joint(m, "Knee");
+	CHECK(n_hinges >= 3);
+	CHECK(fits[tailtip].status == SKEL_SOLVED && fits[knee].status == SKEL_SOLVED);
 	CHECK(hypot(fits[tailtip].uv[0] - fits[tailtip].prior_uv[0],
 		    fits[tailtip].uv[1] - fits[tailtip].prior_uv[1]) > 5.0); /* it did move */
-	{
+	for (int i = 0; i < 2; i++) {
+		int k = i ? knee : tailtip;
 		double uv[2];
-		trk_camera_project(&cam, world[tailtip].t, uv, NULL);
-		CHECK(hypot(fits[tailtip].uv[0] - uv[0], fits[tailtip].uv[1] - uv[1]) < 1.0);
+		trk_camera_project(&cam, world[k].t, uv, NULL);
+		CHECK(hypot(fits[k].uv[0] - uv[0], fits[k].uv[1] - uv[1]) < 1.0);
 	}
-	CHECK(worst < 3.0);
-	CHECK(sum < 0.6 * sum_prior);
+	CHECK(worst < 3.5);
+	CHECK(sum < 0.4 * sum_prior);
 	/* the solved skeleton puts the tail tip where the fit says */
 	CHECK(solved && solved->n_joints == nj);
 	{
