@@ -730,3 +730,26 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 		mo_motion_destroy(cur);
 	return 0;
 }
+
+int skel_capsules_follow(const struct mo_motion *old_skel, const struct mo_motion *solved,
+			 struct trk_capsule *caps, int n_caps)
+{
+	int moved = 0;
+
+	if (!old_skel || !solved || old_skel->n_joints != solved->n_joints || (n_caps && !caps))
+		return -EINVAL;
+	for (int c = 0; c < n_caps; c++)
+		for (int k = 0; k < old_skel->n_joints; k++) {
+			if (old_skel->joints[k].parent != caps[c].joint)
+				continue;
+			const double *o = old_skel->joints[k].offset;
+			for (int e = 0; e < 2; e++) {
+				double *pt = e ? caps[c].b : caps[c].a;
+				if (fabs(pt[0] - o[0]) + fabs(pt[1] - o[1]) + fabs(pt[2] - o[2]) < 1e-6) {
+					memcpy(pt, solved->joints[k].offset, sizeof(double) * 3);
+					moved++;
+				}
+			}
+		}
+	return moved;
+}

@@ -140,6 +140,12 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 		      const struct trk_capsule *caps, int n_caps, struct skel_joint_fit *fits,
 		      struct mo_motion **out);
 
+/* Moves the capsule ends that sat at a child joint's offset in old_skel to that child's offset
+ * in solved (same hierarchy): the tracker's capsules for the solved skeleton. Returns the
+ * number of ends moved, or -EINVAL (different joint counts). */
+int skel_capsules_follow(const struct mo_motion *old_skel, const struct mo_motion *solved,
+			 struct trk_capsule *caps, int n_caps);
+
 #ifdef __cplusplus
 }
 #endif

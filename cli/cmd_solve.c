@@ -1,0 +1,319 @@
+/* SPDX-License-Identifier: MIT */
+/* mocap solve: this dancer's joint locations from the first frames of a video (thesis 2.3),
+ * written as the BVH skeleton the tracker then uses. */
+#define LOG_TAG "solve"
+#include "cli/cli.h"
+
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "capture/capture.h"
+#include "common/atomic_file.h"
+#include "common/json.h"
+#include "common/log.h"
+#include "common/xalloc.h"
+#include "motion/motion.h"
+#include "motion/rot.h"
+#include "render/render.h"
+#include "skeleton_solve/skeleton_solve.h"
+#include "tracker/tracker.h"
+
+static const char usage_text[] =
+    "usage: mocap solve F.y4m --init-bvh B.bvh --camera C.json [options] -o SKELETON.bvh\n"
+    "Solves the joint locations of the filmed body from frame pairs of the video by the\n"
+    "multi-frame factorization of thesis 2.3 (planar case: motion in the image plane), starting\n"
+    "from the skeleton and pose of B.bvh, and writes B's hierarchy with the solved offsets.\n"
+    "  -o, --output SKELETON.bvh  the skeleton (one frame: the starting pose; written atomically)\n"
+    "      --init-bvh B.bvh       the prior skeleton (names, hierarchy, offsets to correct)\n"
+    "      --init-frame N         the pose of frame N of B.bvh is the pose at the first frame\n"
+    "                             used (0)\n"
+    "      --camera C.json        the camera, from a file in the render truth format\n"
+    "      --frames A:B           video frames A (inclusive) to B (exclusive) are used (0:10);\n"
+    "                             at least 3, and the limbs must move in them\n"
+    "      --shape FILE           capsule radius overrides, as mocap render --shape\n"
+    "      --report R.json        per joint: status, solved and prior image position,\n"
+    "                             confidence (1 - s2/s1), axis, pixels, offsets\n"
+    "      --calibrate N          (not available: it needs the tracker's automatic initial\n"
+    "                             pose, which is being written on another branch)\n"
+    "  -q, --quiet                no summary line\n";
+
+struct options {
+	const char *video, *init, *camera, *out, *shape, *report;
+	long init_frame, first, last;
+	int quiet;
+};
+
+static int parse(int argc, char **argv, struct options *o)
+{
+	static const struct option opts[] = {
+		{ "output", required_argument, NULL, 'o' },	{ "init-bvh", required_argument, NULL, 'i' },
+		{ "init-frame", required_argument, NULL, 'n' }, { "camera", required_argument, NULL, 'c' },
+		{ "frames", required_argument, NULL, 'f' },	{ "shape", required_argument, NULL, 's' },
+		{ "report", required_argument, NULL, 'r' },	{ "calibrate", required_argument, NULL, 'C' },
+		{ "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
+	};
+	int c;
+
+	memset(o, 0, sizeof(*o));
+	o->last = 10;
+	optind = 1;
+	while ((c = getopt_long(argc, argv, "o:q", opts, NULL)) != -1) {
+		switch (c) {
+		case 'o': o->out = optarg; break;
+		case 'i': o->init = optarg; break;
+		case 'c': o->camera = optarg; break;
+		case 's': o->shape = optarg; break;
+		case 'r': o->report = optarg; break;
+		case 'q': o->quiet = 1; break;
+		case 'n':
+			if (cli_parse_long("--init-frame", optarg, 0, 1L << 30, &o->init_frame))
+				return 2;
+			break;
+		case 'f': {
+			char *end;
+			o->first = strtol(optarg, &end, 10);
+			if (end == optarg || *end != ':' || o->first < 0)
+				return cli_usage_error("solve", "--frames %s: expected A:B", optarg);
+			const char *b = end + 1;
+			o->last = strtol(b, &end, 10);
+			if (end == b || *end || o->last < o->first + 3 || o->last - o->first > 1000)
+				return cli_usage_error("solve", "--frames %s: expected A:B with 3 <= B - A <= 1000",
+						       optarg);
+			break;
+		}
+		case 'C':
+			return cli_usage_error("solve", "--calibrate is not available yet: it needs the "
+							"tracker's automatic initial pose; give --init-bvh and --camera");
+		default:
+			return cli_usage_error("solve", "unknown option '%s' (see mocap solve --help)", argv[optind - 1]);
+		}
+	}
+	if (optind + 1 != argc)
+		return cli_usage_error("solve", "expected one video F.y4m (see mocap solve --help)");
+	o->video = argv[optind];
+	if (!o->out)
+		return cli_usage_error("solve", "no output: give -o SKELETON.bvh");
+	if (!o->init)
+		return cli_usage_error("solve", "no prior skeleton: give --init-bvh B.bvh");
+	if (!o->camera)
+		return cli_usage_error("solve", "no camera: give --camera C.json");
+	return 0;
+}
+
+static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct trk_camera *tc)
+{
+	memcpy(tc->r, rc->r, sizeof(tc->r));
+	mo_mat_vec(rc->r, rc->pos, tc->t);
+	for (int i = 0; i < 3; i++)
+		tc->t[i] = -tc->t[i];
+	tc->cx = rc->cx;
+	tc->cy = rc->cy;
+	if (rc->proj == RND_ORTHO) {
+		tc->scale = rc->scale_px;
+	} else { /* the scaled orthographic camera that matches it at the body's depth */
+		double q[3];
+		mo_mat_vec(rc->r, x, q);
+		double z = q[2] + tc->t[2];
+		tc->scale = rc->focal_px / (z > 1e-9 ? z : 1e-9);
+	}
+}
+
+static void write_vec(FILE *fp, const double *v, int n)
+{
+	fputc('[', fp);
+	for (int i = 0; i < n; i++)
+		fprintf(fp, "%s%.6g", i ? "," : "", v[i]);
+	fputc(']', fp);
+}
+
+static void write_report(FILE *fp, const struct options *o, const struct mo_motion *prior,
+			 const struct mo_motion *solved, const struct skel_joint_fit *fits, double ms)
+{
+	fputs("{\n\"format\":\"mocap-solve-report\",\"version\":1,\n\"video\":", fp);
+	json_write_string(fp, o->video);
+	fputs(",\"prior\":", fp);
+	json_write_string(fp, o->init);
+	fprintf(fp, ",\"frames\":[%ld,%ld],\"init_frame\":%ld,\"model\":\"planar\",\"solve_ms\":%.1f,\n",
+		o->first, o->last, o->init_frame, ms);
+	fputs("\"units\":{\"uv\":\"pixels at the first frame used\",\"offset\":\"BVH file units\"},\n"
+	      "\"joints\":[\n", fp);
+	for (int k = 0; k < prior->n_joints; k++) {
+		const struct skel_joint_fit *f = &fits[k];
+		fprintf(fp, " {\"name\":");
+		json_write_string(fp, prior->joints[k].name);
+		fprintf(fp, ",\"status\":\"%s\",\"parent_segment\":", skel_status_name(f->status));
+		if (f->parent_segment >= 0)
+			json_write_string(fp, prior->joints[f->parent_segment].name);
+		else
+			fputs("null", fp);
+		fputs(",\"uv\":", fp);
+		write_vec(fp, f->uv, 2);
+		fputs(",\"prior_uv\":", fp);
+		write_vec(fp, f->prior_uv, 2);
+		fprintf(fp, ",\"confidence\":%.6g,\"axis_camera\":", f->hinge.confidence);
+		write_vec(fp, f->hinge.omega, 3);
+		fprintf(fp, ",\"max_rotation_deg\":%.4g,\"pixels\":%zu,\"rms_residual\":%.4g,\"prior_offset\":",
+			f->hinge.max_rotation_rad * 180 / M_PI, f->pixels, f->rms_residual);
+		write_vec(fp, prior->joints[k].offset, 3);
+		fputs(",\"offset\":", fp);
+		write_vec(fp, solved->joints[k].offset, 3);
+		fprintf(fp, "}%s\n", k + 1 < prior->n_joints ? "," : "");
+	}
+	fputs("]}\n", fp);
+}
+
+static int run(const struct options *o)
+{
+	struct mo_motion *m = NULL, *solved = NULL;
+	struct rnd_truth *camfile = NULL;
+	struct rnd_body *rb = NULL;
+	struct trk_capsule *caps = NULL;
+	struct cap_source *src = NULL;
+	struct skel_planar *sp = NULL;
+	struct skel_joint_fit *fits = NULL;
+	struct atomic_file out = { 0 }, rep = { 0 };
+	struct mo_xform *world = NULL;
+	uint8_t **luma = NULL;
+	struct frame *frames = NULL;
+	const struct frame **fp = NULL;
+	int n_caps = 0, rc = 1, n = (int)(o->last - o->first), got = 0;
+	char *uri = NULL;
+
+	if (mo_bvh_read(o->init, NULL, &m) || rnd_truth_read(o->camera, &camfile))
+		goto done;
+	if ((size_t)o->init_frame >= m->n_frames) {
+		fprintf(stderr, "mocap solve: %s: --init-frame %ld, but the file has %zu frames\n", o->init,
+			o->init_frame, m->n_frames);
+		goto done;
+	}
+	const double *values0 = mo_frame(m, (size_t)o->init_frame);
+	struct trk_camera cam;
+	world = xcalloc((size_t)m->n_joints, sizeof(*world));
+	mo_fk(m, values0, world);
+	to_trk_camera(&camfile->camera, world[0].t, &cam);
+	if (rnd_body_create(m, (size_t)o->init_frame, o->shape, &rb))
+		goto done;
+	caps = xcalloc((size_t)rb->n_segments, sizeof(*caps));
+	for (int i = 0; i < rb->n_segments && n_caps < 254; i++, n_caps++) {
+		caps[n_caps].joint = rb->seg[i].joint;
+		memcpy(caps[n_caps].a, rb->seg[i].a, sizeof(caps->a));
+		memcpy(caps[n_caps].b, rb->seg[i].b, sizeof(caps->b));
+		caps[n_caps].radius = rb->seg[i].radius;
+	}
+
+	size_t ulen = strlen(o->video) + 8;
+	uri = xmalloc(ulen);
+	snprintf(uri, ulen, "file:%s", o->video);
+	if (cap_open(&(struct cap_config){ .uri = uri }, &src))
+		goto done;
+	luma = xcalloc((size_t)n, sizeof(*luma));
+	frames = xcalloc((size_t)n, sizeof(*frames));
+	fp = xcalloc((size_t)n, sizeof(*fp));
+	for (long idx = 0; idx < o->last; idx++) {
+		const struct frame *f;
+		int r = cap_next(src, -1, &f);
+		if (r == -ENODATA)
+			break;
+		if (r) {
+			fprintf(stderr, "mocap solve: %s: cannot read frame %ld\n", o->video, idx);
+			goto done;
+		}
+		if (f->width != camfile->camera.width || f->height != camfile->camera.height) {
+			fprintf(stderr, "mocap solve: %s: frames are %ux%u, the camera of %s is %ux%u\n", o->video,
+				f->width, f->height, o->camera, camfile->camera.width, camfile->camera.height);
+			cap_release(src, f);
+			goto done;
+		}
+		if (idx >= o->first) {
+			size_t bytes = (size_t)f->width * f->height;
+			luma[got] = xmalloc(bytes);
+			for (unsigned y = 0; y < f->height; y++)
+				memcpy(luma[got] + (size_t)y * f->width, f->luma + (size_t)y * f->stride, f->width);
+			frames[got] = (struct frame){ .luma = luma[got], .width = f->width, .height = f->height,
+						      .stride = f->width };
+			fp[got] = &frames[got];
+			got++;
+		}
+		cap_release(src, f);
+	}
+	if (got < n) {
+		fprintf(stderr, "mocap solve: %s: --frames %ld:%ld, but the video ends after %ld frames\n",
+			o->video, o->first, o->last, o->first + got);
+		goto done;
+	}
+
+	struct skel_planar_config cfg = { .width = camfile->camera.width, .height = camfile->camera.height };
+	struct timespec t0, t1;
+	fits = xcalloc((size_t)m->n_joints, sizeof(*fits));
+	if (skel_planar_create(&cfg, &sp))
+		goto done;
+	clock_gettime(CLOCK_MONOTONIC, &t0);
+	int r = skel_planar_solve(sp, fp, n, m, values0, &cam, caps, n_caps, fits, &solved);
+	clock_gettime(CLOCK_MONOTONIC, &t1);
+	double ms = 1e3 * (double)(t1.tv_sec - t0.tv_sec) + 1e-6 * (double)(t1.tv_nsec - t0.tv_nsec);
+	if (r) {
+		fprintf(stderr, "mocap solve: %s: frames %ld:%ld: no joint could be solved (do the limbs move?)\n",
+			o->video, o->first, o->last);
+		goto done;
+	}
+	/* one frame: the starting pose, so the file shows the solved skeleton as it was filmed */
+	mo_motion_set_frames(solved, 1);
+	memcpy(mo_frame(solved, 0), values0, (size_t)m->n_channels * sizeof(double));
+	if (atomic_file_open(&out, o->out))
+		goto done;
+	if (mo_bvh_write_stream(solved, out.fp) || atomic_file_commit(&out)) {
+		fprintf(stderr, "mocap solve: %s: cannot write the skeleton\n", o->out);
+		goto done;
+	}
+	if (o->report) {
+		if (atomic_file_open(&rep, o->report))
+			goto done;
+		write_report(rep.fp, o, m, solved, fits, ms);
+		if (atomic_file_commit(&rep))
+			goto done;
+	}
+	if (!o->quiet) {
+		int ns = 0;
+		for (int k = 0; k < m->n_joints; k++)
+			ns += fits[k].status == SKEL_SOLVED;
+		fprintf(stderr, "solve: %d frames, %d joints solved, %.1f ms -> %s\n", n, ns, ms, o->out);
+	}
+	rc = 0;
+done:
+	atomic_file_abort(&out);
+	atomic_file_abort(&rep);
+	cap_close(src);
+	skel_planar_destroy(sp);
+	for (int i = 0; luma && i < n; i++)
+		free(luma[i]);
+	free(luma);
+	free(frames);
+	free(fp);
+	free(fits);
+	free(caps);
+	free(world);
+	free(uri);
+	rnd_body_destroy(rb);
+	rnd_truth_destroy(camfile);
+	mo_motion_destroy(solved);
+	mo_motion_destroy(m);
+	return rc;
+}
+
+int cmd_solve(int argc, char **argv)
+{
+	struct options o;
+	int rc;
+
+	if (cli_wants_help(argc, argv)) {
+		fputs(usage_text, stdout);
+		return 0;
+	}
+	rc = parse(argc, argv, &o);
+	return rc ? rc : run(&o);
+}
