@@ -1,0 +1,249 @@
+/* SPDX-License-Identifier: MIT */
+/* solve_bench: joint locations by the planar multi-frame factorization (thesis 2.3-2.4)
+ * against ground truth, on the planar hop figure rendered here by render/.
+ *
+ * The figure, shapes and camera are the planar_hop fixture's (tests/fixtures/), rendered at
+ * 640x480 (and 320x240) from the fixture's BVH starting at frame 20 (mid-hop: the leg and tail
+ * turn). The solver starts from a prior whose bones are alternately 20 % long and short, posed
+ * with the true channel values of the first frame (the thesis took its initial model from
+ * markers). Per case: which joints are solved and each one's image distance at the first frame
+ * from where the true skeleton puts it (pixels), against the prior's; and the solve's thread
+ * CPU time (the machine is shared). Speed: 100 frames (the hop resampled at 0.85 source frames
+ * per frame). */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "motion/motion.h"
+#include "motion/rot.h"
+#include "render/render.h"
+#include "skeleton_solve/skeleton_solve.h"
+#include "tracker/tracker.h"
+
+#define MAX_FRAMES 100
+
+static const char *const report_joints[] = { "Tail", "TailTip", "Thigh", "Knee", "Ankle", "Head", "Arm" };
+#define N_REPORT (int)(sizeof(report_joints) / sizeof(report_joints[0]))
+
+struct scene {
+	struct mo_motion *m, *prior;
+	struct rnd_body *rb, *prior_body;
+	struct rnd_renderer *rr;
+	struct rnd_camera cam;
+	struct trk_camera tcam;
+	struct trk_capsule *caps;
+	int n_caps;
+	unsigned w, h;
+	uint8_t *img[MAX_FRAMES];
+	struct frame fr[MAX_FRAMES];
+	const struct frame *fp[MAX_FRAMES];
+	double first, step;
+};
+
+static double now_cpu(void)
+{
+	struct timespec ts;
+	clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int scene_create(struct scene *s, const char *root, unsigned scale)
+{
+	char bvh[1024], shape[1024], truth_path[1024];
+	struct rnd_truth *truth;
+	struct rnd_look look;
+
+	memset(s, 0, sizeof(*s));
+	snprintf(bvh, sizeof(bvh), "%s/tests/fixtures/planar_hop.bvh", root);
+	snprintf(shape, sizeof(shape), "%s/tests/fixtures/planar_hop.shape", root);
+	snprintf(truth_path, sizeof(truth_path), "%s/tests/fixtures/planar_hop_320x240.truth.json", root);
+	if (mo_bvh_read(bvh, NULL, &s->m) || rnd_truth_read(truth_path, &truth))
+		return -1;
+	s->cam = truth->camera;
+	rnd_truth_destroy(truth);
+	s->w = s->cam.width * scale;
+	s->h = s->cam.height * scale;
+	s->cam.width = s->w;
+	s->cam.height = s->h;
+	s->cam.scale_px *= scale;
+	s->cam.cx = (s->cam.cx + 0.5) * scale - 0.5;
+	s->cam.cy = (s->cam.cy + 0.5) * scale - 0.5;
+	memcpy(s->tcam.r, s->cam.r, sizeof(s->tcam.r));
+	mo_mat_vec(s->cam.r, s->cam.pos, s->tcam.t);
+	for (int i = 0; i < 3; i++)
+		s->tcam.t[i] = -s->tcam.t[i];
+	s->tcam.scale = s->cam.scale_px;
+	s->tcam.cx = s->cam.cx;
+	s->tcam.cy = s->cam.cy;
+	if (rnd_body_create(s->m, 0, shape, &s->rb))
+		return -1;
+	rnd_look_default(&look);
+	look.texture = RND_TEX_NOISE;
+	look.contrast = 0.6;
+	look.seed = 3;
+	if (rnd_renderer_create(s->rb, &look, s->w, s->h, &s->rr))
+		return -1;
+	s->prior = mo_motion_clone(s->m);
+	for (int k = 1, n = 0; k < s->m->n_joints; k++) {
+		if (s->prior->joints[k].end_site)
+			continue;
+		double f = (n++ & 1) ? 0.8 : 1.2;
+		for (int i = 0; i < 3; i++)
+			s->prior->joints[k].offset[i] *= f;
+	}
+	if (rnd_body_create(s->prior, 20, shape, &s->prior_body))
+		return -1;
+	s->n_caps = s->prior_body->n_segments;
+	s->caps = calloc((size_t)s->n_caps, sizeof(*s->caps));
+	for (int i = 0; i < s->n_caps; i++) {
+		s->caps[i].joint = s->prior_body->seg[i].joint;
+		memcpy(s->caps[i].a, s->prior_body->seg[i].a, sizeof(s->caps->a));
+		memcpy(s->caps[i].b, s->prior_body->seg[i].b, sizeof(s->caps->b));
+		s->caps[i].radius = s->prior_body->seg[i].radius;
+	}
+	for (int f = 0; f < MAX_FRAMES; f++)
+		s->img[f] = malloc((size_t)s->w * s->h);
+	return 0;
+}
+
+static void scene_destroy(struct scene *s)
+{
+	for (int f = 0; f < MAX_FRAMES; f++)
+		free(s->img[f]);
+	free(s->caps);
+	rnd_body_destroy(s->prior_body);
+	rnd_renderer_destroy(s->rr);
+	rnd_body_destroy(s->rb);
+	mo_motion_destroy(s->prior);
+	mo_motion_destroy(s->m);
+}
+
+/* Renders n frames from source frame `first` in steps of `step` with sensor noise sigma. */
+static void render(struct scene *s, int n, double first, double step, double noise)
+{
+	struct mo_xform *world = calloc((size_t)s->m->n_joints, sizeof(*world));
+	struct mo_xform *scratch = calloc((size_t)s->m->n_joints, sizeof(*scratch));
+
+	s->first = first;
+	s->step = step;
+	for (int f = 0; f < n; f++) {
+		struct rnd_sample smp = { .world = world };
+		struct rnd_exposure ex = { .gain = 1, .noise_sigma = noise, .frame_key = (uint64_t)f + 1 };
+		rnd_pose_at(s->m, first + step * f, world, scratch);
+		rnd_render_image(s->rr, &s->cam, &smp, 1, &ex, s->img[f]);
+		s->fr[f] = (struct frame){ .luma = s->img[f], .width = s->w, .height = s->h, .stride = s->w };
+		s->fp[f] = &s->fr[f];
+	}
+	free(world);
+	free(scratch);
+}
+
+/* Solves n frames; prints one table row. Returns the solve's CPU ms. */
+static double solve_row(struct scene *s, int n, double noise, const char *label)
+{
+	struct skel_planar_config cfg = { .width = s->w, .height = s->h };
+	struct skel_planar *sp;
+	int nj = s->m->n_joints;
+	struct skel_joint_fit *fits = calloc((size_t)nj, sizeof(*fits));
+	struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
+	/* the first frame's pose: integral source frames, so mo_frame gives it */
+	const double *values0 = mo_frame(s->m, (size_t)s->first);
+
+	if (skel_planar_create(&cfg, &sp)) {
+		free(fits);
+		free(world);
+		return -1;
+	}
+	double t0 = now_cpu();
+	int r = skel_planar_solve(sp, s->fp, n, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, NULL);
+	double ms = 1e3 * (now_cpu() - t0);
+	mo_fk(s->m, values0, world);
+	printf("| %-10s | %3d | %4.1f |", label, n, noise);
+	int solved = 0, within = 0;
+	double worst = 0;
+	for (int i = 0; i < N_REPORT; i++) {
+		int k = mo_find_joint(s->m, report_joints[i]);
+		double uv[2];
+		trk_camera_project(&s->tcam, world[k].t, uv, NULL);
+		double e = hypot(fits[k].uv[0] - uv[0], fits[k].uv[1] - uv[1]);
+		if (r == 0 && fits[k].status == SKEL_SOLVED) {
+			printf(" %5.2f |", e);
+			solved++;
+			within += e < 1.0 * s->w / 640.0;
+			worst = fmax(worst, e);
+		} else {
+			printf(" %-5.5s |", r ? "refus" : skel_status_name(fits[k].status));
+		}
+	}
+	printf(" %d (%d) | %7.1f |\n", solved, within, ms);
+	skel_planar_destroy(sp);
+	free(fits);
+	free(world);
+	return ms;
+}
+
+static void header(const struct scene *s, size_t first)
+{
+	struct mo_xform *world = calloc((size_t)s->prior->n_joints, sizeof(*world));
+	mo_fk(s->m, mo_frame(s->m, first), world);
+	struct mo_xform *pw = calloc((size_t)s->prior->n_joints, sizeof(*pw));
+	mo_fk(s->prior, mo_frame(s->m, first), pw);
+	printf("| case       |   N | noise |");
+	for (int i = 0; i < N_REPORT; i++)
+		printf(" %-5.5s |", report_joints[i]);
+	printf(" solved (<1px@640) | CPU ms |\n|---|---|---|");
+	for (int i = 0; i < N_REPORT; i++)
+		printf("---|");
+	printf("---|---|\n| prior      |     |      |");
+	for (int i = 0; i < N_REPORT; i++) {
+		int k = mo_find_joint(s->m, report_joints[i]);
+		double a[2], b[2];
+		trk_camera_project(&s->tcam, world[k].t, a, NULL);
+		trk_camera_project(&s->tcam, pw[k].t, b, NULL);
+		printf(" %5.2f |", hypot(a[0] - b[0], a[1] - b[1]));
+	}
+	printf("  |  |\n");
+	free(world);
+	free(pw);
+}
+
+int main(void)
+{
+	const char *root = getenv("MOCAP_ROOT") ? getenv("MOCAP_ROOT") : ".";
+	static const int frames[] = { 2, 4, 8, 10, 30 };
+	static const double noises[] = { 0, 2, 5 };
+	struct scene s;
+
+	printf("solve_bench: planar hop figure, prior bones +-20 %%, from source frame 20; error = image\n"
+	       "distance at the first frame from the true joint (px); unsolved joints show their status\n\n");
+	for (unsigned scale = 2; scale >= 1; scale--) {
+		if (scene_create(&s, root, scale)) {
+			fprintf(stderr, "solve_bench: cannot set up the scene (run from the repo root)\n");
+			return 1;
+		}
+		printf("### %ux%u\n\n", s.w, s.h);
+		header(&s, 20);
+		for (size_t ni = 0; ni < sizeof(noises) / sizeof(noises[0]); ni++) {
+			if (scale == 1 && ni > 0)
+				break;
+			render(&s, 30, 20, 1, noises[ni]);
+			for (size_t fi = 0; fi < sizeof(frames) / sizeof(frames[0]); fi++) {
+				char label[32];
+				snprintf(label, sizeof(label), "hop@%u", s.w);
+				solve_row(&s, frames[fi], noises[ni], label);
+			}
+		}
+		printf("\n");
+		/* speed: 100 frames, the hop at 0.85 source frames per frame */
+		render(&s, 100, 0, 0.85, 0);
+		printf("speed, %ux%u, from source frame 0:\n\n", s.w, s.h);
+		header(&s, 0);
+		double ms = solve_row(&s, 100, 0, "100 frames");
+		printf("100 frames at %ux%u: %.1f ms CPU (goal 100 ms)\n\n", s.w, s.h, ms);
+		scene_destroy(&s);
+	}
+	return 0;
+}
