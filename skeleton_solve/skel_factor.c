@@ -201,3 +201,112 @@ int skel_factor_hinge(const double *a, int rows, int t, const double *q_prior,
 		free(buf);
 	return st == SKEL_SOLVED ? 0 : -EDOM;
 }
+
+/* Jacobi eigen-decomposition of a symmetric 3x3 matrix: a's eigenvalues in lam, eigenvectors
+ * as the columns of v. A few sweeps suffice at this size. */
+static void eigen3(const double a_in[9], double lam[3], double v[9])
+{
+	double a[9];
+
+	memcpy(a, a_in, sizeof(a));
+	for (int i = 0; i < 9; i++)
+		v[i] = i % 4 == 0;
+	for (int sweep = 0; sweep < 30; sweep++) {
+		double off = fabs(a[1]) + fabs(a[2]) + fabs(a[5]);
+		if (off < 1e-300)
+			break;
+		for (int p = 0; p < 2; p++)
+			for (int q = p + 1; q < 3; q++) {
+				double apq = a[p * 3 + q];
+				if (fabs(apq) < 1e-300)
+					continue;
+				double th = (a[q * 3 + q] - a[p * 3 + p]) / (2 * apq);
+				double tt = (th >= 0 ? 1 : -1) / (fabs(th) + sqrt(th * th + 1));
+				double c = 1 / sqrt(tt * tt + 1), sn = tt * c;
+				for (int k = 0; k < 3; k++) { /* a <- J^T a J */
+					double akp = a[k * 3 + p], akq = a[k * 3 + q];
+					a[k * 3 + p] = c * akp - sn * akq;
+					a[k * 3 + q] = sn * akp + c * akq;
+				}
+				for (int k = 0; k < 3; k++) {
+					double apk = a[p * 3 + k], aqk = a[q * 3 + k];
+					a[p * 3 + k] = c * apk - sn * aqk;
+					a[q * 3 + k] = sn * apk + c * aqk;
+				}
+				for (int k = 0; k < 3; k++) {
+					double vkp = v[k * 3 + p], vkq = v[k * 3 + q];
+					v[k * 3 + p] = c * vkp - sn * vkq;
+					v[k * 3 + q] = sn * vkp + c * vkq;
+				}
+			}
+	}
+	for (int i = 0; i < 3; i++)
+		lam[i] = a[i * 4];
+}
+
+int skel_ball_center(const double *a, int t, const double *q_prior, struct skel_ball *out)
+{
+	static const double origin[3] = { 0, 0, 0 };
+	const double *qp = q_prior ? q_prior : origin;
+	double n[9] = { 0 }, rhs[3] = { 0 }, rot = 0;
+
+	if (!a || !out || t < 1)
+		return -EINVAL;
+	memset(out, 0, sizeof(*out));
+	memcpy(out->q, qp, sizeof(out->q));
+	out->q_free = 3;
+	for (int i = 0; i < 5 * t; i++)
+		if (!isfinite(a[i])) {
+			out->status = SKEL_BAD_INPUT;
+			return -EDOM;
+		}
+	/* rows (0, wz, -wy) q = v1 and (-wz, 0, wx) q = v2, in the residual form about the prior */
+	for (int j = 0; j < t; j++) {
+		double w[3] = { a[0 * t + j], a[1 * t + j], a[2 * t + j] }, v[2] = { a[3 * t + j], a[4 * t + j] };
+		double rows[2][3] = { { 0, w[2], -w[1] }, { -w[2], 0, w[0] } };
+		rot = fmax(rot, sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]));
+		for (int r = 0; r < 2; r++) {
+			double res = v[r] - (rows[r][0] * qp[0] + rows[r][1] * qp[1] + rows[r][2] * qp[2]);
+			for (int i = 0; i < 3; i++) {
+				rhs[i] += rows[r][i] * res;
+				for (int k = 0; k < 3; k++)
+					n[i * 3 + k] += rows[r][i] * rows[r][k];
+			}
+		}
+	}
+	if (t < 2 || !(rot > 0)) {
+		out->status = t < 2 ? SKEL_TOO_FEW_FRAMES : SKEL_NO_MOTION;
+		return -EDOM;
+	}
+	double lam[3], v[9], dq[3] = { 0, 0, 0 }, lmax = 0;
+	eigen3(n, lam, v);
+	for (int i = 0; i < 3; i++)
+		lmax = fmax(lmax, lam[i]);
+	out->q_free = 0;
+	double lmin = lmax;
+	for (int i = 0; i < 3; i++) {
+		lmin = fmin(lmin, fmax(lam[i], 0));
+		/* a direction the rows hardly see (1e-6 of the best: the axes were parallel to it
+		 * in every pair) stays at the prior */
+		if (lam[i] < 1e-6 * lmax) {
+			out->q_free++;
+			continue;
+		}
+		double c = (v[0 * 3 + i] * rhs[0] + v[1 * 3 + i] * rhs[1] + v[2 * 3 + i] * rhs[2]) / lam[i];
+		for (int k = 0; k < 3; k++)
+			dq[k] += c * v[k * 3 + i];
+	}
+	out->conditioning = lmax > 0 ? lmin / lmax : 0;
+	for (int k = 0; k < 3; k++)
+		out->q[k] = qp[k] + dq[k];
+	double ss = 0;
+	for (int j = 0; j < t; j++) {
+		double w[3] = { a[0 * t + j], a[1 * t + j], a[2 * t + j] };
+		double r1 = a[3 * t + j] - (w[2] * out->q[1] - w[1] * out->q[2]);
+		double r2 = a[4 * t + j] - (-w[2] * out->q[0] + w[0] * out->q[2]);
+		ss += r1 * r1 + r2 * r2;
+	}
+	out->rms_residual = sqrt(ss / (2.0 * t));
+	out->status = SKEL_SOLVED;
+	return 0;
+}

@@ -67,6 +67,25 @@ struct skel_factor_config {
 int skel_factor_hinge(const double *a, int rows, int t, const double *q_prior,
 		      const struct skel_factor_config *cfg, struct skel_hinge *out, double *theta);
 
+/* A ball joint (hip, shoulder) turns about a different axis each frame pair, so A is not rank
+ * 1; its centre q is still common to every pair: v_j = -omega_j x q = q x omega_j, two rows per
+ * pair linear in q (v1, v2 under scaled orthography). a holds the 5 x t twists
+ * (omega_j theta_j; v1_j theta_j; v2_j theta_j) as skel_factor_hinge takes them; theta need
+ * not be known, the rows scale with it. Least squares over all pairs, with the directions the
+ * pairs leave open (all axes parallel: a hinge's axis) taken from q_prior (NULL: origin).
+ * out gets q, the number of directions taken from the prior (0 for a ball joint seen
+ * turning about two axes or more), the rms of the rows' residuals and the smallest
+ * singular value's ratio to the largest of the 3x3 normal matrix. Returns 0, -EDOM (t < 2
+ * or no rotation in any pair: q = q_prior) or -EINVAL. */
+struct skel_ball {
+	enum skel_status status;
+	double q[3];
+	int q_free;
+	double rms_residual;
+	double conditioning; /* lambda_min / lambda_max of the normal matrix: 0 for a hinge */
+};
+int skel_ball_center(const double *a, int t, const double *q_prior, struct skel_ball *out);
+
 /* ---- planar rigid motions (SE(2)) ----------------------------------------------------- */
 
 /* A rigid map of the image plane, x' = R(angle) x + d (pixels; image y down, so a positive
