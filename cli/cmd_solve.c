@@ -36,6 +36,9 @@ static const char usage_text[] =
     "      --frames A:B           video frames A (inclusive) to B (exclusive) are used (0:10);\n"
     "                             at least 3, and the limbs must move in them\n"
     "      --shape FILE           capsule radius overrides, as mocap render --shape\n"
+    "      --joint-margin F       pixels nearer a joint than F times its bone are used by no\n"
+    "                             segment (0.3; lower for small figures)\n"
+    "      --min-pixels N         segments with fewer support pixels are not followed (70)\n"
     "      --report R.json        per joint: status, solved and prior image position,\n"
     "                             confidence (1 - s2/s1), axis, pixels, offsets\n"
     "      --calibrate N          (not available: it needs the tracker's automatic initial\n"
@@ -44,7 +47,8 @@ static const char usage_text[] =
 
 struct options {
 	const char *video, *init, *camera, *out, *shape, *report;
-	long init_frame, first, last;
+	long init_frame, first, last, min_pixels;
+	double joint_margin;
 	int quiet;
 };
 
@@ -55,6 +59,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "init-frame", required_argument, NULL, 'n' }, { "camera", required_argument, NULL, 'c' },
 		{ "frames", required_argument, NULL, 'f' },	{ "shape", required_argument, NULL, 's' },
 		{ "report", required_argument, NULL, 'r' },	{ "calibrate", required_argument, NULL, 'C' },
+		{ "joint-margin", required_argument, NULL, 'm' }, { "min-pixels", required_argument, NULL, 'p' },
 		{ "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -73,6 +78,18 @@ static int parse(int argc, char **argv, struct options *o)
 		case 'n':
 			if (cli_parse_long("--init-frame", optarg, 0, 1L << 30, &o->init_frame))
 				return 2;
+			break;
+		case 'p':
+			if (cli_parse_long("--min-pixels", optarg, 10, 1L << 24, &o->min_pixels))
+				return 2;
+			break;
+		case 'm':
+			if (cli_parse_double("--joint-margin", optarg, &o->joint_margin))
+				return 2;
+			if (!(o->joint_margin >= 0 && o->joint_margin < 0.5))
+				return cli_usage_error("solve", "--joint-margin %s: expected 0 <= F < 0.5", optarg);
+			if (o->joint_margin == 0)
+				o->joint_margin = -1; /* none */
 			break;
 		case 'f': {
 			char *end;
@@ -247,7 +264,8 @@ static int run(const struct options *o)
 		goto done;
 	}
 
-	struct skel_planar_config cfg = { .width = camfile->camera.width, .height = camfile->camera.height };
+	struct skel_planar_config cfg = { .width = camfile->camera.width, .height = camfile->camera.height,
+					  .joint_margin = o->joint_margin, .min_pixels = (size_t)o->min_pixels };
 	struct timespec t0, t1;
 	fits = xcalloc((size_t)m->n_joints, sizeof(*fits));
 	if (skel_planar_create(&cfg, &sp))
@@ -259,6 +277,10 @@ static int run(const struct options *o)
 	if (r) {
 		fprintf(stderr, "mocap solve: %s: frames %ld:%ld: no joint could be solved (do the limbs move?)\n",
 			o->video, o->first, o->last);
+		for (int k = 0; k < m->n_joints; k++)
+			if (fits[k].pixels || fits[k].status != SKEL_NO_MOTION)
+				fprintf(stderr, "  %s: %s, %zu pixels, confidence %.3f\n", m->joints[k].name,
+					skel_status_name(fits[k].status), fits[k].pixels, fits[k].hinge.confidence);
 		goto done;
 	}
 	/* one frame: the starting pose, so the file shows the solved skeleton as it was filmed */

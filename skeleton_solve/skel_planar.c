@@ -49,9 +49,11 @@ int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar 
 	if (sp->cfg.min_rotation_deg <= 0)
 		sp->cfg.min_rotation_deg = 2;
 	if (!sp->cfg.min_pixels)
-		sp->cfg.min_pixels = 100;
+		sp->cfg.min_pixels = 70;
 	if (sp->cfg.min_confidence <= 0)
 		sp->cfg.min_confidence = 0.75;
+	if (sp->cfg.joint_margin == 0)
+		sp->cfg.joint_margin = 0.3;
 	if (sp->cfg.max_move <= 0)
 		sp->cfg.max_move = 0.5;
 	if (trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &sp->p0) ||
@@ -335,7 +337,8 @@ static double segment_cost(const struct skel_planar *sp, const struct seg_px *s,
 }
 
 /* Gathers every segment's support pixels (capsule owner = segment) per level. */
-static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n_joints, struct seg_px *segs)
+static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n_joints, struct seg_px *segs,
+		   const double (*excl)[3])
 {
 	unsigned w = sp->cfg.width, h = sp->cfg.height;
 	size_t n = (size_t)w * h;
@@ -347,6 +350,19 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 		seg[i] = lab ? (uint8_t)(caps[lab - 1].joint % 255 + 1) : 0;
 	}
 	distance_map(seg, w, h, sp->dist);
+	/* around each joint the prior's labels are least sure (a bone 20 % off moves the border
+	 * between parent and child): no segment uses pixels there */
+	for (int k = 0; excl && k < n_joints; k++) {
+		double r = excl[k][2];
+		if (!(r > 0))
+			continue;
+		int x0 = (int)floor(excl[k][0] - r), x1 = (int)ceil(excl[k][0] + r);
+		int y0 = (int)floor(excl[k][1] - r), y1 = (int)ceil(excl[k][1] + r);
+		for (int y = y0 < 0 ? 0 : y0; y <= y1 && y < (int)h; y++)
+			for (int x = x0 < 0 ? 0 : x0; x <= x1 && x < (int)w; x++)
+				if (hypot(x - excl[k][0], y - excl[k][1]) <= r)
+					sp->dist[(size_t)y * w + (size_t)x] = 0;
+	}
 	for (int j = 0; j < n_joints; j++) {
 		memset(&segs[j], 0, sizeof(segs[j]));
 	}
@@ -537,6 +553,7 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 	struct seg_px *segs = xcalloc((size_t)nj, sizeof(*segs));
 	struct skel_rigid2 *mot = xcalloc((size_t)nj * (size_t)n_frames, sizeof(*mot));
 	double *rms = xcalloc((size_t)nj, sizeof(double));
+	double (*excl)[3] = xcalloc((size_t)nj, sizeof(*excl));
 	int *ok = xcalloc((size_t)nj, sizeof(int));
 	double *a = xmalloc(sizeof(double) * 3 * (size_t)t);
 	struct skel_factor_config fcfg = { .min_rotation_rad = sp->cfg.min_rotation_deg * M_PI / 180 };
@@ -561,7 +578,19 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 		mo_fk(cur, values0, world);
 		trk_support_render(cc, n_caps, world, cam, sp->cfg.width, sp->cfg.height, sp->labels, sp->depth);
 		free_segs(segs, nj);
-		gather(sp, cc, nj, segs);
+		for (int k = 0; k < nj; k++) {
+			int p = cur->joints[k].parent;
+			double uk[2], up[2];
+			excl[k][2] = 0;
+			if (p < 0 || cur->joints[k].end_site || !(sp->cfg.joint_margin > 0))
+				continue;
+			trk_camera_project(cam, world[k].t, uk, NULL);
+			trk_camera_project(cam, world[p].t, up, NULL);
+			excl[k][0] = uk[0];
+			excl[k][1] = uk[1];
+			excl[k][2] = sp->cfg.joint_margin * hypot(uk[0] - up[0], uk[1] - up[1]);
+		}
+		gather(sp, cc, nj, segs, excl);
 		for (int l = 0; l < TRK_MAX_LEVELS; l++) {
 			size_t most = 0;
 			for (int k = 0; k < nj; k++)
@@ -715,6 +744,7 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 	free(segs);
 	free(mot);
 	free(rms);
+	free(excl);
 	free(ok);
 	free(a);
 	free(world);

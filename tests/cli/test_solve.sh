@@ -18,8 +18,11 @@ awk '/OFFSET/ { if (n++ > 0) { f = (s++ % 2) ? 0.8 : 1.2
 "$MOCAP" solve --help | grep -q "mocap solve F.y4m" || fail "solve --help"
 "$MOCAP" --help | grep -q "solve" || fail "mocap --help lists solve"
 
+# --joint-margin 0.1: the fixture's figure is small (320x240) and motion-blurred, and the
+# default 0.3 leaves the tail tip too few pixels to follow
 "$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --init-frame 20 --frames 20:30 --camera "$cam" \
-	--shape "$fx/planar_hop.shape" -o "$t/skel.bvh" --report "$t/report.json" -q || fail "solve the hop"
+	--shape "$fx/planar_hop.shape" --joint-margin 0.1 -o "$t/skel.bvh" --report "$t/report.json" -q \
+	|| fail "solve the hop"
 "$MOCAP" bvh info "$t/skel.bvh" | grep -q "frames:    1" || fail "skeleton frames: $("$MOCAP" bvh info "$t/skel.bvh")"
 # the writer's safe form gives every joint 3 rotation channels; the hierarchy is the prior's
 "$MOCAP" bvh info "$t/skel.bvh" | grep -q "joints:    10 (1 root: Pelvis), 4 End Sites" || fail "skeleton joints"
