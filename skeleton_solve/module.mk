@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: MIT
 # skeleton_solve/: LAPACKE (dgesvd) for the factorization of eq 2.40; Debian's liblapacke-dev
-# and libopenblas-dev (scripts/deps.d/skeleton_solve.txt). OpenBLAS is asked for one thread:
-# the matrices are 5 x t, far below what threading pays for, and the machine is shared.
-LDLIBS += -llapacke -lopenblas
+# and libopenblas-dev (scripts/deps.d/skeleton_solve.txt). --as-needed: only programs that call
+# the solver load LAPACK (OpenBLAS starts a thread pool when loaded, which the daemon and the
+# other tools have no use for).
+LDLIBS += -Wl,--as-needed -llapacke -lopenblas -Wl,--no-as-needed
