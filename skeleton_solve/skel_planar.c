@@ -54,6 +54,8 @@ int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar 
 		sp->cfg.min_confidence = 0.75;
 	if (sp->cfg.joint_margin == 0)
 		sp->cfg.joint_margin = 0.3;
+	if (sp->cfg.window < 3)
+		sp->cfg.window = 10;
 	if (sp->cfg.max_move <= 0)
 		sp->cfg.max_move = 0.5;
 	if (trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &sp->p0) ||
@@ -705,37 +707,71 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 			/* this pass's prior location: where the current skeleton puts the joint */
 			double o[2];
 			trk_camera_project(cam, world[k].t, o, NULL);
-			for (int j = 1; j < n_frames; j++) {
-				struct skel_rigid2 inv, rel;
-				double col[3];
-				skel_rigid2_invert(&mot[(size_t)p * n_frames + j], &inv);
-				skel_rigid2_compose(&inv, &mot[(size_t)k * n_frames + j], &rel);
-				skel_rigid2_log(&rel, o, col);
-				a[0 * t + j - 1] = col[0];
-				a[1 * t + j - 1] = col[1];
-				a[2 * t + j - 1] = col[2];
-			}
-			double qp[3] = { 0, 0, 0 };
 			double op[2];
 			trk_camera_project(cam, world[p].t, op, NULL);
 			double reach = sp->cfg.max_move * hypot(o[0] - op[0], o[1] - op[1]) + 3;
-			int fr = skel_factor_hinge(a, 3, t, qp, &fcfg, &f->hinge, NULL);
-			if (fr == 0 && (f->hinge.confidence < sp->cfg.min_confidence ||
-					hypot(f->hinge.q[0], f->hinge.q[1]) > reach)) {
-				f->status = SKEL_IMPLAUSIBLE;
+			/* Windows of `window` frames (sharing their end frames): within one, the motions
+			 * from its first frame s, D = M_j M_s^-1, have drifted little, and the relative
+			 * motion D_parent^-1 D_joint turns about the joint's place in frame s, M_p,s(q);
+			 * each window's fit is taken back to frame 0 through the parent's motion and the
+			 * windows that pass the checks are averaged, weighted by s1 (how far they turned). */
+			const struct skel_rigid2 *mp = &mot[(size_t)p * n_frames], *mk = &mot[(size_t)k * n_frames];
+			int win = (int)sp->cfg.window, n_win = 0, n_fail = 0;
+			double wsum = 0, acc[2] = { 0, 0 }, best_w = -1;
+			enum skel_status last = SKEL_NO_MOTION;
+			for (int s0 = 0; s0 + 2 < n_frames; s0 += win - 1) {
+				int s1 = s0 + win - 1 < n_frames - 1 ? s0 + win - 1 : n_frames - 1;
+				if (s0 > 0 && s1 - s0 < 2)
+					break; /* a tail too short to check a rank */
+				int tw = s1 - s0;
+				struct skel_rigid2 ips, iks, dp, dk, idp, rel;
+				double os[2], col[3];
+				skel_rigid2_invert(&mp[s0], &ips);
+				skel_rigid2_invert(&mk[s0], &iks);
+				skel_rigid2_apply(&mp[s0], o, os); /* the prior joint seen at frame s0 */
+				for (int j = s0 + 1; j <= s1; j++) {
+					skel_rigid2_compose(&mp[j], &ips, &dp);
+					skel_rigid2_compose(&mk[j], &iks, &dk);
+					skel_rigid2_invert(&dp, &idp);
+					skel_rigid2_compose(&idp, &dk, &rel);
+					skel_rigid2_log(&rel, os, col);
+					a[0 * tw + j - s0 - 1] = col[0];
+					a[1 * tw + j - s0 - 1] = col[1];
+					a[2 * tw + j - s0 - 1] = col[2];
+				}
+				struct skel_hinge hw;
+				double qp[3] = { 0, 0, 0 };
+				if (skel_factor_hinge(a, 3, tw, qp, &fcfg, &hw, NULL)) {
+					last = hw.status;
+					continue;
+				}
+				double qs[2] = { os[0] + hw.q[0], os[1] + hw.q[1] }, q0[2];
+				skel_rigid2_apply(&ips, qs, q0);
+				if (hw.confidence < sp->cfg.min_confidence ||
+				    hypot(q0[0] - o[0], q0[1] - o[1]) > reach) {
+					n_fail++;
+					continue;
+				}
+				acc[0] += hw.sigma[0] * q0[0];
+				acc[1] += hw.sigma[0] * q0[1];
+				wsum += hw.sigma[0];
+				if (hw.sigma[0] > best_w) {
+					best_w = hw.sigma[0];
+					f->hinge = hw;
+				}
+				n_win++;
+			}
+			if (!n_win) {
+				f->status = n_fail ? SKEL_IMPLAUSIBLE : last;
 				continue;
 			}
-			if (fr == 0) {
-				f->status = SKEL_SOLVED;
-				f->uv[0] = o[0] + f->hinge.q[0];
-				f->uv[1] = o[1] + f->hinge.q[1];
-				/* q relative to the original prior, as the header says */
-				f->hinge.q[0] = f->uv[0] - f->prior_uv[0];
-				f->hinge.q[1] = f->uv[1] - f->prior_uv[1];
-				n_solved++;
-			} else {
-				f->status = f->hinge.status;
-			}
+			f->status = SKEL_SOLVED;
+			f->uv[0] = acc[0] / wsum;
+			f->uv[1] = acc[1] / wsum;
+			/* q relative to the original prior, as the header says */
+			f->hinge.q[0] = f->uv[0] - f->prior_uv[0];
+			f->hinge.q[1] = f->uv[1] - f->prior_uv[1];
+			n_solved++;
 		}
 		apply_offsets(cur, world, cam, fits, cc, n_caps);
 	}
