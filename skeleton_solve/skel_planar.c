@@ -556,6 +556,7 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 	struct skel_rigid2 *mot = xcalloc((size_t)nj * (size_t)n_frames, sizeof(*mot));
 	double *rms = xcalloc((size_t)nj, sizeof(double));
 	double (*excl)[3] = xcalloc((size_t)nj, sizeof(*excl));
+	struct skel_joint_fit *prev = xcalloc((size_t)nj, sizeof(*prev));
 	int *ok = xcalloc((size_t)nj, sizeof(int));
 	double *a = xmalloc(sizeof(double) * 3 * (size_t)t);
 	struct skel_factor_config fcfg = { .min_rotation_rad = sp->cfg.min_rotation_deg * M_PI / 180 };
@@ -687,6 +688,7 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 			build_level_gradients(sp);
 		}
 		n_solved = 0;
+		memcpy(prev, fits, (size_t)nj * sizeof(*fits));
 		for (int k = 0; k < nj; k++) {
 			struct skel_joint_fit *f = &fits[k];
 			const struct mo_joint *jt = &cur->joints[k];
@@ -773,6 +775,13 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 			f->hinge.q[1] = f->uv[1] - f->prior_uv[1];
 			n_solved++;
 		}
+		/* a joint solved on an earlier pass and not on this one keeps that solution (the
+		 * redrawn maps sharpen most joints but can starve one) */
+		for (int k = 0; pass > 0 && k < nj; k++)
+			if (fits[k].status != SKEL_SOLVED && prev[k].status == SKEL_SOLVED) {
+				fits[k] = prev[k];
+				n_solved++;
+			}
 		apply_offsets(cur, world, cam, fits, cc, n_caps);
 	}
 	free_segs(segs, nj);
@@ -781,6 +790,7 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 	free(mot);
 	free(rms);
 	free(excl);
+	free(prev);
 	free(ok);
 	free(a);
 	free(world);

@@ -119,8 +119,10 @@ struct skel_planar_config {
 	unsigned width, height;  /* frame size */
 	unsigned levels;         /* pyramid levels, 0: automatic (trk_pyramid_create) */
 	unsigned iterations;     /* per level at most, 0: 30 */
-	unsigned passes;         /* support maps redrawn from the solved skeleton, 0: 1 (more
-				  * passes measured worse: a wrong joint spoils the next maps) */
+	unsigned passes;         /* support maps redrawn from the solved skeleton, 0: 1. A joint
+				  * solved on a pass and not on the next keeps its solution. 2 passes
+				  * measured: the leg 0.2 px instead of 0.2-0.6 at 640x480 from 10
+				  * frames, but some 30-100 frame cases worse and twice the time */
 	double robust_k;         /* Tukey cut-off, grey levels; 0: 20, < 0: least squares */
 	double erode_px;         /* pixels nearer a segment's outline than this are not used, 0: 1.5 */
 	double min_rotation_deg; /* a joint that turns less is reported as not moving, 0: 2 */
