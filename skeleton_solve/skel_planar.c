@@ -54,6 +54,10 @@ int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar 
 		sp->cfg.min_confidence = 0.75;
 	if (sp->cfg.joint_margin == 0)
 		sp->cfg.joint_margin = 0.3;
+	if (!sp->cfg.max_pixels)
+		sp->cfg.max_pixels = 800;
+	if (sp->cfg.max_pixels < sp->cfg.min_pixels)
+		sp->cfg.max_pixels = sp->cfg.min_pixels;
 	if (sp->cfg.window < 3)
 		sp->cfg.window = 10;
 	if (sp->cfg.max_move <= 0)
@@ -293,7 +297,8 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 			br[2] += b[5];
 			rms = sqrt(ss / (wsum > 0 ? wsum : 1));
 			used = 1;
-			if (fabs(b[0]) * rad + hypot(b[1], b[2]) < 0.002)
+			/* done when the step moves no pixel of the segment 0.01 px (at this level) */
+			if (fabs(b[0]) * rad + hypot(b[1], b[2]) < 0.01)
 				break;
 		}
 		m->angle = ml.angle;
@@ -403,6 +408,19 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 		}
 		free(count);
 	}
+	/* A big segment (the pelvis: thousands of pixels at 640x480) pins its 3 unknowns with a
+	 * fraction of them: keep an even spread of at most max_pixels per level. */
+	for (int j = 0; j < n_joints; j++)
+		for (unsigned l = 0; l < sp->levels; l++) {
+			struct seg_px *s = &segs[j];
+			if (s->n[l] <= sp->cfg.max_pixels)
+				continue;
+			double step = (double)s->n[l] / (double)sp->cfg.max_pixels;
+			size_t m = 0;
+			for (double q = 0; (size_t)q < s->n[l] && m < sp->cfg.max_pixels; q += step)
+				s->p[l][m++] = s->p[l][(size_t)q];
+			s->n[l] = m;
+		}
 	for (int j = 0; j < n_joints; j++) {
 		struct seg_px *s = &segs[j];
 		double sx = 0, sy = 0;

@@ -132,6 +132,8 @@ struct skel_planar_config {
 				  * off moves the border between parent and child there. 0: 0.3
 				  * (measured: 0.1-0.2 leave the tail 1.4-2.5 px off at 640x480,
 				  * 0.35 loses small segments at 320x240), < 0: none */
+	size_t max_pixels;       /* a segment uses at most this many pixels per level (an even
+				  * spread), 0: 800 (1500 and all measured no better) */
 	unsigned window;         /* frames per factorization window (longer takes are solved in
 				  * windows sharing their end frames, and averaged), 0: 10 */
 	double min_confidence;   /* a fit below this (1 - s2/s1) is rejected, 0: 0.75 */

@@ -136,7 +136,7 @@ int main(void)
 	fprintf(stderr, "solved %d joints: worst %.2f px, sum %.2f px (prior %.2f px)\n", n_hinges, worst,
 		sum, sum_prior);
 	/* Measured at 320x240 from 10 frames: knee 0.35 px (prior 4.7 px), tail tip 1.12 (6.5),
-	 * thigh 0.49 (0.8), tail 0.58 (1.1); chest, arm and hand show too few pixels to be
+	 * thigh 0.58 (0.8), tail 0.34 (1.1); chest, arm and hand show too few pixels to be
 	 * followed and the head's parent (the chest) none, so they stay at the prior, reported.
 	 * (At 640x480 all five are within 0.8 px: bench/solve_bench.) The bounds leave room for
 	 * other compilers' rounding, not for another outcome. */
