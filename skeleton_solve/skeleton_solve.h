@@ -1,0 +1,181 @@
+/* SPDX-License-Identifier: MIT */
+/* skeleton_solve: joint axes and locations of the filmed body by multi-frame factorization
+ * of its joints' twists (thesis 2.3, eq 2.27-2.40).
+ *
+ * Per frame pair j a joint k that rotates by theta_j about a fixed axis omega through a fixed
+ * point q moves its segment (relative to its parent) by the twist theta_j (omega, v) with
+ * v = -omega x q (eq 2.11-2.12). Stacking the t columns theta_j (omega; v) gives the matrix A
+ * of eq 2.39, rank 1 for a revolute joint: its SVD gives omega and v up to one constant, which
+ * |omega| = 1 fixes (eq 2.40), and the angles theta_j. Only v1, v2 are seen under scaled
+ * orthographic projection (eq 2.27), so A has the 5 rows (omega; v1; v2), or 3 rows
+ * (omega_z; v1; v2) for motion in the image plane (the thesis's planar experiment).
+ *
+ * Two layers: skel_factor_hinge works on A itself (any frame the caller chose); the planar
+ * image side (skel_planar_*) builds A for every joint from frames and a prior pose. */
+#pragma once
+#include <stddef.h>
+#include <stdint.h>
+
+#include "common/frame.h"
+#include "motion/motion.h"
+#include "tracker/tracker.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- the factorization (eq 2.39-2.40) ------------------------------------------------- */
+
+enum skel_status {
+	SKEL_SOLVED = 0,
+	SKEL_TOO_FEW_FRAMES,  /* t < 2: one column is always "rank 1", nothing checks the fit */
+	SKEL_NO_MOTION,       /* the joint never turned more than min_rotation_rad */
+	SKEL_NOT_REVOLUTE,    /* the first singular vector has no rotation part: a translation */
+	SKEL_BAD_INPUT,       /* NaN or infinite entries */
+	SKEL_IMPLAUSIBLE,     /* (image side) a fit the checks reject: confidence under the
+			       * threshold, or the joint further from the prior than any bone error */
+};
+const char *skel_status_name(enum skel_status status);
+
+struct skel_hinge {
+	enum skel_status status;
+	double omega[3];      /* unit axis; sign: along the prior axis if given, else +z (planar) */
+	double v[2];          /* v1, v2 of -omega x q (the observed part) */
+	double q[3];          /* joint location: the least-squares solution of v = -omega x q
+			       * nearest q_prior (v fixes only the components across omega and,
+			       * under orthography, across the viewing axis) */
+	int q_free;           /* directions of q taken from the prior: 1 (along omega) normally,
+			       * 2 when omega lies in the image plane (depth then hides one more) */
+	double along;         /* (q - q_prior) . omega: 0, the component the hinge cannot fix */
+	double sigma[2];      /* the two largest singular values of A */
+	double confidence;    /* 1 - sigma[1] / sigma[0]: 1 for an exact rank-1 A */
+	double max_rotation_rad; /* largest |theta_j| */
+};
+
+struct skel_factor_config {
+	double min_rotation_rad; /* below this largest |theta_j| the joint counts as not moving,
+				  * 0: 0.5 degree (the angle noise of a tracked frame pair) */
+	const double *axis_prior; /* NULL or a direction the axis should point along (sign) */
+};
+
+/* Factors A (rows x t, row-major: a[r * t + j]; rows = 5 for (omega; v1; v2) or 3 for
+ * (omega_z; v1; v2)) into the hinge (omega, q) and the angles theta[0..t) (may be NULL).
+ * q_prior (3 values, NULL = origin) fills the components of q the motion cannot fix.
+ * Returns 0 (out->status SKEL_SOLVED), -EDOM (out->status says why the joint cannot be
+ * solved; out->q = q_prior, omega = the prior axis or z, theta = 0) or -EINVAL (bad rows/t,
+ * NULL a or out). Does not allocate for t <= 256. */
+int skel_factor_hinge(const double *a, int rows, int t, const double *q_prior,
+		      const struct skel_factor_config *cfg, struct skel_hinge *out, double *theta);
+
+/* A ball joint (hip, shoulder) turns about a different axis each frame pair, so A is not rank
+ * 1; its centre q is still common to every pair: v_j = -omega_j x q = q x omega_j, two rows per
+ * pair linear in q (v1, v2 under scaled orthography). a holds the 5 x t twists
+ * (omega_j theta_j; v1_j theta_j; v2_j theta_j) as skel_factor_hinge takes them; theta need
+ * not be known, the rows scale with it. Least squares over all pairs, with the directions the
+ * pairs leave open (all axes parallel: a hinge's axis) taken from q_prior (NULL: origin).
+ * out gets q, the number of directions taken from the prior (0 for a ball joint seen
+ * turning about two axes or more), the rms of the rows' residuals and the smallest
+ * singular value's ratio to the largest of the 3x3 normal matrix. Returns 0, -EDOM (t < 2
+ * or no rotation in any pair: q = q_prior) or -EINVAL. */
+struct skel_ball {
+	enum skel_status status;
+	double q[3];
+	int q_free;
+	double rms_residual;
+	double conditioning; /* lambda_min / lambda_max of the normal matrix: 0 for a hinge */
+};
+int skel_ball_center(const double *a, int t, const double *q_prior, struct skel_ball *out);
+
+/* ---- planar rigid motions (SE(2)) ----------------------------------------------------- */
+
+/* A rigid map of the image plane, x' = R(angle) x + d (pixels; image y down, so a positive
+ * angle turns +x towards +y). */
+struct skel_rigid2 {
+	double angle, d[2];
+};
+void skel_rigid2_apply(const struct skel_rigid2 *m, const double x[2], double out[2]);
+/* out = a o b (b first). out may alias a or b. */
+void skel_rigid2_compose(const struct skel_rigid2 *a, const struct skel_rigid2 *b, struct skel_rigid2 *out);
+void skel_rigid2_invert(const struct skel_rigid2 *m, struct skel_rigid2 *out);
+/* The twist of m seen from origin o (the exponential coordinates of SE(2)): col[0] = theta,
+ * col[1..2] = theta v with v = -omega x (q - o) for a rotation about q: the column of A of
+ * eq 2.39 in the planar case, exact for any angle (no first-order approximation). */
+void skel_rigid2_log(const struct skel_rigid2 *m, const double o[2], double col[3]);
+
+/* ---- the planar image side (eq 2.27-2.38 with omega_x = omega_y = 0) ------------------ */
+
+/* Each segment (the pixels of the capsules one joint owns, from trk_support_render at the prior
+ * pose of frame 0) is followed frame pair by frame pair (j-1, j) by a rigid motion of the image
+ * plane: the 3 planar unknowns of eq 2.27 (omega_z theta, v1 theta, v2 theta) fitted to the
+ * rows J~ of eq 2.29, [Iy x - Ix y, Ix, Iy], over the segment's frame-0 pixels carried into
+ * frame j-1 by its motion so far; iterated with warping, coarse to fine, with an offset and a
+ * linear ramp of brightness across the segment (the shading of a turning limb changes) and
+ * Tukey weights (pixels an occluder covers). The pair motions compose into the motion from
+ * frame 0 to frame j. A joint's motion is its segment's seen from its parent's segment,
+ * M_parent^-1 M_joint: a rotation about the joint's fixed point in frame 0's image whatever
+ * the parent does, so one A per joint holds all t pairs and is rank 1. The fitted locations
+ * give new offsets; with passes > 1 support maps are redrawn from them and all is repeated. */
+struct skel_planar_config {
+	unsigned width, height;  /* frame size */
+	unsigned levels;         /* pyramid levels, 0: automatic (trk_pyramid_create) */
+	unsigned iterations;     /* per level at most, 0: 30 */
+	unsigned passes;         /* support maps redrawn from the solved skeleton, 0: 1. A joint
+				  * solved on a pass and not on the next keeps its solution. 2 passes
+				  * measured: the leg 0.2 px instead of 0.2-0.6 at 640x480 from 10
+				  * frames, but some 30-100 frame cases worse and twice the time */
+	double robust_k;         /* Tukey cut-off, grey levels; 0: 20, < 0: least squares */
+	double erode_px;         /* pixels nearer a segment's outline than this are not used, 0: 1.5 */
+	double min_rotation_deg; /* a joint that turns less is reported as not moving, 0: 2 */
+	size_t min_pixels;       /* fewer support pixels: the segment is not followed, 0: 70 */
+	double joint_margin;     /* pixels nearer a joint than this share of its bone (parent to
+				  * joint, prior, in the image) are used by no segment: a bone 20 %
+				  * off moves the border between parent and child there. 0: 0.3
+				  * (measured: 0.1-0.2 leave the tail 1.4-2.5 px off at 640x480,
+				  * 0.35 loses small segments at 320x240), < 0: none */
+	size_t max_pixels;       /* a segment uses at most this many pixels per level (an even
+				  * spread), 0: 800 (1500 and all measured no better) */
+	unsigned window;         /* frames per factorization window (longer takes are solved in
+				  * windows sharing their end frames, and averaged), 0: 10 */
+	double min_confidence;   /* a fit below this (1 - s2/s1) is rejected, 0: 0.75 */
+	double max_move;         /* a joint moving further from the prior than this share of the
+				  * prior's distance to its parent joint (+ 3 px) is rejected, 0: 0.5 */
+};
+
+struct skel_joint_fit {
+	int joint;               /* index in the skeleton */
+	int parent_segment;      /* the joint whose segment the motion is measured against, -1 */
+	enum skel_status status; /* SKEL_SOLVED or why not (no pixels count as SKEL_NO_MOTION) */
+	double uv[2];            /* solved image position at frame 0 (the prior's if unsolved) */
+	double prior_uv[2];      /* where the prior skeleton put it */
+	struct skel_hinge hinge; /* q relative to prior_uv, image pixels */
+	size_t pixels;           /* support pixels of the joint's segment at level 0 */
+	double rms_residual;     /* of the segment's fits over the frames, grey levels */
+};
+
+struct skel_planar;
+
+int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar **out);
+void skel_planar_destroy(struct skel_planar *sp); /* NULL is fine */
+/* Solves the joint locations from frames[0..n_frames) (n_frames - 1 frame pairs (0, j)).
+ * skel: the prior skeleton (offsets to correct); values0: its channel values at frame 0 (the
+ * tracked or initial pose); cam: the camera; caps: its capsules (as the tracker takes them),
+ * whose ends at a child's offset follow the solved offsets between passes. fits gets
+ * skel->n_joints entries (a joint with no rotation channel, an End Site or the root: status
+ * SKEL_NO_MOTION, uv = prior). *out (may be NULL) gets a copy of skel with every solved joint's
+ * OFFSET moved so that it projects to the solved uv at frame 0 (depth kept), End Sites and
+ * unsolved joints kept. Returns 0 (even if some joints are unsolved: see fits), -EINVAL
+ * (logged: sizes, too few frames) or -ENODATA (no joint solved). */
+int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames, int n_frames,
+		      const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+		      const struct trk_capsule *caps, int n_caps, struct skel_joint_fit *fits,
+		      struct mo_motion **out);
+
+/* Moves the capsule ends that sat at a child joint's offset in old_skel to that child's offset
+ * in solved (same hierarchy): the tracker's capsules for the solved skeleton. Returns the
+ * number of ends moved, or -EINVAL (different joint counts). */
+int skel_capsules_follow(const struct mo_motion *old_skel, const struct mo_motion *solved,
+			 struct trk_capsule *caps, int n_caps);
+
+#ifdef __cplusplus
+}
+#endif
