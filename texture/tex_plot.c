@@ -1,8 +1,10 @@
 /* SPDX-License-Identifier: MIT */
-/* tex_plot: the figures of chapter 5 for one run, as labelled SVG line plots. */
+/* tex_plot: the figures of chapter 5 for one run, as labelled line plots in SVG (text,
+ * searchable) and PNG (cairo, for viewers and reports), drawn from one panel layout. */
 #define LOG_TAG "texture"
 #include "texture/tex_internal.h"
 
+#include <cairo.h>
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -107,6 +109,150 @@ static void draw_panel(FILE *fp, const struct panel *p, double top)
 #undef SY
 }
 
+
+/* "#rgb" or "#rrggbb" to cairo's 0..1 components. */
+static void set_color(cairo_t *cr, const char *hex)
+{
+	unsigned v = (unsigned)strtoul(hex + 1, NULL, 16);
+	double r, g, b;
+
+	if (strlen(hex) == 4) {
+		r = ((v >> 8) & 15) / 15.0, g = ((v >> 4) & 15) / 15.0, b = (v & 15) / 15.0;
+	} else {
+		r = ((v >> 16) & 255) / 255.0, g = ((v >> 8) & 255) / 255.0, b = (v & 255) / 255.0;
+	}
+	cairo_set_source_rgb(cr, r, g, b);
+}
+
+/* Text at (x, y) (baseline), anchored by align: 0 start, 0.5 middle, 1 end. */
+static void text(cairo_t *cr, double x, double y, double size, bool bold, double align,
+		 const char *s)
+{
+	cairo_text_extents_t te;
+
+	cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL,
+			       bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
+	cairo_set_font_size(cr, size);
+	cairo_text_extents(cr, s, &te);
+	cairo_move_to(cr, x - align * te.x_advance, y);
+	cairo_show_text(cr, s);
+}
+
+/* The same panel as draw_panel, through cairo. */
+static void draw_panel_cairo(cairo_t *cr, const struct panel *p, double top)
+{
+	double x0, x1, y0, y1, pw = W - LEFT - RIGHT, ph = PANEL_H - 45;
+	double pad, dash[1] = { 3 };
+	char buf[32];
+
+	range(p, &x0, &x1, &y0, &y1);
+	pad = 0.05 * (y1 - y0);
+	y0 -= pad, y1 += pad;
+#define SX(x) (LEFT + ((x) - x0) / (x1 - x0) * pw)
+#define SY(y) (top + ph - ((y) - y0) / (y1 - y0) * ph)
+	set_color(cr, "#000");
+	text(cr, LEFT, top - 8, 13, true, 0, p->title);
+	cairo_set_line_width(cr, 1);
+	for (int t = 0; t <= 4; t++) {
+		double xv = x0 + (x1 - x0) * t / 4, yv = y0 + (y1 - y0) * t / 4;
+
+		set_color(cr, "#eee");
+		cairo_move_to(cr, LEFT, SY(yv));
+		cairo_line_to(cr, LEFT + pw, SY(yv));
+		cairo_stroke(cr);
+		set_color(cr, "#000");
+		snprintf(buf, sizeof(buf), "%.3g", yv);
+		text(cr, LEFT - 4, SY(yv) + 3, 10, false, 1, buf);
+		snprintf(buf, sizeof(buf), "%.0f", xv);
+		text(cr, SX(xv), top + ph + 13, 10, false, 0.5, buf);
+	}
+	set_color(cr, "#888");
+	cairo_rectangle(cr, LEFT, top, pw, ph);
+	cairo_stroke(cr);
+	set_color(cr, "#000");
+	text(cr, LEFT + pw / 2, top + ph + 26, 10, false, 0.5, "frame");
+	cairo_save(cr);
+	cairo_translate(cr, 14, top + ph / 2);
+	cairo_rotate(cr, -M_PI / 2);
+	text(cr, 0, 0, 10, false, 0.5, p->ylabel);
+	cairo_restore(cr);
+	set_color(cr, "#bbb");
+	cairo_set_dash(cr, dash, 1, 0);
+	for (size_t i = 0; i < p->n_marks; i++) {
+		cairo_move_to(cr, SX((double)p->marks[i]), top);
+		cairo_line_to(cr, SX((double)p->marks[i]), top + ph);
+	}
+	cairo_stroke(cr);
+	cairo_set_dash(cr, NULL, 0, 0);
+	cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
+	for (int i = 0, legend = 0; i < p->ns; i++) {
+		const struct series *s = &p->s[i];
+
+		set_color(cr, s->color);
+		cairo_set_line_width(cr, s->width);
+		for (size_t k = 0; k < s->n; k++)
+			(k ? cairo_line_to : cairo_move_to)(cr, SX(s->x0 + (double)k), SY(s->y[k]));
+		cairo_stroke(cr);
+		if (s->label) {
+			double ly = top + 12 + 15 * legend++;
+
+			cairo_set_line_width(cr, fmax(s->width, 1.5));
+			cairo_move_to(cr, LEFT + pw + 10, ly);
+			cairo_line_to(cr, LEFT + pw + 30, ly);
+			cairo_stroke(cr);
+			set_color(cr, "#000");
+			text(cr, LEFT + pw + 34, ly + 3, 10, false, 0, s->label);
+		}
+	}
+#undef SX
+#undef SY
+}
+
+static cairo_status_t png_sink(void *closure, const unsigned char *data, unsigned int len)
+{
+	return fwrite(data, 1, len, closure) == len ? CAIRO_STATUS_SUCCESS
+						    : CAIRO_STATUS_WRITE_ERROR;
+}
+
+/* The figure as a PNG at path (the SVG's size in pixels, white background). */
+static int write_png(const char *path, const char *title, const struct panel *panels, int n)
+{
+	int h = (int)(TOP + 10 + PANEL_H * n);
+	cairo_surface_t *sf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, (int)W, h);
+	cairo_t *cr = cairo_create(sf);
+	struct atomic_file af;
+	cairo_status_t st;
+	int err;
+
+	cairo_set_source_rgb(cr, 1, 1, 1);
+	cairo_paint(cr);
+	cairo_set_source_rgb(cr, 0, 0, 0);
+	text(cr, LEFT, 20, 15, false, 0, title);
+	for (int i = 0; i < n; i++)
+		draw_panel_cairo(cr, &panels[i], TOP + 20 + PANEL_H * i);
+	st = cairo_status(cr);
+	cairo_destroy(cr);
+	if (st != CAIRO_STATUS_SUCCESS) {
+		log_error("%s: drawing failed: %s", path, cairo_status_to_string(st));
+		cairo_surface_destroy(sf);
+		return -EIO;
+	}
+	err = atomic_file_open(&af, path);
+	if (err) {
+		cairo_surface_destroy(sf);
+		return err;
+	}
+	st = cairo_surface_write_to_png_stream(sf, png_sink, af.fp);
+	cairo_surface_destroy(sf);
+	if (st != CAIRO_STATUS_SUCCESS || ferror(af.fp)) {
+		log_error("%s: write failed: %s", path, cairo_status_to_string(st));
+		atomic_file_abort(&af);
+		return -EIO;
+	}
+	return atomic_file_commit(&af);
+}
+
+/* name is the file name without extension: NAME.svg and NAME.png. */
 static int write_figure(const char *dir, const char *name, const char *title,
 			const struct panel *panels, int n)
 {
@@ -114,7 +260,7 @@ static int write_figure(const char *dir, const char *name, const char *title,
 	char path[4096];
 	int err;
 
-	snprintf(path, sizeof(path), "%s/%s", dir, name);
+	snprintf(path, sizeof(path), "%s/%s.svg", dir, name);
 	err = atomic_file_open(&af, path);
 	if (err)
 		return err;
@@ -130,7 +276,11 @@ static int write_figure(const char *dir, const char *name, const char *title,
 		atomic_file_abort(&af);
 		return -EIO;
 	}
-	return atomic_file_commit(&af);
+	err = atomic_file_commit(&af);
+	if (err)
+		return err;
+	snprintf(path, sizeof(path), "%s/%s.png", dir, name);
+	return write_png(path, title, panels, n);
 }
 
 static void label(const struct mo_motion *m, int ch, bool vec, char *buf, size_t len)
@@ -195,10 +345,10 @@ int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const cha
 
 	/* 5.5: bands of the first matching channel, sketch and data. */
 	snprintf(title, sizeof(title), "sketch %s", name);
-	err = fig_bands(dir, r, "bands-sketch.svg", sk->match_raw, sk->n, sk->n_bands, title);
+	err = fig_bands(dir, r, "bands-sketch", sk->match_raw, sk->n, sk->n_bands, title);
 	if (!err) {
 		snprintf(title, sizeof(title), "data take 1 %s", name);
-		err = fig_bands(dir, r, "bands-data.svg", d0->match_raw, d0->n, d0->n_bands, title);
+		err = fig_bands(dir, r, "bands-data", d0->match_raw, d0->n, d0->n_bands, title);
 	}
 	if (err)
 		return err;
@@ -214,7 +364,7 @@ int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const cha
 
 		snprintf(title, sizeof(title), "Fragments (fig 5.6): band %d of %s, cut where its "
 			 "derivative changes sign", r->o.match_band, name);
-		err = write_figure(dir, "fragments.svg", title, p, 2);
+		err = write_figure(dir, "fragments", title, p, 2);
 		if (err)
 			return err;
 	}
@@ -250,7 +400,7 @@ int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const cha
 				   "deg", ser, ns, NULL, 0 };
 		snprintf(title, sizeof(title), "Matching (fig 5.8): fragment %zu of %zu, band %d of %s, "
 			 "K = %d", f + 1, m, r->o.match_band, name, k);
-		err = write_figure(dir, "matches.svg", title, &p, 1);
+		err = write_figure(dir, "matches", title, &p, 1);
 		free(ser);
 		free(bufs);
 		if (err)
@@ -310,7 +460,7 @@ int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const cha
 				   name, ser, ns, sk->b, m + 1 };
 		snprintf(title, sizeof(title), "Matches and path (fig 5.9): %s, %s", name,
 			 pb->role[ch] == TEX_SYNTHESIZED ? "synthesized (bands 2..B)" : "texture bands");
-		err = write_figure(dir, "path.svg", title, &p, 1);
+		err = write_figure(dir, "path", title, &p, 1);
 
 		tex_join(path, sk->b, m, consec, r->o.blend, joined);
 		ns = 0;
@@ -329,7 +479,7 @@ int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const cha
 		snprintf(title, sizeof(title), "Joining (fig 5.12-5.13): %s, blend N = %d", name,
 			 r->o.blend);
 		if (!err)
-			err = write_figure(dir, "joining.svg", title, &pj, 1);
+			err = write_figure(dir, "joining", title, &pj, 1);
 		free(cand), free(path), free(joined), free(consec), free(ser);
 		if (err)
 			return err;
@@ -376,7 +526,7 @@ int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const cha
 		struct panel p[2] = { { "the channel before and after texturing", name, s1, 2, NULL, 0 },
 				      { t2, name, s2, 2, NULL, 0 } };
 		snprintf(title, sizeof(title), "Texturing (fig 5.10): %s", name);
-		err = write_figure(dir, "texturing.svg", title, p, 2);
+		err = write_figure(dir, "texturing", title, p, 2);
 		free(after), free(bb), free(ba), free(scratch), free(frags), free(consec);
 	}
 	return err;

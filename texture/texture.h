@@ -175,9 +175,9 @@ struct tex_path_info {
 };
 void tex_result_info(const struct tex_result *r, int i, struct tex_path_info *info);
 
-/* Draws the figures of chapter 5 for result r (run with keep_analysis) as SVG files
- * in dir (which must exist): bands of the first matching channel (fig 5.5), its match
- * band cut into fragments (5.6), a sketch fragment against its K matches (5.8), the
+/* Draws the figures of chapter 5 for result r (run with keep_analysis) as NAME.svg and
+ * NAME.png (cairo, the SVG's size in pixels) in dir (which must exist): bands of the
+ * first matching channel (fig 5.5), its match band cut into fragments (5.6), a sketch fragment against its K matches (5.8), the
  * matches and best path of the first synthesized channel (5.9), joining before and
  * after (5.12-5.13), texturing before and after on the first textured channel (5.10).
  * Each file is written whole or not at all. Returns 0 or a negative errno (logged). */

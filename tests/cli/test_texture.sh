@@ -47,13 +47,16 @@ cmp "$T/conf.bvh" "$T/res.bvh" || fail "--config gives another result than the s
 	fail "run with options failed"
 cmp -s "$T/opt.bvh" "$T/res.bvh" && fail "--scale/--match-band changed nothing"
 
-# The figures of chapter 5, as whole SVG files.
+# The figures of chapter 5, as whole SVG and PNG files.
 "$MOCAP" texture "${common[@]}" -o "$T/plot.bvh" --plot "$T/fig" 2>/dev/null || fail "--plot run failed"
 for f in bands-sketch bands-data fragments matches path joining texturing; do
 	[ -s "$T/fig/$f.svg" ] || fail "--plot did not write $f.svg"
 	head -c 200 "$T/fig/$f.svg" | grep -q '<svg' || fail "$f.svg is not SVG"
 	tail -1 "$T/fig/$f.svg" | grep -q '</svg>' || fail "$f.svg is cut short"
-	grep -q 'fig 5\.' "$T/fig/$f.svg" || fail "$f.svg has no figure title"
+	grep -q 'fig 5\.' "$T/fig/$f.svg" || fail "$f.svg has no figure title"	# The PNG twin (cairo): the 8-byte PNG signature, and an IEND chunk at the end.
+	[ "$(head -c 8 "$T/fig/$f.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] ||
+		fail "$f.png is not a PNG"
+	[ "$(tail -c 8 "$T/fig/$f.png" | head -c 4)" = IEND ] || fail "$f.png is cut short"
 done
 cmp "$T/plot.bvh" "$T/res.bvh" || fail "--plot changed the result"
 
