@@ -2,7 +2,8 @@
 /* texture_bench: time of tex_run (file reading excluded) against data length, on the
  * issue's reference size (60 channels, 10 000 data frames, a 1 000-frame sketch, K = 20,
  * P = 5) built from the shared Bandai dance, and on real file pairs as they are.
- * Usage: texture_bench [DATA_DIR]   (default ../shared/data or $MOCAP_DATA) */
+ * Usage: texture_bench [DATA_DIR [FRAMES]]   (default ../shared/data or $MOCAP_DATA;
+ * FRAMES: only that data length, 50 runs each, for profiling) */
 #include "texture/texture.h"
 
 #include <math.h>
@@ -106,6 +107,7 @@ int main(int argc, char **argv)
 	struct setup s;
 	struct tex_options o;
 	struct tex_path_info info;
+	size_t only = argc > 2 ? (size_t)strtoul(argv[2], NULL, 10) : 0;
 
 	snprintf(path, sizeof(path), "%s/bvh/bandai1_dance-short_normal_001.bvh", dir);
 	if (mo_bvh_read(path, NULL, &dance))
@@ -130,8 +132,10 @@ int main(int argc, char **argv)
 	printf("%10s %10s %10s %10s %14s\n", "data", "median ms", "best ms", "us/frame",
 	       "consec joins");
 	for (size_t i = 0; i < sizeof(lens) / sizeof(lens[0]); i++) {
+		if (only && lens[i] != only)
+			continue;
 		struct mo_motion *data = tile(dance, lens[i], 0);
-		double best, t = time_run(sketch, data, &s, &o, 9, &info, &best);
+		double best, t = time_run(sketch, data, &s, &o, only ? 50 : 9, &info, &best);
 
 		printf("%10zu %10.1f %10.1f %10.2f %8d / %d%s\n", lens[i], 1e3 * t, 1e3 * best,
 		       1e6 * t / lens[i], info.consecutive_joins, info.n_frags - 1,
@@ -141,6 +145,8 @@ int main(int argc, char **argv)
 	}
 	o.rotations = TEX_ROT_VECTOR;
 	mo_motion_destroy(sketch);
+	if (only)
+		return 0;
 
 	/* Real files as they are: the dance as data for a walk sketch, and the reverse. */
 	printf("\nreal files (K = %d, P = %d):\n", o.matches, o.paths);

@@ -174,6 +174,32 @@ static void run_case(const char *dir, const struct eval_case *c)
 	       100 * info.consecutive_frac, info.consecutive_joins, info.n_frags - 1,
 	       sqrt(moved / (n * n_legs)), sqrt(leak / (n * n_legs)), sqrt(swing / (n * n_legs)));
 	free(scratch), free(b4), free(dd);
+	{   /* Feet planting (5.4.1): how far the feet slide over the sketch's contacts. */
+		struct tex_result *rp;
+		struct tex_options op = o;
+		struct tex_path_info pi;
+		struct mo_motion *planted;
+		double len = mo_skeleton_size(sketch);
+
+		op.plant_feet = "auto";
+		if (tex_run(&pb, &op, &rp)) {
+			printf("  feet planting: failed\n");
+		} else {
+			tex_result_info(rp, 0, &pi);
+			printf("  feet planting: %d feet, %zu contact frames in the sketch; foot drift "
+			       "during contacts %.2f -> %.2f %% of the skeleton size (sketch %.2f)\n",
+			       pi.planted_feet, pi.plant.contact_frames, 100 * pi.plant.drift_before / len,
+			       100 * pi.plant.drift_after / len, 100 * pi.plant.drift_sketch / len);
+			planted = mo_motion_clone(tex_result_motion(rp, 0));
+			tex_make_continuous(planted, 0);
+			ev_score(planted, truth, data, legs, n_legs, &s);
+			ev_print_scores("  legs, planted", &s, nb);
+			ev_score(frag, truth, data, legs, n_legs, &s);
+			ev_print_scores("  legs, not planted", &s, nb);
+			mo_motion_destroy(planted);
+			tex_result_destroy(rp);
+		}
+	}
 
 	tex_result_destroy(res);
 	mo_motion_destroy(frag), mo_motion_destroy(base);

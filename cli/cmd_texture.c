@@ -49,6 +49,14 @@ static const char usage_text[] =
 	"  --max-stretch X      reject data fragments more than X times as long, default 4\n"
 	"  --deriv-weight W     weight of the derivative term of the distance, default 1\n"
 	"  --demean             compare fragments with their means removed\n"
+	"  --plant-feet [JOINTS]  keep the feet planted where the sketch has them on the\n"
+	"                       floor (5.4.1): contacts found in the sketch (foot low and\n"
+	"                       still), the result's hips and knees turned by two-bone IK\n"
+	"                       so the feet stay there, faded in and out; JOINTS are foot\n"
+	"                       joint globs, by default the joints named *Foot* or *Ankle*\n"
+	"  --plant-height X     contact: foot within X leg lengths of its lowest point, 0.05\n"
+	"  --plant-speed X      and slower than X leg lengths per second, default 0.3\n"
+	"  --plant-blend N      frames the correction fades in and out over, default 5\n"
 	"  --map FILE           pairs sketch and data joints: lines 'SKETCH DATA' or\n"
 	"                       'SKETCH.Xrotation DATA.Zrotation'; same names by default\n"
 	"  --method fragment|pca   the fragment method of chapter 5 (default) or the PCA\n"
@@ -120,6 +128,10 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 			a->o.scale = on;
 		else
 			a->o.demean = on;
+		return 0;
+	}
+	if (!strcmp(name, "plant-feet")) {
+		a->o.plant_feet = val ? val : "auto";
 		return 0;
 	}
 	NEED_VAL();
@@ -202,6 +214,17 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 		if (cli_parse_double("--deriv-weight", val, &d) || d < 0)
 			return cli_usage_error("texture", "--deriv-weight: a number >= 0");
 		a->o.deriv_weight = d;
+	} else if (!strcmp(name, "plant-height") || !strcmp(name, "plant-speed")) {
+		if (cli_parse_double(name, val, &d) || !(d > 0))
+			return cli_usage_error("texture", "--%s: a number > 0", name);
+		if (!strcmp(name, "plant-height"))
+			a->o.plant.height_tol = d;
+		else
+			a->o.plant.speed_tol = d;
+	} else if (!strcmp(name, "plant-blend")) {
+		if (cli_parse_long("--plant-blend", val, 0, 1000, &l))
+			return 2;
+		a->o.plant.blend = (int)l;
 	} else if (!strcmp(name, "config")) {
 		return read_config(val, a, depth + 1);
 	} else {
@@ -275,7 +298,11 @@ static int parse_args(int argc, char **argv, struct args *a)
 		} else {
 			return cli_usage_error("texture", "unexpected argument '%s' (see --help)", arg);
 		}
-		if (!val && strcmp(name, "scale") && strcmp(name, "demean")) {
+		if (!val && !strcmp(name, "plant-feet")) {
+			/* The joints are optional: a following word that is not an option. */
+			if (i + 1 < argc && argv[i + 1][0] != '-')
+				val = argv[++i];
+		} else if (!val && strcmp(name, "scale") && strcmp(name, "demean")) {
 			if (i + 1 >= argc)
 				return cli_usage_error("texture", "%s needs a value", arg);
 			val = argv[++i];
@@ -455,6 +482,11 @@ int cmd_texture(int argc, char **argv)
 			fprintf(stderr, "mocap texture: wrote %s (%d fragments, %d consecutive joins, "
 				"%.0f%% of frames in consecutive runs)\n", name, info.n_frags,
 				info.consecutive_joins, 100.0 * info.consecutive_frac);
+		if (!err && info.planted_feet)
+			fprintf(stderr, "mocap texture: planted %d feet over %zu contact frames: drift "
+				"%.3g -> %.3g (sketch %.3g, file units)\n", info.planted_feet,
+				info.plant.contact_frames, info.plant.drift_before,
+				info.plant.drift_after, info.plant.drift_sketch);
 		free(name);
 		if (err)
 			goto done;

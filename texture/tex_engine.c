@@ -31,6 +31,7 @@ void tex_options_default(struct tex_options *o)
 		.deriv_weight = 1.0, .demean = false, .cost = TEX_COST_CONSECUTIVE,
 		.rotations = TEX_ROT_VECTOR,
 	};
+	tex_plant_options_default(&o->plant);
 }
 
 static void channel_label(const struct mo_motion *m, int ch, char *buf, size_t len)
@@ -675,12 +676,21 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	int *take = NULL, *frag = NULL, *paths = NULL;
 	double *gap = NULL;
 	bool *vec_joint = NULL;
-	int err, k = o->matches, found;
+	int err, k = o->matches, found, feet[32], n_feet = 0;
 	size_t m;
 
 	err = check_problem(pb, o);
 	if (err)
 		return err;
+	if (o->plant_feet) {   /* before the work, so a bad joint name costs nothing */
+		char msg[200];
+
+		n_feet = tex_find_feet(s, o->plant_feet, feet, 32, msg, sizeof(msg));
+		if (n_feet < 0) {
+			log_error("plant feet: %s", msg);
+			return -EINVAL;
+		}
+	}
 	data = xcalloc((size_t)pb->n_data, sizeof(*data));
 	vec_joint = vector_joints(pb, o);
 	err = prepare(pb, o, s, NULL, vec_joint, "sketch", &sk);
@@ -755,6 +765,15 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	for (int i = 0; i < found; i++)
 		res->motions[i] = assemble(pb, o, &sk, data, vec_joint, cands,
 					   paths + (size_t)i * m, &res->info[i]);
+	if (o->plant_feet) {
+		for (int i = 0; !err && i < found; i++) {
+			res->info[i].planted_feet = n_feet;
+			err = tex_plant_feet(s, res->motions[i], feet, n_feet, &o->plant,
+					     &res->info[i].plant);
+		}
+		if (err)
+			goto done;
+	}
 	if (o->keep_analysis) {    /* handed to the result, for tex_plot */
 		res->kept = true;
 		res->o = *o;
@@ -770,7 +789,9 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 		data = NULL, cands = NULL, paths = NULL, vec_joint = NULL;
 	}
 	*out = res;
+	res = NULL;
 done:
+	tex_result_destroy(res);
 	tex_curves_free(&sk, s->n_channels);
 	for (int t = 0; data && t < pb->n_data; t++)
 		tex_curves_free(&data[t], s->n_channels);

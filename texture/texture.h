@@ -118,6 +118,45 @@ int tex_find_paths(const struct tex_path_problem *pp, int p, int *paths);
 void tex_join(const double *frags, const size_t *b, size_t m, const bool *consecutive,
 	      int blend, double *out);
 
+/* --- feet planting (5.4.1) --------------------------------------------------------- */
+
+struct tex_plant_options {
+	double height_tol;     /* contact: the foot joint within this many leg lengths (thigh
+				* + shin) above its lowest point in the take, default 0.05 */
+	double speed_tol;      /* and moving horizontally slower than this many leg lengths
+				* per second, default 0.3 */
+	int min_frames;        /* shorter contacts are dropped, default 3 */
+	int blend;             /* frames the correction fades in and out over, default 5 */
+};
+void tex_plant_options_default(struct tex_plant_options *o);
+
+struct tex_plant_stats {
+	size_t contact_frames; /* over all planted feet */
+	/* Largest distance of a foot from its contact's mean position over the contact
+	 * frames (file units): in the sketch, in the result before and after planting. */
+	double drift_sketch, drift_before, drift_after;
+};
+
+/* Foot joints to plant: globs NULL, "" or "auto" picks joints named *foot* or *ankle*
+ * (any case, not *toe* or *end*); otherwise comma-separated fnmatch globs on joint names.
+ * Every foot's parent (knee) and grandparent (hip) must have three rotation channels.
+ * Returns how many (writes up to max), or -EINVAL with the joint named in err. */
+int tex_find_feet(const struct mo_motion *m, const char *globs, int *feet, int max,
+		  char *err, size_t err_len);
+/* Frames of m (from `first`, the rest false) where joint `foot` is on the floor: low
+ * (height_tol) and still (speed_tol), gaps of up to 2 frames closed, runs shorter than
+ * min_frames dropped; Y is up. contact has m->n_frames entries. Returns the count. */
+size_t tex_foot_contacts(const struct mo_motion *m, size_t first, int foot,
+			 const struct tex_plant_options *o, bool *contact);
+/* Plants res's feet (res on the sketch's skeleton, frame for frame) where the sketch has
+ * them in contact: on every contact frame the foot is put on the contact's mean sketch
+ * position by an analytic two-bone IK on its knee and hip, the target faded in and out
+ * over `blend` frames around the contact. Only the hip and knee rotation channels of the
+ * planted legs change, only on those frames, and stay in the sketch file's convention.
+ * Returns 0 or -EINVAL (logged). */
+int tex_plant_feet(const struct mo_motion *sketch, struct mo_motion *res, const int *feet,
+		   int n_feet, const struct tex_plant_options *o, struct tex_plant_stats *st);
+
 /* --- the engine ----------------------------------------------------------------------- */
 
 enum tex_rotations {
@@ -140,6 +179,10 @@ struct tex_options {
 	enum tex_path_cost cost;
 	enum tex_rotations rotations;
 	bool keep_analysis;    /* keep what tex_plot() draws in the result, off */
+	/* Feet planting (tex_plant_feet on every result): NULL off, "auto" (or "") the
+	 * feet found by name, else joint globs (tex_find_feet). */
+	const char *plant_feet;
+	struct tex_plant_options plant;
 };
 void tex_options_default(struct tex_options *o);
 
@@ -172,6 +215,8 @@ struct tex_path_info {
 	int n_frags;           /* sketch fragments */
 	int consecutive_joins; /* joins between fragments consecutive in the data */
 	double consecutive_frac;  /* fraction of sketch frames inside consecutive runs */
+	int planted_feet;      /* with tex_options.plant_feet: how many feet, and */
+	struct tex_plant_stats plant;   /* what planting them did */
 };
 void tex_result_info(const struct tex_result *r, int i, struct tex_path_info *info);
 

@@ -60,6 +60,24 @@ for f in bands-sketch bands-data fragments matches path joining texturing; do
 done
 cmp "$T/plot.bvh" "$T/res.bvh" || fail "--plot changed the result"
 
+# Feet planting: the feet found by name, the same named explicitly or from a config
+# line, a drift report, and only the leg rotations changed.
+"$MOCAP" texture "${common[@]}" -o "$T/plant.bvh" --plant-feet 2>"$T/log" ||
+	{ cat "$T/log"; fail "--plant-feet run failed"; }
+grep -q "planted 2 feet over [1-9][0-9]* contact frames: drift" "$T/log" ||
+	{ cat "$T/log"; fail "--plant-feet did not report its drift"; }
+cmp -s "$T/plant.bvh" "$T/res.bvh" && fail "--plant-feet changed nothing"
+"$MOCAP" texture "${common[@]}" --plant-feet 'Foot_?' -o "$T/plant2.bvh" 2>/dev/null ||
+	fail "--plant-feet 'Foot_?' failed"
+cmp "$T/plant.bvh" "$T/plant2.bvh" || fail "--plant-feet Foot_? differs from the feet found by name"
+printf 'plant-feet\n' >"$T/plant.conf"
+"$MOCAP" texture "${common[@]}" --config "$T/plant.conf" -o "$T/plant3.bvh" 2>/dev/null ||
+	fail "plant-feet from --config failed"
+cmp "$T/plant.bvh" "$T/plant3.bvh" || fail "plant-feet in --config differs from the flag"
+# The hierarchy and every line but the legs' rotation columns are as without planting.
+diff <(sed -n '/^MOTION/q;p' "$T/res.bvh") <(sed -n '/^MOTION/q;p' "$T/plant.bvh") >/dev/null ||
+	fail "--plant-feet changed the hierarchy"
+
 # Another rig and frame rate (CMU at 120 fps, reference frame 0) through --map.
 cat >"$T/rig.map" <<MAP
 UpperLeg_L LeftUpLeg   # Bandai joint, CMU joint
@@ -91,5 +109,6 @@ expect_error 2 "texture-bands" "${common[@]}" --texture-bands 1-3
 expect_error 2 "unknown option --frobnicate" "${common[@]}" --frobnicate 3
 printf 'UpperLeg_L NoSuchJoint\n' >"$T/bad.map"
 expect_error 1 "map line 1" "${common[@]}" --map "$T/bad.map"
+expect_error 1 "foot joint 'Nope' matches no joint" "${common[@]}" --plant-feet Nope
 expect_error 2 "nothing to do" --data "$data" --sketch "$sketch" --match 'UpperLeg_L.Yrotation'
 exit 0
