@@ -39,16 +39,19 @@ void tex_smooth(const double *in, size_t n, int level, double *out)
 	long s = 1L << level;
 	long ln = (long)n;
 
-	for (long i = 0; i < ln; i++) {
-		double v;
+	long lo = 2 * s < ln ? 2 * s : ln, hi = ln - 2 * s > lo ? ln - 2 * s : lo;
 
-		if (i >= 2 * s && i + 2 * s < ln)
-			v = in[i - 2 * s] + 4 * in[i - s] + 6 * in[i] + 4 * in[i + s] + in[i + 2 * s];
-		else
-			v = in[mirror(i - 2 * s, n)] + 4 * in[mirror(i - s, n)] + 6 * in[i] +
-			    4 * in[mirror(i + s, n)] + in[mirror(i + 2 * s, n)];
-		out[i] = v * (1.0 / 16.0);
-	}
+	/* The ends mirror; the middle, nearly all of a long take, runs branch-free so the
+	 * compiler can vectorize it. */
+	for (long i = 0; i < lo; i++)
+		out[i] = (in[mirror(i - 2 * s, n)] + 4 * in[mirror(i - s, n)] + 6 * in[i] +
+			  4 * in[mirror(i + s, n)] + in[mirror(i + 2 * s, n)]) * (1.0 / 16.0);
+	for (long i = lo; i < hi; i++)
+		out[i] = (in[i - 2 * s] + 4 * in[i - s] + 6 * in[i] + 4 * in[i + s] +
+			  in[i + 2 * s]) * (1.0 / 16.0);
+	for (long i = hi; i < ln; i++)
+		out[i] = (in[mirror(i - 2 * s, n)] + 4 * in[mirror(i - s, n)] + 6 * in[i] +
+			  4 * in[mirror(i + s, n)] + in[mirror(i + 2 * s, n)]) * (1.0 / 16.0);
 }
 
 void tex_pyramid(const double *x, size_t n, int n_bands, double *bands, double *scratch)
@@ -100,7 +103,14 @@ void tex_band_range(const double *x, size_t n, int n_bands, int lo, int hi, doub
 	lowpass(x, n, lo - 1, out, tmp);
 	if (hi >= n_bands)
 		return;
-	lowpass(x, n, hi, hi_level, tmp);
+	/* level(hi) goes on from level(lo-1) rather than from the signal again. */
+	const double *src = out;
+	double *dst = ((hi - lo + 1) % 2) ? hi_level : tmp;
+	for (int k = lo - 1; k < hi; k++) {
+		tex_smooth(src, n, k, dst);
+		src = dst;
+		dst = dst == hi_level ? tmp : hi_level;
+	}
 	for (size_t i = 0; i < n; i++)
 		out[i] -= hi_level[i];
 }

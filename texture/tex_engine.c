@@ -18,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 #include "common/log.h"
 #include "common/xalloc.h"
@@ -63,6 +64,10 @@ struct joint_cache {
 	size_t first, n;
 	double **cols;         /* per joint: its channels' curves, n samples each */
 	bool *want;            /* per channel: needed, or a rotation of a needed joint */
+	bool *as_is;           /* per joint: skip the Euler continuity (rotation-vector
+				* joints go through quaternions, which do not care) */
+	bool *use;             /* per joint: has columns */
+	double *block;         /* the storage of every column */
 };
 
 static void joint_cache_mark(struct joint_cache *jc, int ch)
@@ -71,8 +76,7 @@ static void joint_cache_mark(struct joint_cache *jc, int ch)
 
 	const struct mo_joint *jt = &jc->m->joints[j];
 
-	if (!jc->cols[j])
-		jc->cols[j] = xmalloc((size_t)jt->n_channels * jc->n * sizeof(double));
+	jc->use[j] = true;
 	jc->want[ch] = true;
 	for (int i = 0; i < jt->n_channels; i++)   /* continuity needs the whole triple */
 		jc->want[jt->first_channel + i] |= jt->channels[i] >= MO_XROT;
@@ -80,21 +84,59 @@ static void joint_cache_mark(struct joint_cache *jc, int ch)
 
 /* Gathers every marked joint's channels in one pass over the frames (a frame of a big
  * rig is a kilobyte: one pass per channel would read the take a hundred times). */
+/* Memory for a take's columns in one block, on huge pages where the kernel grants them
+ * on request (madvise): a 10 000-frame take has megabytes of columns, and each fresh
+ * 4 KB page costs a fault, about 10 us on this VM (2 500 of them were a third of a run).
+ * Freed with free(). */
+static double *block_alloc(size_t bytes)
+{
+	const size_t huge = (size_t)2 << 20;
+	size_t len = (bytes + huge - 1) / huge * huge;
+	void *p;
+
+	if (bytes < huge || posix_memalign(&p, huge, len))
+		return xmalloc(bytes ? bytes : 1);
+#ifdef MADV_HUGEPAGE
+	madvise(p, len, MADV_HUGEPAGE);   /* a hint: without it, plain pages */
+#endif
+	return p;
+}
+
 static void joint_cache_fill(struct joint_cache *jc)
 {
 	const struct mo_motion *m = jc->m;
+	size_t total = 0;
 
+	for (int j = 0; j < m->n_joints; j++)
+		if (jc->use[j])
+			total += (size_t)m->joints[j].n_channels * jc->n;
+	jc->block = block_alloc(total * sizeof(double));
+	total = 0;
+	for (int j = 0; j < m->n_joints; j++)
+		if (jc->use[j]) {
+			jc->cols[j] = jc->block + total;
+			total += (size_t)m->joints[j].n_channels * jc->n;
+		}
+	int *src = xmalloc((size_t)m->n_channels * sizeof(*src)), n_pairs = 0;
+	double **dst = xmalloc((size_t)m->n_channels * sizeof(*dst));
+
+	/* The (file channel, column) pairs once, so the pass over the frames is a flat copy. */
+	for (int j = 0; j < m->n_joints; j++)
+		for (int i = 0; jc->cols[j] && i < m->joints[j].n_channels; i++)
+			if (jc->want[m->joints[j].first_channel + i]) {
+				src[n_pairs] = m->joints[j].first_channel + i;
+				dst[n_pairs++] = jc->cols[j] + (size_t)i * jc->n;
+			}
 	for (size_t f = 0; f < jc->n; f++) {
 		const double *row = mo_frame(m, jc->first + f);
 
-		for (int j = 0; j < m->n_joints; j++)
-			for (int i = 0; jc->cols[j] && i < m->joints[j].n_channels; i++)
-				if (jc->want[m->joints[j].first_channel + i])
-					jc->cols[j][(size_t)i * jc->n + f] =
-						row[m->joints[j].first_channel + i];
+		for (int p = 0; p < n_pairs; p++)
+			dst[p][f] = row[src[p]];
 	}
+	free(src);
+	free(dst);
 	for (int j = 0; j < m->n_joints; j++)
-		if (jc->cols[j])
+		if (jc->cols[j] && !(jc->as_is && jc->as_is[j]))
 			tex_continuous_columns(&m->joints[j], jc->cols[j], jc->n);
 }
 
@@ -225,13 +267,15 @@ void tex_curves_free(struct curves *c, int n_ch)
 {
 	if (c->out)
 		for (int i = 0; i < n_ch; i++)
-			free(c->out[i]);
+			if (!c->borrowed || !c->borrowed[i])
+				free(c->out[i]);
 	free(c->out);
+	free(c->borrowed);
+	free(c->store);
+	free(c->block);
 	free(c->mean);
 	free(c->ref);
 	free(c->match_raw);
-	for (int j = 0; c->cols && j < c->n_joints; j++)
-		free(c->cols[j]);
 	free(c->cols);
 	free(c->match);
 	free(c->b);
@@ -248,6 +292,7 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	bool is_sketch = map == NULL;
 	double *buf, *scratch, *qbuf = NULL;
 	const double *x;
+	bool *reused;
 	struct joint_cache jc = { .m = file };
 	size_t n;
 
@@ -261,6 +306,7 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	jc.first = c->first;
 	jc.n = file->n_frames - c->first;
 	jc.cols = xcalloc((size_t)file->n_joints, sizeof(*jc.cols));
+	jc.use = xcalloc((size_t)file->n_joints, sizeof(*jc.use));
 	jc.want = xcalloc((size_t)file->n_channels, sizeof(*jc.want));
 	n = resampled_len(jc.n, file->frame_time, sk->frame_time);
 	c->n = n;
@@ -270,6 +316,7 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 			  "last, which holds only the offset", what, n, c->n_bands, o->match_band);
 		free(jc.cols);
 		free(jc.want);
+		free(jc.use);
 		return -EINVAL;
 	}
 	for (int i = 0; i < pb->n_match; i++)
@@ -277,7 +324,17 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	for (int ch = 0; ch < sk->n_channels; ch++)
 		if (pb->role[ch] != TEX_UNTOUCHED)
 			joint_cache_mark(&jc, is_sketch ? ch : map[ch]);
+	jc.as_is = xcalloc((size_t)file->n_joints, sizeof(*jc.as_is));
+	for (int j = 0; j < sk->n_joints; j++) {
+		int ch[3], axes[3];
+
+		if (vec_joint[j] && rot_triple(sk, j, ch, axes))
+			jc.as_is[mo_channel_joint(file, is_sketch ? ch[0] : map[ch[0]])] = true;
+	}
 	joint_cache_fill(&jc);
+	c->block = jc.block;
+	free(jc.as_is);
+	free(jc.use);
 	c->ref = xcalloc((size_t)file->n_joints * 9, sizeof(*c->ref));
 	for (int j = 0; j < sk->n_joints; j++) {
 		int ch[3], axes[3], fj;
@@ -290,7 +347,7 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 		to_rotation_vectors(file, fj, jc.cols[fj], jc.n, c->ref + (size_t)fj * 9, qbuf);
 	}
 	free(qbuf);
-	scratch = xmalloc(2 * n * sizeof(*scratch));
+	scratch = xmalloc(3 * n * sizeof(*scratch));
 	buf = xmalloc(n * sizeof(*buf));
 	c->match = xmalloc((size_t)pb->n_match * n * sizeof(*c->match));
 	if (o->keep_analysis)
@@ -308,6 +365,8 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	c->n_frags = tex_fragment_breaks(c->match, n, c->b);
 
 	c->out = xcalloc((size_t)sk->n_channels, sizeof(*c->out));
+	c->borrowed = xcalloc((size_t)sk->n_channels, sizeof(*c->borrowed));
+	reused = xcalloc((size_t)file->n_channels, sizeof(*reused));
 	c->mean = xcalloc((size_t)sk->n_channels, sizeof(*c->mean));
 	for (int ch = 0; ch < sk->n_channels; ch++) {
 		int lo, hi;
@@ -315,7 +374,18 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 		if (pb->role[ch] == TEX_UNTOUCHED || (is_sketch && pb->role[ch] != TEX_TEXTURED))
 			continue;   /* the sketch gives only the low bands of textured channels */
 		x = extract(&jc, is_sketch ? ch : map[ch], sk->frame_time, n, buf);
-		c->out[ch] = xmalloc(n * sizeof(double));
+		if (!is_sketch && x != buf && !reused[map[ch]]) {
+			/* The data's bands go over its own column, which nothing reads again:
+			 * fresh pages cost more than the copy (a 10 000-frame take has 5 MB of
+			 * columns). The column's storage is c->block, freed with the curves. */
+			memcpy(scratch + 2 * n, x, n * sizeof(*x));
+			c->out[ch] = (double *)x;
+			c->borrowed[ch] = true;
+			reused[map[ch]] = true;
+			x = scratch + 2 * n;
+		} else {
+			c->out[ch] = xmalloc(n * sizeof(double));
+		}
 		if (pb->role[ch] == TEX_SYNTHESIZED) {
 			lo = 2, hi = c->n_bands;      /* band 1 only adds noise (5.3.1) */
 		} else if (is_sketch) {
@@ -337,11 +407,11 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	c->n_joints = file->n_joints;
 	if (is_sketch) {    /* kept: results go back onto the file's own branch and turn */
 		c->cols = jc.cols;
+		free(reused);
 		return 0;
 	}
-	for (int j = 0; j < file->n_joints; j++)
-		free(jc.cols[j]);
-	free(jc.cols);
+	c->store = jc.cols;   /* the columns the bands were written over */
+	free(reused);
 	return 0;
 }
 

@@ -11,6 +11,9 @@ struct curves {                /* one motion's analysed channels */
 	size_t n_frags;
 	size_t *b;                 /* n_frags + 1 breaks */
 	double **out;              /* per sketch channel with a role: the bands it gives */
+	bool *borrowed;            /* per sketch channel: out[] points into store, not owned */
+	double **store;            /* data only: per joint, the columns out[] may reuse */
+	double *block;             /* the storage of every joint column (cols, store) */
 	double *mean;              /* per sketch channel: mean of out (for scaling) */
 	double *ref;               /* per joint of this motion, 9: the rotation rotation
 				    * vectors are taken about (joints in TEX_ROT_VECTOR use) */
