@@ -83,6 +83,31 @@ static void run_case(const char *dir, const struct eval_case *c)
 	struct scores s;
 	ev_score(frag, truth, data, up, n_up, &s);
 	ev_print_scores("fragments (ch. 5)", &s, nb);
+	/* The match band one lower in frequency, and chosen from the sketch
+	 * (TEX_MATCH_BAND_AUTO, the band where its first matching angle moves most; the
+	 * band it took is logged). At 30 fps band 4 holds a walk's second harmonic, band 5
+	 * its step rhythm. */
+	for (int alt = 0; alt < 2; alt++) {
+		struct tex_result *ra;
+		struct tex_options oa = o;
+		char label[40];
+
+		oa.match_band = alt ? TEX_MATCH_BAND_AUTO : c->match_band + 1;
+		if (oa.match_band >= tex_band_count(n, NB))
+			continue;
+		if (tex_run(&pb, &oa, &ra))
+			exit(1);
+		struct mo_motion *am = mo_motion_clone(tex_result_motion(ra, 0));
+		tex_make_continuous(am, 0);
+		ev_score(am, truth, data, up, n_up, &s);
+		if (alt)
+			snprintf(label, sizeof(label), "fragments, band auto");
+		else
+			snprintf(label, sizeof(label), "fragments, band %d", oa.match_band);
+		ev_print_scores(label, &s, nb);
+		mo_motion_destroy(am);
+		tex_result_destroy(ra);
+	}
 	{   /* the same with every channel analysed as a continuous Euler curve */
 		struct tex_result *re;
 		struct tex_options oe = o;

@@ -36,7 +36,9 @@ static const char usage_text[] =
 	"                       without .bvh a prefix: OUT-1.bvh .. OUT-P.bvh\n"
 	"  -P, --paths P        how many different results (paths) to write, default 1\n"
 	"  --matches K          closest data fragments kept per sketch fragment, default 10\n"
-	"  --match-band B       band used for matching, default 4 (band 1 = highest)\n"
+	"  --match-band B|auto  band used for matching, default 4 (band 1 = highest);\n"
+	"                       auto: the band where the first matching channel of the\n"
+	"                       sketch moves most (its rhythm: a walk's steps)\n"
 	"  --texture-bands A-B  bands replaced on textured channels, default 2-3\n"
 	"  --bands N            pyramid depth, default 8 (fewer on short takes)\n"
 	"  --blend N            blend length at joins in frames, default 10\n"
@@ -162,9 +164,12 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 			return 2;
 		a->o.matches = (int)l;
 	} else if (!strcmp(name, "match-band")) {
-		if (cli_parse_long("--match-band", val, 1, TEX_MAX_BANDS, &l))
+		if (!strcmp(val, "auto"))
+			a->o.match_band = TEX_MATCH_BAND_AUTO;
+		else if (cli_parse_long("--match-band", val, 1, TEX_MAX_BANDS, &l))
 			return 2;
-		a->o.match_band = (int)l;
+		else
+			a->o.match_band = (int)l;
 	} else if (!strcmp(name, "bands")) {
 		if (cli_parse_long("--bands", val, 2, TEX_MAX_BANDS, &l))
 			return 2;

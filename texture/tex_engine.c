@@ -702,6 +702,34 @@ static bool *vector_joints(const struct tex_problem *pb, const struct tex_option
 	return v;
 }
 
+/* TEX_MATCH_BAND_AUTO: the band (2..B-1) where the sketch's first matching channel
+ * has the most energy, its dominant rhythm. Its turning points then cut that rhythm
+ * into halves (a walk into steps); a band above it cuts harmonics, whose rising halves
+ * in different phases of the cycle look alike, so matches may come half a cycle off. */
+static int auto_match_band(const struct tex_problem *pb, const struct tex_options *o)
+{
+	const struct mo_motion *s = pb->sketch;
+	size_t first = tex_has_reference_frame(s) ? 1 : 0, n = s->n_frames - first;
+	int j = mo_channel_joint(s, pb->match[0]), nb = tex_band_count(n, o->n_bands), best = 2;
+	double *cols = xmalloc((size_t)MO_MAX_CHANNELS_PER_JOINT * n * sizeof(double));
+	double *bands = xmalloc((size_t)nb * n * sizeof(double));
+	double *scratch = xmalloc(2 * n * sizeof(double)), best_e = -1;
+
+	tex_continuous_joint(s, j, first, cols);
+	tex_pyramid(cols + (size_t)(pb->match[0] - s->joints[j].first_channel) * n, n, nb,
+		    bands, scratch);
+	for (int b = 2; b < nb; b++) {
+		double e = 0;
+
+		for (size_t i = 0; i < n; i++)
+			e += bands[(size_t)(b - 1) * n + i] * bands[(size_t)(b - 1) * n + i];
+		if (e > best_e)
+			best_e = e, best = b;
+	}
+	free(cols), free(bands), free(scratch);
+	return best;
+}
+
 static int check_problem(const struct tex_problem *pb, const struct tex_options *o)
 {
 	const struct mo_motion *s = pb->sketch;
@@ -710,7 +738,8 @@ static int check_problem(const struct tex_problem *pb, const struct tex_options 
 		log_error("need at least one matching channel and one data take");
 		return -EINVAL;
 	}
-	if (o->matches < 1 || o->paths < 1 || o->blend < 0 || o->match_band < 1 ||
+	if (o->matches < 1 || o->paths < 1 || o->blend < 0 ||
+	    (o->match_band < 1 && o->match_band != TEX_MATCH_BAND_AUTO) ||
 	    o->texture_lo < 2 || o->texture_hi < o->texture_lo || o->n_bands < 2 ||
 	    o->n_bands > TEX_MAX_BANDS || !(o->max_stretch > 0)) {
 		log_error("bad options (K %d, P %d, blend %d, match band %d, texture bands %d-%d)",
@@ -752,6 +781,13 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	err = check_problem(pb, o);
 	if (err)
 		return err;
+	struct tex_options resolved = *o;
+	if (o->match_band == TEX_MATCH_BAND_AUTO) {
+		resolved.match_band = auto_match_band(pb, o);
+		log_info("match band %d: the sketch's first matching channel moves most there",
+			 resolved.match_band);
+	}
+	o = &resolved;
 	if (o->plant_feet) {   /* before the work, so a bad joint name costs nothing */
 		char msg[200];
 

@@ -159,6 +159,8 @@ int tex_plant_feet(const struct mo_motion *sketch, struct mo_motion *res, const 
 
 /* --- the engine ----------------------------------------------------------------------- */
 
+#define TEX_MATCH_BAND_AUTO 0
+
 enum tex_rotations {
 	TEX_ROT_VECTOR,        /* joints whose 3 rotations share a role are analysed as the
 				* rotation vector about their mean rotation (default) */
@@ -167,7 +169,9 @@ enum tex_rotations {
 
 struct tex_options {
 	int n_bands;           /* pyramid depth, default 8 (fewer if the signals are short) */
-	int match_band;        /* band of the matching channels, default 4 */
+	int match_band;        /* band of the matching channels, default 4, or
+				* TEX_MATCH_BAND_AUTO: the band 2..B-1 where the sketch's first
+				* matching channel has the most energy (its dominant rhythm) */
 	int matches;           /* K, default 10 */
 	int paths;             /* P, default 1 */
 	bool scale;            /* scale data fragments by the s minimizing |M s - A| */

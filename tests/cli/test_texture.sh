@@ -60,6 +60,14 @@ for f in bands-sketch bands-data fragments matches path joining texturing; do
 done
 cmp "$T/plot.bvh" "$T/res.bvh" || fail "--plot changed the result"
 
+# --match-band auto picks a band from the sketch and says which.
+"$MOCAP" texture "${common[@]}" --match-band auto -o "$T/auto.bvh" 2>"$T/log" ||
+	{ cat "$T/log"; fail "--match-band auto failed"; }
+grep -q "match band [2-7]: " "$T/log" || { cat "$T/log"; fail "--match-band auto did not say its band"; }
+b=$(sed -n 's/.*match band \([2-7]\): .*/\1/p' "$T/log")
+"$MOCAP" texture "${common[@]}" --match-band "$b" -o "$T/auto2.bvh" 2>/dev/null || fail "--match-band $b failed"
+cmp "$T/auto.bvh" "$T/auto2.bvh" || fail "--match-band auto differs from the band it named ($b)"
+
 # Feet planting: the feet found by name, the same named explicitly or from a config
 # line, a drift report, and only the leg rotations changed.
 "$MOCAP" texture "${common[@]}" -o "$T/plant.bvh" --plant-feet 2>"$T/log" ||
