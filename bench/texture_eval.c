@@ -85,8 +85,8 @@ static void run_case(const char *dir, const struct eval_case *c)
 	ev_print_scores("fragments (ch. 5)", &s, nb);
 	/* The match band one lower in frequency, and chosen from the sketch
 	 * (TEX_MATCH_BAND_AUTO, the band where its first matching angle moves most; the
-	 * band it took is logged). At 30 fps band 4 holds a walk's second harmonic, band 5
-	 * its step rhythm. */
+	 * band it took is logged). The two walks here are slow (gait cycles of 50 and ~90
+	 * frames at 30 fps): band 4 holds their harmonics, band 5 is nearer their steps. */
 	for (int alt = 0; alt < 2; alt++) {
 		struct tex_result *ra;
 		struct tex_options oa = o;
