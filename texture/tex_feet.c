@@ -373,30 +373,26 @@ static double contact_drift(const struct mo_motion *m, size_t first, int foot,
 	return worst;
 }
 
-/* The planted point p as seen from this frame's hip: p itself if the leg reaches it,
- * else the point nearest p on the way to the sketch's own foot position s (which the
- * sketch's leg, of the same lengths, reaches) that the leg still reaches. At heel strike
- * and toe-off the hip is furthest from the planted point. */
+/* The planted point p as the leg can take it from this frame's hip: p itself while it
+ * is well within reach; nearer full reach it is drawn toward the hip by a soft limit
+ * (the distance d beyond d0 = 0.98 of the leg becomes d0 + (L - d0)(1 - exp(-(d -
+ * d0) / (L - d0))), which never reaches L = thigh + shin). Without it the knee angle,
+ * acos of the law of cosines, races as the hip moves away at the end of a stance (its
+ * derivative is infinite at full reach) and straightens by 15 degrees in two frames. */
 static void reachable(const struct mo_xform *world, int hip, int knee, int foot,
-		      const double s[3], const double p[3], double out[3])
+		      const double p[3], double out[3])
 {
 	const double *h = world[hip].t;
-	double reach = 0.999 * (dist3(h, world[knee].t) + dist3(world[knee].t, world[foot].t));
-	double d0[3], e[3], a = 0, b = 0, c = 0, lambda = 0;
+	double len = dist3(h, world[knee].t) + dist3(world[knee].t, world[foot].t);
+	double d0 = 0.98 * len, d = dist3(p, h), ds;
 
-	if (dist3(p, h) <= reach) {
+	if (d <= d0) {
 		memcpy(out, p, 3 * sizeof(double));
 		return;
 	}
-	for (int i = 0; i < 3; i++) {
-		d0[i] = s[i] - h[i], e[i] = p[i] - s[i];
-		a += e[i] * e[i], b += 2 * d0[i] * e[i], c += d0[i] * d0[i];
-	}
-	c -= reach * reach;
-	if (c < 0 && a > 0)   /* s inside the reach, p outside: one root in (0, 1) */
-		lambda = (-b + sqrt(b * b - 4 * a * c)) / (2 * a);
+	ds = d0 + (len - d0) * (1 - exp(-(d - d0) / (len - d0)));
 	for (int i = 0; i < 3; i++)
-		out[i] = s[i] + lambda * e[i];
+		out[i] = h[i] + (p[i] - h[i]) * ds / d;
 }
 
 /* row's rotation of joint j becomes slerp(row's, ik's, w), as Euler angles of its
@@ -517,7 +513,7 @@ int tex_plant_feet(const struct mo_motion *sketch, struct mo_motion *res, const 
 			if (weight[f] <= 0)
 				continue;   /* frames away from contacts keep every bit */
 			mo_fk(res, row, world);
-			reachable(world, hip, knee, foot, pos + 3 * (f - first), target[f], goal);
+			reachable(world, hip, knee, foot, target[f], goal);
 			memcpy(ik, row, (size_t)res->n_channels * sizeof(*ik));
 			two_bone_ik(res, ik, foot, hinge, side, goal, world);
 			/* Faded: each joint's rotation slerped from the result's to the planted
