@@ -325,22 +325,21 @@ static bool knee_side(const struct mo_motion *sk, size_t first, int foot, int hi
 	return votes >= 0;
 }
 
-/* The knee's flexion axis: the local axis of its rotation channel that swings most in
- * the sketch (0 = X). */
+/* The knee's flexion axis: the local axis of its rotation channel that moves most in
+ * the sketch (0 = X), by the summed size of its steps with whole turns taken out, so a
+ * channel that wraps or runs free (+-800 on the CC rig) does not look like a swing. */
 static int knee_hinge(const struct mo_motion *sk, size_t first, int knee)
 {
 	int ch[3], best = 0;
 	enum mo_rot_order order;
-	double range[3];
+	double moved[3] = { 0, 0, 0 };
 
 	rotation_triple(sk, knee, ch, &order);
 	for (int i = 0; i < 3; i++) {
-		double lo = INFINITY, hi = -INFINITY;
-
-		for (size_t f = first; f < sk->n_frames; f++)
-			lo = fmin(lo, mo_frame(sk, f)[ch[i]]), hi = fmax(hi, mo_frame(sk, f)[ch[i]]);
-		range[i] = hi - lo;
-		if (range[i] > range[best])
+		for (size_t f = first + 1; f < sk->n_frames; f++)
+			moved[i] += fabs(remainder(mo_frame(sk, f)[ch[i]] - mo_frame(sk, f - 1)[ch[i]],
+						   360.0));
+		if (moved[i] > moved[best])
 			best = i;
 	}
 	return mo_rot_order_axis(order, best);
