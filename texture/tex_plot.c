@@ -6,6 +6,7 @@
 
 #include <cairo.h>
 #include <errno.h>
+#include <fontconfig/fontconfig.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -323,7 +324,7 @@ static int fig_bands(const char *dir, const struct tex_result *r, const char *na
 	return err;
 }
 
-int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const char *dir)
+static int plot_all(const struct tex_result *r, const struct tex_problem *pb, const char *dir)
 {
 	const struct mo_motion *s = pb->sketch;
 	const struct curves *sk = &r->sk, *d0 = &r->data[0];
@@ -529,5 +530,18 @@ int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const cha
 		err = write_figure(dir, "texturing", title, p, 2);
 		free(after), free(bb), free(ba), free(scratch), free(frags), free(consec);
 	}
+	return err;
+}
+
+int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const char *dir)
+{
+	int err = plot_all(r, pb, dir);
+
+	/* cairo keeps its toy font faces and fontconfig its configuration in static data
+	 * for the life of the process; every surface is gone by now and nothing else in the
+	 * appliance uses either, so hand them back rather than leave them to LeakSanitizer
+	 * (both initialize again if plotting comes again). */
+	cairo_debug_reset_static_data();
+	FcFini();
 	return err;
 }
