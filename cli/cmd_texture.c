@@ -36,7 +36,9 @@ static const char usage_text[] =
 	"                       without .bvh a prefix: OUT-1.bvh .. OUT-P.bvh\n"
 	"  -P, --paths P        how many different results (paths) to write, default 1\n"
 	"  --matches K          closest data fragments kept per sketch fragment, default 10\n"
-	"  --match-band B       band used for matching, default 4 (band 1 = highest)\n"
+	"  --match-band B|auto  band used for matching, default 4 (band 1 = highest);\n"
+	"                       auto: the band where the first matching channel of the\n"
+	"                       sketch moves most (its rhythm: a walk's steps)\n"
 	"  --texture-bands A-B  bands replaced on textured channels, default 2-3\n"
 	"  --bands N            pyramid depth, default 8 (fewer on short takes)\n"
 	"  --blend N            blend length at joins in frames, default 10\n"
@@ -49,6 +51,14 @@ static const char usage_text[] =
 	"  --max-stretch X      reject data fragments more than X times as long, default 4\n"
 	"  --deriv-weight W     weight of the derivative term of the distance, default 1\n"
 	"  --demean             compare fragments with their means removed\n"
+	"  --plant-feet [JOINTS]  keep the feet planted where the sketch has them on the\n"
+	"                       floor (5.4.1): contacts found in the sketch (foot low and\n"
+	"                       still), the result's hips and knees turned by two-bone IK\n"
+	"                       so the feet stay there, faded in and out; JOINTS are foot\n"
+	"                       joint globs, by default the joints named *Foot* or *Ankle*\n"
+	"  --plant-height X     contact: foot within X leg lengths of its lowest point, 0.05\n"
+	"  --plant-speed X      and slower than X leg lengths per second, default 0.3\n"
+	"  --plant-blend N      frames the correction fades in and out over, default 5\n"
 	"  --map FILE           pairs sketch and data joints: lines 'SKETCH DATA' or\n"
 	"                       'SKETCH.Xrotation DATA.Zrotation'; same names by default\n"
 	"  --method fragment|pca   the fragment method of chapter 5 (default) or the PCA\n"
@@ -58,8 +68,9 @@ static const char usage_text[] =
 	"                       instead of the whole take\n"
 	"  --pca-coef solve|project   PCA coefficients by a regularized least-squares solve\n"
 	"                       (default) or by the thesis's projection (eq 4.8)\n"
-	"  --plot DIR           draw the figures of chapter 5 for this run as SVG files in\n"
-	"                       DIR (bands, fragments, matches, path, joining, texturing)\n"
+	"  --plot DIR           draw the figures of chapter 5 for this run as SVG and PNG\n"
+	"                       files in DIR (bands, fragments, matches, path, joining,\n"
+	"                       texturing)\n"
 	"  --config FILE        the same settings, one 'name value' per line ('#' comments);\n"
 	"                       applied where it stands, so later options override it\n"
 	"Takes may come from different rigs (--map) and frame rates (resampled to the\n"
@@ -121,6 +132,10 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 			a->o.demean = on;
 		return 0;
 	}
+	if (!strcmp(name, "plant-feet")) {
+		a->o.plant_feet = val ? val : "auto";
+		return 0;
+	}
 	NEED_VAL();
 	if (!strcmp(name, "data")) {
 		if (a->n_data == MAX_TAKES)
@@ -149,9 +164,12 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 			return 2;
 		a->o.matches = (int)l;
 	} else if (!strcmp(name, "match-band")) {
-		if (cli_parse_long("--match-band", val, 1, TEX_MAX_BANDS, &l))
+		if (!strcmp(val, "auto"))
+			a->o.match_band = TEX_MATCH_BAND_AUTO;
+		else if (cli_parse_long("--match-band", val, 1, TEX_MAX_BANDS, &l))
 			return 2;
-		a->o.match_band = (int)l;
+		else
+			a->o.match_band = (int)l;
 	} else if (!strcmp(name, "bands")) {
 		if (cli_parse_long("--bands", val, 2, TEX_MAX_BANDS, &l))
 			return 2;
@@ -201,6 +219,17 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 		if (cli_parse_double("--deriv-weight", val, &d) || d < 0)
 			return cli_usage_error("texture", "--deriv-weight: a number >= 0");
 		a->o.deriv_weight = d;
+	} else if (!strcmp(name, "plant-height") || !strcmp(name, "plant-speed")) {
+		if (cli_parse_double(name, val, &d) || !(d > 0))
+			return cli_usage_error("texture", "--%s: a number > 0", name);
+		if (!strcmp(name, "plant-height"))
+			a->o.plant.height_tol = d;
+		else
+			a->o.plant.speed_tol = d;
+	} else if (!strcmp(name, "plant-blend")) {
+		if (cli_parse_long("--plant-blend", val, 0, 1000, &l))
+			return 2;
+		a->o.plant.blend = (int)l;
 	} else if (!strcmp(name, "config")) {
 		return read_config(val, a, depth + 1);
 	} else {
@@ -274,7 +303,11 @@ static int parse_args(int argc, char **argv, struct args *a)
 		} else {
 			return cli_usage_error("texture", "unexpected argument '%s' (see --help)", arg);
 		}
-		if (!val && strcmp(name, "scale") && strcmp(name, "demean")) {
+		if (!val && !strcmp(name, "plant-feet")) {
+			/* The joints are optional: a following word that is not an option. */
+			if (i + 1 < argc && argv[i + 1][0] != '-')
+				val = argv[++i];
+		} else if (!val && strcmp(name, "scale") && strcmp(name, "demean")) {
 			if (i + 1 >= argc)
 				return cli_usage_error("texture", "%s needs a value", arg);
 			val = argv[++i];
@@ -454,6 +487,11 @@ int cmd_texture(int argc, char **argv)
 			fprintf(stderr, "mocap texture: wrote %s (%d fragments, %d consecutive joins, "
 				"%.0f%% of frames in consecutive runs)\n", name, info.n_frags,
 				info.consecutive_joins, 100.0 * info.consecutive_frac);
+		if (!err && info.planted_feet)
+			fprintf(stderr, "mocap texture: planted %d feet over %zu contact frames: drift "
+				"%.3g -> %.3g (sketch %.3g, file units)\n", info.planted_feet,
+				info.plant.contact_frames, info.plant.drift_before,
+				info.plant.drift_after, info.plant.drift_sketch);
 		free(name);
 		if (err)
 			goto done;

@@ -18,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 #include "common/log.h"
 #include "common/xalloc.h"
@@ -31,6 +32,7 @@ void tex_options_default(struct tex_options *o)
 		.deriv_weight = 1.0, .demean = false, .cost = TEX_COST_CONSECUTIVE,
 		.rotations = TEX_ROT_VECTOR,
 	};
+	tex_plant_options_default(&o->plant);
 }
 
 static void channel_label(const struct mo_motion *m, int ch, char *buf, size_t len)
@@ -62,6 +64,10 @@ struct joint_cache {
 	size_t first, n;
 	double **cols;         /* per joint: its channels' curves, n samples each */
 	bool *want;            /* per channel: needed, or a rotation of a needed joint */
+	bool *as_is;           /* per joint: skip the Euler continuity (rotation-vector
+				* joints go through quaternions, which do not care) */
+	bool *use;             /* per joint: has columns */
+	double *block;         /* the storage of every column */
 };
 
 static void joint_cache_mark(struct joint_cache *jc, int ch)
@@ -70,8 +76,7 @@ static void joint_cache_mark(struct joint_cache *jc, int ch)
 
 	const struct mo_joint *jt = &jc->m->joints[j];
 
-	if (!jc->cols[j])
-		jc->cols[j] = xmalloc((size_t)jt->n_channels * jc->n * sizeof(double));
+	jc->use[j] = true;
 	jc->want[ch] = true;
 	for (int i = 0; i < jt->n_channels; i++)   /* continuity needs the whole triple */
 		jc->want[jt->first_channel + i] |= jt->channels[i] >= MO_XROT;
@@ -79,21 +84,59 @@ static void joint_cache_mark(struct joint_cache *jc, int ch)
 
 /* Gathers every marked joint's channels in one pass over the frames (a frame of a big
  * rig is a kilobyte: one pass per channel would read the take a hundred times). */
+/* Memory for a take's columns in one block, on huge pages where the kernel grants them
+ * on request (madvise): a 10 000-frame take has megabytes of columns, and each fresh
+ * 4 KB page costs a fault, about 10 us on this VM (2 500 of them were a third of a run).
+ * Freed with free(). */
+static double *block_alloc(size_t bytes)
+{
+	const size_t huge = (size_t)2 << 20;
+	size_t len = (bytes + huge - 1) / huge * huge;
+	void *p;
+
+	if (bytes < huge || posix_memalign(&p, huge, len))
+		return xmalloc(bytes ? bytes : 1);
+#ifdef MADV_HUGEPAGE
+	madvise(p, len, MADV_HUGEPAGE);   /* a hint: without it, plain pages */
+#endif
+	return p;
+}
+
 static void joint_cache_fill(struct joint_cache *jc)
 {
 	const struct mo_motion *m = jc->m;
+	size_t total = 0;
 
+	for (int j = 0; j < m->n_joints; j++)
+		if (jc->use[j])
+			total += (size_t)m->joints[j].n_channels * jc->n;
+	jc->block = block_alloc(total * sizeof(double));
+	total = 0;
+	for (int j = 0; j < m->n_joints; j++)
+		if (jc->use[j]) {
+			jc->cols[j] = jc->block + total;
+			total += (size_t)m->joints[j].n_channels * jc->n;
+		}
+	int *src = xmalloc((size_t)m->n_channels * sizeof(*src)), n_pairs = 0;
+	double **dst = xmalloc((size_t)m->n_channels * sizeof(*dst));
+
+	/* The (file channel, column) pairs once, so the pass over the frames is a flat copy. */
+	for (int j = 0; j < m->n_joints; j++)
+		for (int i = 0; jc->cols[j] && i < m->joints[j].n_channels; i++)
+			if (jc->want[m->joints[j].first_channel + i]) {
+				src[n_pairs] = m->joints[j].first_channel + i;
+				dst[n_pairs++] = jc->cols[j] + (size_t)i * jc->n;
+			}
 	for (size_t f = 0; f < jc->n; f++) {
 		const double *row = mo_frame(m, jc->first + f);
 
-		for (int j = 0; j < m->n_joints; j++)
-			for (int i = 0; jc->cols[j] && i < m->joints[j].n_channels; i++)
-				if (jc->want[m->joints[j].first_channel + i])
-					jc->cols[j][(size_t)i * jc->n + f] =
-						row[m->joints[j].first_channel + i];
+		for (int p = 0; p < n_pairs; p++)
+			dst[p][f] = row[src[p]];
 	}
+	free(src);
+	free(dst);
 	for (int j = 0; j < m->n_joints; j++)
-		if (jc->cols[j])
+		if (jc->cols[j] && !(jc->as_is && jc->as_is[j]))
 			tex_continuous_columns(&m->joints[j], jc->cols[j], jc->n);
 }
 
@@ -224,13 +267,15 @@ void tex_curves_free(struct curves *c, int n_ch)
 {
 	if (c->out)
 		for (int i = 0; i < n_ch; i++)
-			free(c->out[i]);
+			if (!c->borrowed || !c->borrowed[i])
+				free(c->out[i]);
 	free(c->out);
+	free(c->borrowed);
+	free(c->store);
+	free(c->block);
 	free(c->mean);
 	free(c->ref);
 	free(c->match_raw);
-	for (int j = 0; c->cols && j < c->n_joints; j++)
-		free(c->cols[j]);
 	free(c->cols);
 	free(c->match);
 	free(c->b);
@@ -247,6 +292,7 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	bool is_sketch = map == NULL;
 	double *buf, *scratch, *qbuf = NULL;
 	const double *x;
+	bool *reused;
 	struct joint_cache jc = { .m = file };
 	size_t n;
 
@@ -260,6 +306,7 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	jc.first = c->first;
 	jc.n = file->n_frames - c->first;
 	jc.cols = xcalloc((size_t)file->n_joints, sizeof(*jc.cols));
+	jc.use = xcalloc((size_t)file->n_joints, sizeof(*jc.use));
 	jc.want = xcalloc((size_t)file->n_channels, sizeof(*jc.want));
 	n = resampled_len(jc.n, file->frame_time, sk->frame_time);
 	c->n = n;
@@ -269,6 +316,7 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 			  "last, which holds only the offset", what, n, c->n_bands, o->match_band);
 		free(jc.cols);
 		free(jc.want);
+		free(jc.use);
 		return -EINVAL;
 	}
 	for (int i = 0; i < pb->n_match; i++)
@@ -276,7 +324,17 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	for (int ch = 0; ch < sk->n_channels; ch++)
 		if (pb->role[ch] != TEX_UNTOUCHED)
 			joint_cache_mark(&jc, is_sketch ? ch : map[ch]);
+	jc.as_is = xcalloc((size_t)file->n_joints, sizeof(*jc.as_is));
+	for (int j = 0; j < sk->n_joints; j++) {
+		int ch[3], axes[3];
+
+		if (vec_joint[j] && rot_triple(sk, j, ch, axes))
+			jc.as_is[mo_channel_joint(file, is_sketch ? ch[0] : map[ch[0]])] = true;
+	}
 	joint_cache_fill(&jc);
+	c->block = jc.block;
+	free(jc.as_is);
+	free(jc.use);
 	c->ref = xcalloc((size_t)file->n_joints * 9, sizeof(*c->ref));
 	for (int j = 0; j < sk->n_joints; j++) {
 		int ch[3], axes[3], fj;
@@ -289,7 +347,7 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 		to_rotation_vectors(file, fj, jc.cols[fj], jc.n, c->ref + (size_t)fj * 9, qbuf);
 	}
 	free(qbuf);
-	scratch = xmalloc(2 * n * sizeof(*scratch));
+	scratch = xmalloc(3 * n * sizeof(*scratch));
 	buf = xmalloc(n * sizeof(*buf));
 	c->match = xmalloc((size_t)pb->n_match * n * sizeof(*c->match));
 	if (o->keep_analysis)
@@ -307,6 +365,8 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	c->n_frags = tex_fragment_breaks(c->match, n, c->b);
 
 	c->out = xcalloc((size_t)sk->n_channels, sizeof(*c->out));
+	c->borrowed = xcalloc((size_t)sk->n_channels, sizeof(*c->borrowed));
+	reused = xcalloc((size_t)file->n_channels, sizeof(*reused));
 	c->mean = xcalloc((size_t)sk->n_channels, sizeof(*c->mean));
 	for (int ch = 0; ch < sk->n_channels; ch++) {
 		int lo, hi;
@@ -314,7 +374,18 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 		if (pb->role[ch] == TEX_UNTOUCHED || (is_sketch && pb->role[ch] != TEX_TEXTURED))
 			continue;   /* the sketch gives only the low bands of textured channels */
 		x = extract(&jc, is_sketch ? ch : map[ch], sk->frame_time, n, buf);
-		c->out[ch] = xmalloc(n * sizeof(double));
+		if (!is_sketch && x != buf && !reused[map[ch]]) {
+			/* The data's bands go over its own column, which nothing reads again:
+			 * fresh pages cost more than the copy (a 10 000-frame take has 5 MB of
+			 * columns). The column's storage is c->block, freed with the curves. */
+			memcpy(scratch + 2 * n, x, n * sizeof(*x));
+			c->out[ch] = (double *)x;
+			c->borrowed[ch] = true;
+			reused[map[ch]] = true;
+			x = scratch + 2 * n;
+		} else {
+			c->out[ch] = xmalloc(n * sizeof(double));
+		}
 		if (pb->role[ch] == TEX_SYNTHESIZED) {
 			lo = 2, hi = c->n_bands;      /* band 1 only adds noise (5.3.1) */
 		} else if (is_sketch) {
@@ -336,11 +407,11 @@ static int prepare(const struct tex_problem *pb, const struct tex_options *o,
 	c->n_joints = file->n_joints;
 	if (is_sketch) {    /* kept: results go back onto the file's own branch and turn */
 		c->cols = jc.cols;
+		free(reused);
 		return 0;
 	}
-	for (int j = 0; j < file->n_joints; j++)
-		free(jc.cols[j]);
-	free(jc.cols);
+	c->store = jc.cols;   /* the columns the bands were written over */
+	free(reused);
 	return 0;
 }
 
@@ -631,6 +702,34 @@ static bool *vector_joints(const struct tex_problem *pb, const struct tex_option
 	return v;
 }
 
+/* TEX_MATCH_BAND_AUTO: the band (2..B-1) where the sketch's first matching channel
+ * has the most energy, its dominant rhythm. Its turning points then cut that rhythm
+ * into halves (a walk into steps); a band above it cuts harmonics, whose rising halves
+ * in different phases of the cycle look alike, so matches may come half a cycle off. */
+static int auto_match_band(const struct tex_problem *pb, const struct tex_options *o)
+{
+	const struct mo_motion *s = pb->sketch;
+	size_t first = tex_has_reference_frame(s) ? 1 : 0, n = s->n_frames - first;
+	int j = mo_channel_joint(s, pb->match[0]), nb = tex_band_count(n, o->n_bands), best = 2;
+	double *cols = xmalloc((size_t)MO_MAX_CHANNELS_PER_JOINT * n * sizeof(double));
+	double *bands = xmalloc((size_t)nb * n * sizeof(double));
+	double *scratch = xmalloc(2 * n * sizeof(double)), best_e = -1;
+
+	tex_continuous_joint(s, j, first, cols);
+	tex_pyramid(cols + (size_t)(pb->match[0] - s->joints[j].first_channel) * n, n, nb,
+		    bands, scratch);
+	for (int b = 2; b < nb; b++) {
+		double e = 0;
+
+		for (size_t i = 0; i < n; i++)
+			e += bands[(size_t)(b - 1) * n + i] * bands[(size_t)(b - 1) * n + i];
+		if (e > best_e)
+			best_e = e, best = b;
+	}
+	free(cols), free(bands), free(scratch);
+	return best;
+}
+
 static int check_problem(const struct tex_problem *pb, const struct tex_options *o)
 {
 	const struct mo_motion *s = pb->sketch;
@@ -639,7 +738,8 @@ static int check_problem(const struct tex_problem *pb, const struct tex_options 
 		log_error("need at least one matching channel and one data take");
 		return -EINVAL;
 	}
-	if (o->matches < 1 || o->paths < 1 || o->blend < 0 || o->match_band < 1 ||
+	if (o->matches < 1 || o->paths < 1 || o->blend < 0 ||
+	    (o->match_band < 1 && o->match_band != TEX_MATCH_BAND_AUTO) ||
 	    o->texture_lo < 2 || o->texture_hi < o->texture_lo || o->n_bands < 2 ||
 	    o->n_bands > TEX_MAX_BANDS || !(o->max_stretch > 0)) {
 		log_error("bad options (K %d, P %d, blend %d, match band %d, texture bands %d-%d)",
@@ -675,12 +775,28 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	int *take = NULL, *frag = NULL, *paths = NULL;
 	double *gap = NULL;
 	bool *vec_joint = NULL;
-	int err, k = o->matches, found;
+	int err, k = o->matches, found, feet[32], n_feet = 0;
 	size_t m;
 
 	err = check_problem(pb, o);
 	if (err)
 		return err;
+	struct tex_options resolved = *o;
+	if (o->match_band == TEX_MATCH_BAND_AUTO) {
+		resolved.match_band = auto_match_band(pb, o);
+		log_info("match band %d: the sketch's first matching channel moves most there",
+			 resolved.match_band);
+	}
+	o = &resolved;
+	if (o->plant_feet) {   /* before the work, so a bad joint name costs nothing */
+		char msg[200];
+
+		n_feet = tex_find_feet(s, o->plant_feet, feet, 32, msg, sizeof(msg));
+		if (n_feet < 0) {
+			log_error("plant feet: %s", msg);
+			return -EINVAL;
+		}
+	}
 	data = xcalloc((size_t)pb->n_data, sizeof(*data));
 	vec_joint = vector_joints(pb, o);
 	err = prepare(pb, o, s, NULL, vec_joint, "sketch", &sk);
@@ -755,6 +871,15 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 	for (int i = 0; i < found; i++)
 		res->motions[i] = assemble(pb, o, &sk, data, vec_joint, cands,
 					   paths + (size_t)i * m, &res->info[i]);
+	if (o->plant_feet) {
+		for (int i = 0; !err && i < found; i++) {
+			res->info[i].planted_feet = n_feet;
+			err = tex_plant_feet(s, res->motions[i], feet, n_feet, &o->plant,
+					     &res->info[i].plant);
+		}
+		if (err)
+			goto done;
+	}
 	if (o->keep_analysis) {    /* handed to the result, for tex_plot */
 		res->kept = true;
 		res->o = *o;
@@ -770,7 +895,9 @@ int tex_run(const struct tex_problem *pb, const struct tex_options *o,
 		data = NULL, cands = NULL, paths = NULL, vec_joint = NULL;
 	}
 	*out = res;
+	res = NULL;
 done:
+	tex_result_destroy(res);
 	tex_curves_free(&sk, s->n_channels);
 	for (int t = 0; data && t < pb->n_data; t++)
 		tex_curves_free(&data[t], s->n_channels);

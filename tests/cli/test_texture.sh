@@ -47,15 +47,44 @@ cmp "$T/conf.bvh" "$T/res.bvh" || fail "--config gives another result than the s
 	fail "run with options failed"
 cmp -s "$T/opt.bvh" "$T/res.bvh" && fail "--scale/--match-band changed nothing"
 
-# The figures of chapter 5, as whole SVG files.
+# The figures of chapter 5, as whole SVG and PNG files.
 "$MOCAP" texture "${common[@]}" -o "$T/plot.bvh" --plot "$T/fig" 2>/dev/null || fail "--plot run failed"
 for f in bands-sketch bands-data fragments matches path joining texturing; do
 	[ -s "$T/fig/$f.svg" ] || fail "--plot did not write $f.svg"
 	head -c 200 "$T/fig/$f.svg" | grep -q '<svg' || fail "$f.svg is not SVG"
 	tail -1 "$T/fig/$f.svg" | grep -q '</svg>' || fail "$f.svg is cut short"
-	grep -q 'fig 5\.' "$T/fig/$f.svg" || fail "$f.svg has no figure title"
+	grep -q 'fig 5\.' "$T/fig/$f.svg" || fail "$f.svg has no figure title"	# The PNG twin (cairo): the 8-byte PNG signature, and an IEND chunk at the end.
+	[ "$(head -c 8 "$T/fig/$f.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] ||
+		fail "$f.png is not a PNG"
+	[ "$(tail -c 8 "$T/fig/$f.png" | head -c 4)" = IEND ] || fail "$f.png is cut short"
 done
 cmp "$T/plot.bvh" "$T/res.bvh" || fail "--plot changed the result"
+
+# --match-band auto picks a band from the sketch and says which.
+"$MOCAP" texture "${common[@]}" --match-band auto -o "$T/auto.bvh" 2>"$T/log" ||
+	{ cat "$T/log"; fail "--match-band auto failed"; }
+grep -q "match band [2-7]: " "$T/log" || { cat "$T/log"; fail "--match-band auto did not say its band"; }
+b=$(sed -n 's/.*match band \([2-7]\): .*/\1/p' "$T/log")
+"$MOCAP" texture "${common[@]}" --match-band "$b" -o "$T/auto2.bvh" 2>/dev/null || fail "--match-band $b failed"
+cmp "$T/auto.bvh" "$T/auto2.bvh" || fail "--match-band auto differs from the band it named ($b)"
+
+# Feet planting: the feet found by name, the same named explicitly or from a config
+# line, a drift report, and only the leg rotations changed.
+"$MOCAP" texture "${common[@]}" -o "$T/plant.bvh" --plant-feet 2>"$T/log" ||
+	{ cat "$T/log"; fail "--plant-feet run failed"; }
+grep -q "planted 2 feet over [1-9][0-9]* contact frames: drift" "$T/log" ||
+	{ cat "$T/log"; fail "--plant-feet did not report its drift"; }
+cmp -s "$T/plant.bvh" "$T/res.bvh" && fail "--plant-feet changed nothing"
+"$MOCAP" texture "${common[@]}" --plant-feet 'Foot_?' -o "$T/plant2.bvh" 2>/dev/null ||
+	fail "--plant-feet 'Foot_?' failed"
+cmp "$T/plant.bvh" "$T/plant2.bvh" || fail "--plant-feet Foot_? differs from the feet found by name"
+printf 'plant-feet\n' >"$T/plant.conf"
+"$MOCAP" texture "${common[@]}" --config "$T/plant.conf" -o "$T/plant3.bvh" 2>/dev/null ||
+	fail "plant-feet from --config failed"
+cmp "$T/plant.bvh" "$T/plant3.bvh" || fail "plant-feet in --config differs from the flag"
+# The hierarchy and every line but the legs' rotation columns are as without planting.
+diff <(sed -n '/^MOTION/q;p' "$T/res.bvh") <(sed -n '/^MOTION/q;p' "$T/plant.bvh") >/dev/null ||
+	fail "--plant-feet changed the hierarchy"
 
 # Another rig and frame rate (CMU at 120 fps, reference frame 0) through --map.
 cat >"$T/rig.map" <<MAP
@@ -88,5 +117,6 @@ expect_error 2 "texture-bands" "${common[@]}" --texture-bands 1-3
 expect_error 2 "unknown option --frobnicate" "${common[@]}" --frobnicate 3
 printf 'UpperLeg_L NoSuchJoint\n' >"$T/bad.map"
 expect_error 1 "map line 1" "${common[@]}" --map "$T/bad.map"
+expect_error 1 "foot joint 'Nope' matches no joint" "${common[@]}" --plant-feet Nope
 expect_error 2 "nothing to do" --data "$data" --sketch "$sketch" --match 'UpperLeg_L.Yrotation'
 exit 0
