@@ -29,6 +29,7 @@ void config_defaults(struct mocapd_config *c)
 	c->paths = 3;
 	c->record_frames = true;
 	c->global_motion = true;
+	snprintf(c->tracking, sizeof(c->tracking), "auto");
 	c->max_width = 1280;
 	c->max_height = 720;
 	c->ring_frames = 8;
@@ -63,7 +64,8 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 {
 	static const struct { const char *key; size_t size, off; } strs[] = {
 		STR(source), STR(takes), STR(control), STR(control_group), STR(sketch),
-		STR(match), STR(texture), STR(synthesize),
+		STR(match), STR(texture), STR(synthesize), STR(tracking), STR(body_init),
+		STR(body_truth), STR(body_camera),
 	};
 	char key[64];
 	unsigned u = 0;
@@ -77,6 +79,12 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 		if (!strcmp(key, strs[i].key)) {
 			if (strlen(v) >= strs[i].size) {
 				snprintf(err, err_len, "%s: value too long", key);
+				return -EINVAL;
+			}
+			if (!strcmp(key, "tracking") && strcmp(v, "auto") && strcmp(v, "kinematic-chain") &&
+			    strcmp(v, "global-motion") && strcmp(v, "none")) {
+				snprintf(err, err_len, "tracking: bad value '%s' (auto, kinematic-chain, "
+					 "global-motion, none)", v);
 				return -EINVAL;
 			}
 			memcpy((char *)c + strs[i].off, v, strlen(v) + 1);

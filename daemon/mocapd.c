@@ -21,6 +21,7 @@
 #include <sys/signalfd.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <sys/un.h>
 #include <systemd/sd-daemon.h>
 #include <time.h>
@@ -260,6 +261,17 @@ static int stop_take(struct daemon *d, char *name, size_t len)
 	return (int)(frames > INT32_MAX ? INT32_MAX : frames);
 }
 
+/* Text for a JSON string: quotes and backslashes dropped, control characters too. */
+static void json_text(const char *s, char *out, size_t len)
+{
+	size_t o = 0;
+
+	for (; *s && o + 1 < len; s++)
+		if (*s != '"' && *s != '\\' && (unsigned char)*s >= 0x20)
+			out[o++] = *s;
+	out[o] = 0;
+}
+
 static void status_json(struct daemon *d, char *buf, size_t len)
 {
 	char src[1200] = "", note[600] = "", job[600] = "";
@@ -292,9 +304,18 @@ static void status_json(struct daemon *d, char *buf, size_t len)
 			      ? strerror(-atomic_load(&t->error)) : "null", atomic_load(&t->error) ? "\"" : "");
 	else
 		n += snprintf(buf + n, len - (size_t)n, ",\"take\":null");
-	snprintf(buf + n, len - (size_t)n, ",\"last_take\":\"%s\",\"jobs\":%d,\"note\":\"%s\",\"job\":\"%s\","
-		 "\"body_tracker\":false,\"tracking_stage\":\"%s\"}", d->last_take,
-		 atomic_load(&d->jobs_pending), note, job, d->stage->name);
+	char body[700];
+	int64_t lat = atomic_load(&d->latency_us);
+
+	json_text(d->body_note, body, sizeof(body));
+	n += snprintf(buf + n, len - (size_t)n, ",\"last_take\":\"%s\",\"jobs\":%d,\"note\":\"%s\","
+		      "\"job\":\"%s\",\"body_tracker\":%s,\"tracking_stage\":\"%s\",\"body_note\":\"%s\","
+		      "\"latency_ms\":", d->last_take, atomic_load(&d->jobs_pending), note, job,
+		      d->stage->body ? "true" : "false", d->stage->name, body);
+	if (lat > 0)
+		snprintf(buf + n, len - (size_t)n, "%.2f}", lat / 1000.0);
+	else
+		snprintf(buf + n, len - (size_t)n, "null}");
 	pthread_mutex_unlock(&d->mu);
 }
 
@@ -315,7 +336,7 @@ static void cmd_texture(struct daemon *d, struct client *c, char *arg)
 		return;
 	}
 	if (access(path, R_OK)) {
-		reply(c, "error take %s has no take.bvh (no body tracker has made one)", arg);
+		reply(c, "error take %s has no take.bvh (no body tracker made one: see its meta.json)", arg);
 		return;
 	}
 	if (sketch && *sketch)
@@ -533,6 +554,20 @@ static int serve(struct daemon *d, int lfd, int sfd)
 	return 0;
 }
 
+static pid_t main_tid;
+
+/* A library may start a thread that does not block our signals (OpenBLAS's pool, started
+ * when the V4L2 path loads OpenCV): a SIGTERM picked by that thread would kill us by its
+ * default action. Caught there, it is sent on to the main thread, where it is blocked and
+ * read from the signalfd like any other. tgkill is async-signal-safe. */
+static void forward_signal(int sig)
+{
+	int saved = errno;
+
+	syscall(SYS_tgkill, getpid(), main_tid, sig);
+	errno = saved;
+}
+
 int main(int argc, char **argv)
 {
 	static struct daemon dd;
@@ -562,6 +597,13 @@ int main(int argc, char **argv)
 	sigaddset(&sigs, SIGPIPE);
 	pthread_sigmask(SIG_BLOCK, &sigs, NULL);
 	sfd = signalfd(-1, &sigs, SFD_CLOEXEC);
+	main_tid = (pid_t)syscall(SYS_gettid);
+	struct sigaction sa = { .sa_handler = forward_signal };
+	sigemptyset(&sa.sa_mask);
+	sa.sa_flags = SA_RESTART;
+	sigaction(SIGTERM, &sa, NULL);
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
 
 	if (mkdir(d->cfg.takes, 0750) && errno != EEXIST) {
 		log_error("takes directory %s: %s", d->cfg.takes, strerror(errno));

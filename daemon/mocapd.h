@@ -8,6 +8,7 @@
 #include <stdio.h>
 
 #include "capture/capture.h"
+#include "daemon/body_init.h"
 #include "daemon/stages.h"
 
 #define MOCAPD_NAME_MAX 64
@@ -23,6 +24,10 @@ struct mocapd_config {
 	bool headless;
 	bool record_frames;       /* frames.y4m in each take */
 	bool global_motion;       /* the affine global-motion stage (else no per-frame tracking) */
+	char tracking[32];        /* auto | kinematic-chain | global-motion | none */
+	char body_init[1024];     /* skeleton BVH of the body to track (its capsules, start pose) */
+	char body_truth[1024];    /* render truth file: camera, and the pose of every clip frame */
+	char body_camera[1024];   /* camera only (render truth format); pose = body_init's frame */
 	unsigned max_width, max_height;  /* largest frame the rings hold */
 	unsigned ring_frames;     /* frames between capture and tracking */
 	double watchdog_stale_s;  /* a stage silent this long stops the watchdog pings */
@@ -84,6 +89,11 @@ struct daemon {
 	unsigned take_counter;
 	atomic_int quality_milli;  /* last frame's stage quality x 1000, -1 none */
 	const struct tracking_stage *stage;
+	struct body_model model;   /* loaded at start when the body tracker is configured */
+	bool have_model;
+	char body_note[300];       /* why there is (no) body tracking, for status and meta.json */
+	atomic_int_fast64_t arrival_ns[256];  /* when capture handed frame seq & 255 on */
+	atomic_int_fast64_t latency_us;       /* last frame: hand-off to pose available */
 
 	/* texture worker */
 	pthread_mutex_t job_mu;
@@ -116,6 +126,20 @@ void take_recover_all(struct daemon *d);
 int take_texture(struct daemon *d, const char *take_dir, const char *sketch, char *why, size_t why_len);
 /* Writes "name name ..." of complete takes into buf. */
 void take_list(struct daemon *d, char *buf, size_t len);
+
+/* take_bvh.c: take.bvh from track.jsonl's poses and the take's skeleton.bvh. */
+struct take_bvh_info {
+	size_t frames;   /* in take.bvh */
+	size_t poses;    /* tracked poses read */
+	size_t filled;   /* frames between them, interpolated or held */
+	double fps;
+};
+/* Returns 0, -ENOENT (no skeleton.bvh: no body tracker ran), -ENODATA (no poses) or another
+ * negative errno; why says which. fps_hint is used when track.jsonl's header has none. */
+int take_bvh_from_track(const char *dir, double fps_hint, struct take_bvh_info *info, char *why,
+			size_t why_len);
+/* skeleton.bvh in the take: the hierarchy poses are on, one frame (pose, or zeros). */
+int take_write_skeleton(const char *dir, const struct mo_motion *skel, const double *pose);
 
 /* jobs.c: the texture worker thread (process finished takes, texture on request). */
 int jobs_start(struct daemon *d);

@@ -47,6 +47,7 @@ install: $(BUILD)/mocap $(BUILD)/mocapd $(BUILD)/mocapctl $(BUILD)/default_sketc
 	install -m 0644 $(BUILD)/default_sketch.bvh data/default_sketch.keys data/cmu_skeleton.bvh \
 		$(DESTDIR)$(DATADIR)/
 	install -m 0644 tests/fixtures/walk_cmu07_320x240.y4m.xz $(DESTDIR)$(DATADIR)/fixture.y4m.xz
+	install -m 0644 tests/fixtures/walk_cmu07_320x240.truth.json $(DESTDIR)$(DATADIR)/fixture.truth.json
 	sed 's|@BINDIR@|$(PREFIX)/bin|g' systemd/mocapd.service.in >$(DESTDIR)$(UNITDIR)/mocapd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/mocapd.service
 	install -m 0644 systemd/mocapd.socket $(DESTDIR)$(UNITDIR)/

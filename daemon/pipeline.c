@@ -23,6 +23,11 @@
 #include <unistd.h>
 
 #include "common/log.h"
+#include "common/xalloc.h"
+
+/* A track.jsonl line: the frame's numbers, the motion, and a pose of up to a few hundred
+ * channels. Made once by the tracking thread, so a line costs no allocation. */
+#define TRACK_LINE_BYTES 65536
 
 static pthread_t capture_thread, track_thread, write_thread;
 
@@ -52,6 +57,82 @@ void exe_dir(char *buf, size_t len)
 static bool readable(const char *path)
 {
 	return access(path, R_OK) == 0;
+}
+
+/* The render truth file beside a replay clip (X.y4m[.xz] -> X.truth.json), "" if none: the
+ * bundled clip's known poses, which start the body tracker until it initializes itself. */
+static void sibling_truth(const char *uri, char *out, size_t len)
+{
+	char path[1100];
+	const char *p = strncmp(uri, "file:", 5) ? uri : uri + 5;
+	char *q;
+
+	out[0] = 0;
+	snprintf(path, sizeof(path), "%s", p);
+	if ((q = strchr(path, '?')))
+		*q = 0;
+	if ((q = strstr(path, ".y4m")) == NULL)
+		return;
+	snprintf(q, sizeof(path) - (size_t)(q - path), ".truth.json");
+	if (readable(path))
+		snprintf(out, len, "%s", path);
+}
+
+/* The shipped skeleton (CMU 07_01's hierarchy) beside the executable or installed. */
+static void shipped_skeleton(char *buf, size_t len)
+{
+	char dir[900];
+
+	exe_dir(dir, sizeof(dir));
+	snprintf(buf, len, "%s/../data/cmu_skeleton.bvh", dir);
+	if (!readable(buf))
+		snprintf(buf, len, "%s/cmu_skeleton.bvh", MOCAPD_DATADIR);
+}
+
+/* Which tracking stage runs, and with which body: `tracking` says, `auto` takes the body
+ * tracker when it can be started (a skeleton and a camera/truth are configured, or the
+ * source is a replay clip with its truth file beside it), else the global motion. */
+static void choose_stage(struct daemon *d)
+{
+	const struct mocapd_config *c = &d->cfg;
+	char skel[1024], truth[1100], why[400];
+	bool want_body = !strcmp(c->tracking, "kinematic-chain") || !strcmp(c->tracking, "auto");
+
+	d->have_model = false;
+	if (want_body) {
+		snprintf(truth, sizeof(truth), "%s", c->body_truth);
+		if (!*truth && !*c->body_camera)
+			sibling_truth(d->source_uri, truth, sizeof(truth));
+		snprintf(skel, sizeof(skel), "%s", c->body_init);
+		if (!*skel && *truth)
+			shipped_skeleton(skel, sizeof(skel));
+		if (!*skel && !*truth && !*c->body_camera) {
+			snprintf(d->body_note, sizeof(d->body_note), "kinematic-chain: not configured: no initial "
+				 "pose (set body_init=SKEL.bvh and body_truth=T.json or body_camera=C.json; "
+				 "automatic initialization has not landed)");
+		} else if (body_model_load(skel, truth, c->body_camera, 1.0, 0, &d->model, why, sizeof(why))) {
+			snprintf(d->body_note, sizeof(d->body_note), "kinematic-chain: not started: %s", why);
+		} else {
+			d->have_model = true;
+			snprintf(d->body_note, sizeof(d->body_note), "kinematic-chain: skeleton %s, %s %s", skel,
+				 *truth ? "start poses and camera from" : "camera from",
+				 *truth ? truth : c->body_camera);
+		}
+	} else {
+		snprintf(d->body_note, sizeof(d->body_note), "no body tracking (tracking=%s)", c->tracking);
+	}
+	if (d->have_model)
+		d->stage = &stage_kinematic_chain;
+	else if (!strcmp(c->tracking, "none") || (!c->global_motion && strcmp(c->tracking, "global-motion")))
+		d->stage = &stage_none;
+	else
+		d->stage = &stage_global_motion;
+	if (d->have_model)
+		log_info("tracking: %s", d->body_note);
+	else if (want_body)
+		log_warn("tracking: %s; tracking stage %s instead", d->body_note, d->stage->name);
+	else
+		log_info("tracking: stage %s", d->stage->name);
 }
 
 void pipeline_choose_source(struct daemon *d)
@@ -198,6 +279,9 @@ static void *capture_main(void *arg)
 		atomic_fetch_add(&d->frames, 1);
 		atomic_fetch_add(&d->dropped, copy.dropped);
 		update_fps(d, copy.timestamp_ns, &last_ts, &avg_dt);
+		/* When the frame left capture: the tracking thread's latency is measured from here
+		 * (a replay clip's timestamps are its own timeline, not the clock). */
+		atomic_store(&d->arrival_ns[copy.sequence & 255], now_ns());
 		if (cap_ring_push(d->track_ring, &copy) || cap_ring_push(d->write_ring, &copy))
 			log_on_change(&last_err, -EOVERFLOW, "frame %ux%u is larger than max_size %ux%u",
 				      copy.width, copy.height, d->cfg.max_width, d->cfg.max_height);
@@ -273,11 +357,20 @@ static void track_close(struct daemon *d, struct track_file *tf)
 	tf->take = NULL;
 }
 
+/* Appends "%.6g" values to line at n (bounded); returns the new length. */
+static int put_values(char *line, int n, size_t size, const double *v, int count)
+{
+	for (int k = 0; k < count && (size_t)n + 32 < size; k++)
+		n += snprintf(line + n, size - (size_t)n, "%s%.6g", k ? "," : "", v[k]);
+	return n;
+}
+
 static void track_line(struct daemon *d, struct track_file *tf, const struct frame *f,
-		       const struct stage_result *r, bool stage_ok, bool gap)
+		       const struct stage_result *r, bool stage_ok, bool gap, char *line, int64_t lat_us,
+		       int n_channels)
 {
 	struct take *t = tf->take;
-	char line[1024];
+	const size_t size = TRACK_LINE_BYTES;
 	int n;
 
 	if (!tf->fp) {
@@ -297,15 +390,22 @@ static void track_line(struct daemon *d, struct track_file *tf, const struct fra
 			atomic_load(&d->fps_milli) / 1000.0, d->stage->name, d->stage->body ? "true" : "false",
 			t->start_wall_s);
 	}
-	n = snprintf(line, sizeof(line), "{\"t\":%.6f,\"ts_ns\":%" PRId64 ",\"seq\":%" PRIu64
+	n = snprintf(line, size, "{\"t\":%.6f,\"ts_ns\":%" PRId64 ",\"seq\":%" PRIu64
 		     ",\"dropped\":%" PRIu32 "%s", (double)(f->timestamp_ns - tf->first_ts) * 1e-9,
 		     f->timestamp_ns, f->sequence, f->dropped, gap ? ",\"gap\":true" : "");
 	if (stage_ok && r->have_motion)
-		n += snprintf(line + n, sizeof(line) - (size_t)n,
+		n += snprintf(line + n, size - (size_t)n,
 			      ",\"motion\":{\"phi\":[%.6g,%.6g,%.6g,%.6g,%.4f,%.4f],\"status\":\"%s\","
 			      "\"rms\":%.3f}", r->phi[0], r->phi[1], r->phi[2], r->phi[3], r->phi[4],
 			      r->phi[5], r->motion_status, r->rms_residual);
-	n += snprintf(line + n, sizeof(line) - (size_t)n, "}\n");
+	if (stage_ok && r->have_pose && n_channels > 0) {
+		n += snprintf(line + n, size - (size_t)n, ",\"pose\":{\"status\":\"%s\",\"q\":%.3f,"
+			      "\"iter\":%u,\"rms\":%.3f,\"lat_us\":%" PRId64 ",\"ch\":[", r->pose_status,
+			      r->quality, r->iterations, r->pose_rms, lat_us);
+		n = put_values(line, n, size, r->pose, n_channels);
+		n += snprintf(line + n, size - (size_t)n, "]}");
+	}
+	n += snprintf(line + n, size - (size_t)n, "}\n");
 	/* One write per line and a flush, so a crash loses at most the line being written. */
 	if (fputs(line, tf->fp) < 0 || fflush(tf->fp)) {
 		take_fail(t, -errno, "track.jsonl");
@@ -326,6 +426,8 @@ static void *track_main(void *arg)
 	void *state = NULL;
 	unsigned sw = 0, sh = 0;
 	int64_t prev_ts = INT64_MIN;
+	char *line = xmalloc(TRACK_LINE_BYTES);
+	int create_err = 0;
 
 	pthread_setname_np(pthread_self(), "mocap-track");
 	block_signals();
@@ -357,17 +459,26 @@ static void *track_main(void *arg)
 		/* Tracking runs while a take records (the stage is per take, and idle costs nothing). */
 		if (tf.take) {
 			if (!state || f->width != sw || f->height != sh) {
-				struct stage_config sc = { .width = f->width, .height = f->height };
+				struct stage_config sc = { .width = f->width, .height = f->height,
+							   .model = d->have_model ? &d->model : NULL };
 
 				d->stage->destroy(state);
 				state = NULL;
 				sw = f->width, sh = f->height;
-				if (d->stage->create(&sc, &state))
+				err = d->stage->create(&sc, &state);
+				if (err) {
 					state = NULL;
+					log_on_change(&create_err, err, "tracking stage %s on %ux%u frames: %s",
+						      d->stage->name, sw, sh, strerror(-err));
+				}
 			}
 			ok = state && d->stage->frame(state, f, &r) == 0;
+			int64_t lat_us = (now_ns() - atomic_load(&d->arrival_ns[f->sequence & 255])) / 1000;
+			if (ok && r.have_pose)
+				atomic_store(&d->latency_us, lat_us);
 			if (!atomic_load(&tf.take->track_failed))
-				track_line(d, &tf, f, &r, ok, gap);
+				track_line(d, &tf, f, &r, ok, gap, line, lat_us,
+					   ok && r.have_pose ? d->stage->skeleton(state)->n_channels : 0);
 			atomic_store(&d->quality_milli, ok && r.quality >= 0 ? (int)(r.quality * 1000) : -1);
 		}
 		cap_ring_release(d->track_ring, f);
@@ -376,6 +487,7 @@ static void *track_main(void *arg)
 		track_close(d, &tf);
 	if (state)
 		d->stage->destroy(state);
+	free(line);
 	return NULL;
 }
 
@@ -482,7 +594,7 @@ int pipeline_start(struct daemon *d)
 	d->track_ring = cap_ring_create(d->cfg.ring_frames, d->cfg.max_width, d->cfg.max_height, false);
 	/* The writer gets more slack: a disk hiccup should cost no recorded frame. */
 	d->write_ring = cap_ring_create(d->cfg.ring_frames * 4, d->cfg.max_width, d->cfg.max_height, false);
-	d->stage = d->cfg.global_motion ? &stage_global_motion : &stage_none;
+	choose_stage(d);
 	atomic_store(&d->capture_beat_ns, now_ns());
 	atomic_store(&d->track_beat_ns, now_ns());
 	atomic_store(&d->write_beat_ns, now_ns());
@@ -503,4 +615,7 @@ void pipeline_stop(struct daemon *d)
 	pthread_join(write_thread, NULL);
 	cap_ring_destroy(d->track_ring);
 	cap_ring_destroy(d->write_ring);
+	if (d->have_model)
+		body_model_destroy(&d->model);
+	d->have_model = false;
 }

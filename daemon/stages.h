@@ -14,9 +14,13 @@
 #include "common/frame.h"
 #include "motion/motion.h"
 
+struct body_model;
+
 struct stage_config {
 	unsigned width, height;  /* of the frames to come */
 	double fps;              /* nominal, 0 if unknown */
+	const struct body_model *model;  /* body stages: skeleton, capsules, camera, start poses
+					  * (daemon/body_init.h), loaded once by the daemon */
 };
 
 /* What a stage knows about one frame. Fields a stage does not fill stay as reset. */
@@ -28,6 +32,9 @@ struct stage_result {
 	bool have_pose;          /* a body pose for this frame */
 	const double *pose;      /* skeleton()->n_channels values, borrowed until the next frame() */
 	double quality;          /* 0..1 confidence of the pose, or of the motion fit */
+	const char *pose_status; /* "start" (pose set, not tracked), or trk_status_name() */
+	unsigned iterations;     /* of the body fit */
+	double pose_rms;         /* It over the support pixels, gray levels */
 };
 
 struct tracking_stage {
@@ -46,5 +53,9 @@ struct tracking_stage {
 /* The affine tracker of tracker/ on whole frames: how the picture moved since the
  * previous frame. Not a body tracker: body = false. */
 extern const struct tracking_stage stage_global_motion;
+/* The kinematic-chain twist tracker of tracker/ (thesis 2.2.4), frame to frame, started
+ * from the configured pose on a take's first frame and again after every gap (a replay
+ * clip that loops, a camera that came back). body = true. */
+extern const struct tracking_stage stage_kinematic_chain;
 /* Records nothing but what the source says (timestamp, sequence, dropped). */
 extern const struct tracking_stage stage_none;

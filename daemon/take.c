@@ -84,6 +84,7 @@ static void json_escape(const char *s, char *out, size_t len)
 
 struct meta {
 	const char *name, *status, *source, *stage, *error, *process, *note;
+	const char *calibrate_json, *preview_json;  /* the steps' records, NULL: skipped */
 	int64_t start_wall_s;
 	unsigned width, height;
 	double fps, duration_s, record_ms, process_ms;
@@ -111,15 +112,17 @@ static int write_meta(const char *dir, const struct meta *m)
 		"  \"dropped\": %" PRIu64 ",\n  \"gaps\": %" PRIu64 ",\n  \"error\": %s%s%s,\n"
 		"  \"tracking_stage\": \"%s\",\n  \"body_tracker\": %s,\n  \"take_bvh\": %s,\n"
 		"  \"note\": \"%s\",\n"
-		"  \"steps\": {\"calibrate\": {\"skipped\": \"the skeleton solver has not landed\"}, "
+		"  \"steps\": {\"calibrate\": %s, "
 		"\"record\": {\"ms\": %.1f}, \"process\": {\"ms\": %.1f, \"result\": \"%s\"}, "
-		"\"preview\": {\"skipped\": \"display/ is not wired into mocapd yet\"}},\n"
+		"\"preview\": %s},\n"
 		"  \"texture\": null\n}\n",
 		m->name, m->status, src, when, m->width, m->height, m->fps, m->duration_s,
 		m->frames_tracked, m->frames_written, m->dropped, m->gaps, m->error ? "\"" : "",
 		m->error ? err_text : "null", m->error ? "\"" : "", m->stage ? m->stage : "none",
 		m->body ? "true" : "false", m->take_bvh ? "true" : "false", m->note ? m->note : "",
-		m->record_ms, m->process_ms, m->process ? m->process : "");
+		m->calibrate_json ? m->calibrate_json : "{\"skipped\": \"no calibrate before this take\"}",
+		m->record_ms, m->process_ms, m->process ? m->process : "",
+		m->preview_json ? m->preview_json : "{\"skipped\": \"headless, or no screen\"}");
 	return atomic_file_commit(&af);
 }
 
@@ -149,12 +152,43 @@ int take_begin(struct daemon *d, struct take *t, char *why, size_t why_len)
 			  .start_wall_s = t->start_wall_s, .fps = t->fps, .stage = d->stage->name };
 	int err = write_meta(t->dir, &m);
 
+	/* The hierarchy the poses in track.jsonl are on, so the process step and recovery
+	 * need nothing but the take directory. */
+	if (!err && d->have_model) {
+		double *pose = xcalloc((size_t)d->model.skel->n_channels + 1, sizeof(double));
+
+		body_model_start_pose(&d->model, 0, pose);
+		err = take_write_skeleton(t->dir, d->model.skel, pose);
+		free(pose);
+	}
 	if (err) {
-		snprintf(why, why_len, "meta.json: %s", strerror(-err));
+		char path[2200];
+
+		snprintf(why, why_len, "meta.json/skeleton.bvh: %s", strerror(-err));
+		snprintf(path, sizeof(path), "%s/meta.json", t->dir);
+		unlink(path);
 		rmdir(t->dir);
 		return err;
 	}
 	return 0;
+}
+
+/* The process step's BVH: what it did, for meta.json. */
+static void process_bvh(const char *dir, double fps, char *result, size_t len)
+{
+	struct take_bvh_info bi;
+	char why[400];
+	int err = take_bvh_from_track(dir, fps, &bi, why, sizeof(why));
+
+	if (err == -ENOENT)
+		snprintf(result, len, "no body tracker ran (see status body_note): no take.bvh");
+	else if (err)
+		snprintf(result, len, "no take.bvh: %s", why);
+	else
+		snprintf(result, len, "take.bvh: %zu frames at %.3f fps from %zu tracked poses (%zu frames "
+			 "between them interpolated or held) on the configured skeleton; the skeleton "
+			 "solver has not landed, so no solving or re-tracking", bi.frames, bi.fps, bi.poses,
+			 bi.filled);
 }
 
 static bool exists(const char *dir, const char *file)
@@ -206,10 +240,8 @@ void take_finish(struct daemon *d, struct take *t)
 			 t->error_what, strerror(-err));
 		m.error = errbuf;
 	}
-	/* The process step: solve the skeleton, re-track, write take.bvh. Without a body
-	 * tracker there are no poses to turn into a BVH, and none is made up. */
-	m.process = "no body tracker is available (tracker/ has no kinematic-chain tracker yet): "
-		    "take.bvh is not produced from video";
+	char result[600];
+
 	if (atomic_load(&t->track_failed)) {
 		char source[1100];
 
@@ -224,6 +256,10 @@ void take_finish(struct daemon *d, struct take *t)
 		m.frames_written = 0;
 		recover_frames(t->dir, &m);  /* what the failed writer kept, to its last whole frame */
 	}
+	/* The process step: take.bvh from the tracked poses (solving the skeleton and
+	 * re-tracking with it wait for skeleton_solve/). Without poses none is made up. */
+	process_bvh(t->dir, t->fps, result, sizeof(result));
+	m.process = result;
 	m.take_bvh = exists(t->dir, "take.bvh");
 	m.status = err ? "incomplete" : "complete";
 	m.process_ms = (double)(now_ns() - t0) * 1e-6;
@@ -375,7 +411,10 @@ static void recover_one(struct daemon *d, const char *entry)
 	m.name = name;
 	m.source = source;
 	m.error = "the daemon stopped mid-take (crash or kill); recovered from track.jsonl";
-	m.process = "no poses in track.jsonl (no body tracker ran): no take.bvh";
+	char result[600];
+
+	process_bvh(dir, m.fps, result, sizeof(result));
+	m.process = result;
 	m.take_bvh = exists(dir, "take.bvh");
 	if (write_meta(dir, &m) == 0 && publish(d->cfg.takes, dir, final_dir, sizeof(final_dir), name) == 0)
 		log_warn("recovered take %s: %" PRIu64 " frames tracked, %" PRIu64 " recorded -> %s", name,

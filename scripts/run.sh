@@ -4,9 +4,9 @@
 # modules go today:
 #   1. mocapd records a take from the bundled replay clip (a synthetic render of real
 #      CMU mocap, tests/fixtures/), exactly as a kiosk records from its webcam;
-#   2. the kinematic-chain tracker tracks the take's frames into take.bvh, starting from
-#      the clip's known pose at the take's first frame (the calibration step that would
-#      find it, the skeleton solver, has not been built yet);
+#   2. mocapd's kinematic-chain stage tracks the body live as it records (track.jsonl),
+#      started from the clip's known pose (its truth file: automatic initialization and
+#      the skeleton solver have not been built yet), and the process step writes take.bvh;
 #   3. mocapd textures the shipped keyframed sketch with the take (textured-1..P.bvh);
 #   4. the preview, sketch beside enhanced take, is rendered to preview.png.
 # Everything lands in takes/<name>/ (MOCAP_TAKES overrides the folder).
@@ -17,7 +17,6 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 takes=${MOCAP_TAKES:-$root/takes}
 clip=tests/fixtures/walk_cmu07_320x240.y4m.xz
-truth=tests/fixtures/walk_cmu07_320x240.truth.json
 name=run-$(date +%Y%m%d-%H%M%S)
 take=$takes/$name
 rt=$(mktemp -d)
@@ -37,8 +36,9 @@ for _ in $(seq 100); do
 	sleep 0.05
 done
 say "mocapd up: $(grep -m1 'source:' "$rt/mocapd.log" | sed 's/^<[0-9]>//')"
+say "tracking: $(grep -m1 'tracking:' "$rt/mocapd.log" | sed 's/^<[0-9]>mocapd: tracking: //')"
 ctlcmd start "$name" >/dev/null
-say "recording take $name from the bundled clip (1.5 s)"
+say "recording and tracking take $name from the bundled clip (1.5 s)"
 sleep 1.5
 ctlcmd stop
 for _ in $(seq 200); do
@@ -46,15 +46,11 @@ for _ in $(seq 200); do
 	sleep 0.05
 done
 [ -d "$take" ] || { say "the take was not published"; exit 1; }
+[ -f "$take/take.bvh" ] || { say "no take.bvh:"; cat "$take/meta.json"; exit 1; }
+say "process: $(sed -n 's/.*"process": {[^}]*"result": "\([^"]*\)".*/\1/p' "$take/meta.json")"
 
-# The first recorded frame's sequence number is its frame in the clip.
-first=$(grep -m1 -o '"seq":[0-9]*' "$take/track.jsonl" | cut -d: -f2)
-say "tracking the take's frames from the clip's pose at frame $first"
-"$build/mocap" track "$take/frames.y4m" --init data/cmu_skeleton.bvh --truth "$truth" \
-	--init-frame "$first" -o "$take/take.bvh" --log "$take/body-track.jsonl" -q
-
+# mocapd textures a take with the shipped sketch as soon as its take.bvh is written.
 say "texturing the shipped sketch with the take"
-ctlcmd texture "$name" >/dev/null
 for _ in $(seq 600); do
 	grep -q '"texture"' "$take/meta.json" 2>/dev/null && ls "$take"/textured-1.bvh >/dev/null 2>&1 && break
 	sleep 0.1

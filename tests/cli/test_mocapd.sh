@@ -1,8 +1,11 @@
 #!/bin/bash
 # SPDX-License-Identifier: MIT
 # mocapd end to end on the bundled replay clip, driven by mocapctl: a take directory with
-# frames.y4m, track.jsonl and meta.json; SIGTERM mid-take saves the take; texturing a take
-# that has a real BVH writes textured-<n>.bvh that parse; status and list answer.
+# frames.y4m, track.jsonl (with the kinematic-chain stage's poses, started from the clip's
+# truth file beside it) and meta.json; the process step's take.bvh and the textured
+# results parse; SIGTERM mid-take saves the take; texturing a take that has a real BVH
+# writes textured-<n>.bvh; without a configured start pose the status says why and no
+# take.bvh is made up; status and list answer.
 set -u
 . "$MOCAP_ROOT/daemon/testlib.sh"
 clip=$MOCAP_ROOT/tests/fixtures/walk_cmu07_320x240.y4m.xz
@@ -40,20 +43,53 @@ done
 ls -a "$TAKES" | grep -q partial && fail "a .partial directory is left"
 json_ok "$(cat "$TAKES/take1/meta.json")" || fail "meta.json is not JSON"
 grep -q '"status": "complete"' "$TAKES/take1/meta.json" || fail "meta status"
-grep -q 'no body tracker' "$TAKES/take1/meta.json" || fail "meta does not say why there is no take.bvh"
-[ -e "$TAKES/take1/take.bvh" ] && fail "a take.bvh appeared without a body tracker"
-# Every track.jsonl line is JSON, sequences increase, and the frame count matches.
-python3 - "$TAKES/take1" <<'EOF' || fail "track.jsonl/frames.y4m check"
+grep -q '"body_tracker": true' "$TAKES/take1/meta.json" || fail "meta: no body tracker"
+echo "$st" | grep -q '"tracking_stage":"kinematic-chain"' || fail "the clip's truth did not start the body tracker: $st"
+# The process step makes take.bvh, then the worker textures it without being asked.
+wait_for "[ -e $TAKES/take1/textured-3.bvh ]" 300 || fail "take1 was not textured: $(cat "$TAKES/take1/meta.json")"
+for f in take.bvh textured-1.bvh textured-2.bvh textured-3.bvh; do
+	"$MOCAP" bvh info "$TAKES/take1/$f" >"$TMPDIR/info" || fail "take1/$f does not parse"
+done
+# Every track.jsonl line is JSON, sequences increase, and the frame count matches; the
+# poses are on the take's skeleton, the first is the truth's pose of that clip frame, and
+# take.bvh holds them at their timestamps' frames.
+python3 - "$TAKES/take1" "$MOCAP_ROOT/tests/fixtures/walk_cmu07_320x240.truth.json" <<'EOF' || fail "track.jsonl/frames.y4m/take.bvh check"
 import json, sys
 d = sys.argv[1]
+truth = json.load(open(sys.argv[2]))
 lines = [json.loads(l) for l in open(d + "/track.jsonl")]
 assert "header" in lines[0] and lines[0]["header"]["width"] == 320, lines[0]
 frames = lines[1:]
 assert len(frames) > 5, len(frames)
 seq = [f["seq"] for f in frames]
 assert all(b > a or f.get("gap") for a, b, f in zip(seq, seq[1:], frames[1:])), seq
-assert sum(1 for f in frames if "motion" in f) > len(frames) // 2
+poses = [f for f in frames if "pose" in f]
+assert len(poses) > len(frames) // 2, (len(poses), len(frames))
+def bvh(path):
+    txt = open(path).read()
+    head, motion = txt.split("MOTION")
+    nch = sum(int(l.split()[1]) for l in head.splitlines() if l.strip().startswith("CHANNELS"))
+    rows = [[float(x) for x in l.split()] for l in motion.strip().splitlines()[2:]]
+    assert all(len(r) == nch for r in rows), nch
+    return nch, rows
+nch, rows = bvh(d + "/take.bvh")
+assert all(len(p["pose"]["ch"]) == nch for p in poses), nch
+# Each truth frame carries its channel values (render truth format).
+tframes = truth["frames"]
+first = poses[0]
+assert first["pose"]["status"] == "start", first["pose"]
+tch = tframes[first["seq"] % len(tframes)]["channels"]
+# %.6g in track.jsonl: 6 significant digits of values under 1000 are within 5e-4.
+assert max(abs(a - b) for a, b in zip(first["pose"]["ch"], tch)) < 1e-3, "start pose"
+period = 1e9 / 30
+t0 = poses[0]["ts_ns"]
+for p in poses:
+    i = round((p["ts_ns"] - t0) / period)
+    # take.bvh prints what it read back from %.6g: the same numbers to its own rounding.
+    assert max(abs(a - b) for a, b in zip(rows[i], p["pose"]["ch"])) < 1e-3, i
+assert len(rows) == round((poses[-1]["ts_ns"] - t0) / period) + 1, (len(rows), len(poses))
 meta = json.load(open(d + "/meta.json"))
+assert meta["take_bvh"] and "take.bvh: %d frames" % len(rows) in meta["steps"]["process"]["result"], meta
 assert meta["frames"] == len(frames), (meta["frames"], len(frames))
 data = open(d + "/frames.y4m", "rb").read()
 n = data.count(b"FRAME Xts=")
@@ -69,7 +105,6 @@ ctl calibrate | grep -q '^error' || fail "calibrate without a solver should say 
 if [ -r "$walk" ]; then
 	mkdir "$TAKES/walk" && cp "$walk" "$TAKES/walk/take.bvh"
 	ctl texture walk | grep -q '^ok texturing walk' || fail "texture walk"
-	ctl texture take1 | grep -q '^error take take1 has no take.bvh' || fail "texture without a BVH"
 	ctl texture nope | grep -q '^error no take nope' || fail "texture of a missing take"
 	wait_for "[ -e $TAKES/walk/textured-3.bvh ]" || fail "no textured results: $(cat "$LOG")"
 	for n in 1 2 3; do
@@ -98,4 +133,27 @@ PID=
 [ -s "$TAKES/take2/track.jsonl" ] && [ -s "$TAKES/take2/frames.y4m" ] || fail "take2 not saved at SIGTERM"
 grep -q '"status": "complete"' "$TAKES/take2/meta.json" || fail "take2 meta after SIGTERM"
 [ -e "$CONTROL" ] && fail "the control socket was left behind"
+
+# Not configured: a clip without a truth file beside it and no body_init/body_camera. The
+# body tracker does not start, the status says why, the global motion runs instead, and no
+# take.bvh is made up.
+cp "$clip" "$TMPDIR/notruth.y4m.xz"
+rm -f "$LOG"
+daemon_start --source "file:$TMPDIR/notruth.y4m.xz?realtime=1&loop=1"
+st=$(ctl status)
+echo "$st" | grep -q '"body_tracker":false,"tracking_stage":"global-motion","body_note":"kinematic-chain: not configured' ||
+	fail "status without a start pose: $st"
+grep -q 'tracking: kinematic-chain: not configured' "$LOG" || fail "start-up does not say why there is no body tracking"
+ctl start nobody | grep -q '^ok' || fail "start nobody"
+wait_for "[ \$(grep -c '\"motion\"' $TAKES/.nobody.partial/track.jsonl 2>/dev/null || echo 0) -ge 3 ]" ||
+	fail "no global motion in track.jsonl"
+ctl stop | grep -q '^ok' || fail "stop nobody"
+wait_for "[ -d $TAKES/nobody ]" || fail "nobody was not published"
+[ -e "$TAKES/nobody/take.bvh" ] && fail "a take.bvh appeared without a body tracker"
+grep -q 'no body tracker ran' "$TAKES/nobody/meta.json" || fail "meta does not say why there is no take.bvh"
+ctl texture nobody | grep -q '^error take nobody has no take.bvh' || fail "texture without a BVH"
+# A bad start pose file: named in the note, not a crash.
+kill -TERM "$PID"; wait "$PID"; PID=
+daemon_start --source "file:$clip?realtime=1&loop=1" --body-truth "$TMPDIR/missing.json"
+ctl status | grep -q '"body_note":"kinematic-chain: not started: .*missing.json' || fail "bad truth: $(ctl status)"
 echo "PASS"

@@ -45,6 +45,17 @@ while pos < len(data):
     pos = eol + 1 + frame
     k += 1
 assert pos == len(data) and k == n, (pos, len(data), k, n)
+# The body tracker's poses survive the crash: take.bvh is made from them, one frame per
+# period from the first pose to the last, every pose where its timestamp puts it.
+assert meta["take_bvh"], meta["steps"]["process"]
+poses = [l for l in track[1:] if "pose" in l]
+assert len(poses) >= 10, len(poses)
+txt = open(d + "/take.bvh").read().split("MOTION")[1].strip().splitlines()
+nframes = int(txt[0].split()[1])
+rows = [[float(x) for x in l.split()] for l in txt[2:]]
+span = round((poses[-1]["ts_ns"] - poses[0]["ts_ns"]) * 30 / 1e9) + 1
+assert nframes == len(rows) == span, (nframes, len(rows), span)
+assert max(abs(a - b) for a, b in zip(rows[-1], poses[-1]["pose"]["ch"])) < 1e-3
 EOF
 "$MOCAP" record --source "file:$TAKES/crash/frames.y4m" --frames 1000 -o "$TMPDIR/copy.y4m" 2>/dev/null ||
 	fail "the recovered frames.y4m does not read back"
