@@ -28,6 +28,7 @@ void config_defaults(struct mocapd_config *c)
 		 "LeftForeArm.?rotation,RightForeArm.?rotation,Spine,LowerBack");
 	c->paths = 3;
 	c->record_frames = true;
+	c->preview_images = true;
 	c->global_motion = true;
 	snprintf(c->tracking, sizeof(c->tracking), "auto");
 	c->max_width = 1280;
@@ -94,6 +95,8 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 		rc = parse_bool(v, &c->headless);
 	else if (!strcmp(key, "record_frames"))
 		rc = parse_bool(v, &c->record_frames);
+	else if (!strcmp(key, "preview_images"))
+		rc = parse_bool(v, &c->preview_images);
 	else if (!strcmp(key, "global_motion"))
 		rc = parse_bool(v, &c->global_motion);
 	else if (!strcmp(key, "paths"))

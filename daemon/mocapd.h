@@ -23,6 +23,7 @@ struct mocapd_config {
 	int paths;                /* P textured results */
 	bool headless;
 	bool record_frames;       /* frames.y4m in each take */
+	bool preview_images;      /* preview-1..3.png in each textured take (offscreen render) */
 	bool global_motion;       /* the affine global-motion stage (else no per-frame tracking) */
 	char tracking[32];        /* auto | kinematic-chain | global-motion | none */
 	char body_init[1024];     /* skeleton BVH of the body to track (its capsules, start pose) */
@@ -140,6 +141,12 @@ int take_bvh_from_track(const char *dir, double fps_hint, struct take_bvh_info *
 			size_t why_len);
 /* skeleton.bvh in the take: the hierarchy poses are on, one frame (pose, or zeros). */
 int take_write_skeleton(const char *dir, const struct mo_motion *skel, const double *pose);
+
+/* preview.c: preview-1..3.png (sketch beside textured-1) rendered offscreen into the take;
+ * record gets the step's JSON. Returns 0 or a negative errno (-EPERM: no JIT allowed). */
+int take_preview(const char *take_dir, const char *sketch_path, char *record, size_t record_len);
+/* Whether memory may be mapped writable and executable (llvmpipe's JIT needs it). */
+bool preview_jit_allowed(void);
 
 /* jobs.c: the texture worker thread (process finished takes, texture on request). */
 int jobs_start(struct daemon *d);

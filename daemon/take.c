@@ -574,17 +574,27 @@ int take_texture(struct daemon *d, const char *take_dir, const char *sketch_path
 	}
 	err = 0;
 done:;
-	char sk[1100], wy[600];
+	char sk[1100], wy[600], pv[700] = "";
+	double tex_ms = (double)(now_ns() - t0) * 1e-6;
+
+	/* The headless preview: images of the sketch beside the first result. */
+	if (!err && written && d->cfg.preview_images) {
+		char rec[600];
+
+		take_preview(take_dir, sketch_path, rec, sizeof(rec));
+		snprintf(pv, sizeof(pv), ", \"preview\": %s", rec);
+	}
 	json_escape(sketch_path, sk, sizeof(sk));
 	json_escape(err ? why : "", wy, sizeof(wy));
-	snprintf(record, sizeof(record), "{\"ms\": %.1f, \"sketch\": \"%s\", \"results\": %d%s%s%s}",
-		 (double)(now_ns() - t0) * 1e-6, sk, written, err ? ", \"error\": \"" : "", wy, err ? "\"" : "");
+	snprintf(record, sizeof(record), "{\"ms\": %.1f, \"sketch\": \"%s\", \"results\": %d%s%s%s%s}",
+		 tex_ms, sk, written, err ? ", \"error\": \"" : "", wy, err ? "\"" : "", pv);
 	if (record_texture(take_dir, record))
 		log_warn("%s: could not record the texture step in meta.json", take_dir);
 	if (err)
 		log_warn("texture %s: %s", take_dir, why);
 	else
-		log_info("texture %s: %d results in %.0f ms", take_dir, written, (double)(now_ns() - t0) * 1e-6);
+		log_info("texture %s: %d results in %.0f ms%s", take_dir, written, tex_ms,
+			 *pv ? " (and the preview images)" : "");
 	tex_result_destroy(res);
 	mo_motion_destroy(sketch);
 	mo_motion_destroy(data);
