@@ -35,6 +35,7 @@ void config_defaults(struct mocapd_config *c)
 	c->max_height = 720;
 	c->ring_frames = 8;
 	c->watchdog_stale_s = 5;
+	c->calibrate_frames = 30;
 }
 
 static int parse_bool(const char *v, bool *out)
@@ -101,6 +102,8 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 		rc = parse_bool(v, &c->global_motion);
 	else if (!strcmp(key, "paths"))
 		rc = parse_uint(v, 1, 20, (unsigned *)&c->paths);
+	else if (!strcmp(key, "calibrate_frames"))
+		rc = parse_uint(v, 2, 3000, &c->calibrate_frames);
 	else if (!strcmp(key, "ring_frames"))
 		rc = parse_uint(v, 2, 256, &c->ring_frames);
 	else if (!strcmp(key, "watchdog_stale_s")) {

@@ -31,13 +31,15 @@ static void run(struct daemon *d, struct job *j)
 		snprintf(j->dir, sizeof(j->dir), "%s", j->take->final_dir);
 		free(j->take);
 		j->take = NULL;
-		/* A take that already has a BVH (none do from video yet) goes straight on. */
+		/* A take the process step made a BVH for goes straight on to texturing. */
 		char bvh[2100];
 		snprintf(bvh, sizeof(bvh), "%s/take.bvh", j->dir);
 		if (access(bvh, F_OK))
 			return;
 	}
 	int err = take_texture(d, j->dir, j->sketch, why, sizeof(why));
+	if (!err)
+		screen_take_textured(d, j->dir, j->sketch);
 	pthread_mutex_lock(&d->mu);
 	snprintf(d->job_note, sizeof(d->job_note), "texture %s: %s", strrchr(j->dir, '/') + 1,
 		 err ? why : "done");

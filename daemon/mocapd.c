@@ -29,6 +29,7 @@
 
 #include "common/log.h"
 #include "common/xalloc.h"
+#include "display/display.h"
 
 #define MAX_CLIENTS 32
 #define MAX_LINE 256          /* a command longer than this is refused */
@@ -182,6 +183,10 @@ static void reply(struct client *c, const char *fmt, ...)
 	if ((size_t)n > sizeof(buf) - 2)
 		n = (int)sizeof(buf) - 2;
 	buf[n++] = '\n';
+	if (c->fd < 0) {   /* a key in the window: the answer goes to the log */
+		log_info("window: %.*s", n - 1, buf);
+		return;
+	}
 	/* A client that does not read its answers loses them, never the daemon its time. */
 	if (send(c->fd, buf, (size_t)n, MSG_NOSIGNAL | MSG_DONTWAIT) < 0 && errno != EAGAIN)
 		log_debug("control: send: %s", strerror(errno));
@@ -221,6 +226,7 @@ static void cmd_start(struct daemon *d, struct client *c, const char *arg)
 	pthread_mutex_lock(&d->mu);
 	d->take = t;
 	pthread_mutex_unlock(&d->mu);
+	screen_live(d);   /* a playback in the window gives way to the live view */
 	log_info("take %s: recording", t->name);
 	reply(c, "ok started %s", t->name);
 	notify_status(d);
@@ -313,9 +319,24 @@ static void status_json(struct daemon *d, char *buf, size_t len)
 		      "\"latency_ms\":", d->last_take, atomic_load(&d->jobs_pending), note, job,
 		      d->stage->body ? "true" : "false", d->stage->name, body);
 	if (lat > 0)
-		snprintf(buf + n, len - (size_t)n, "%.2f}", lat / 1000.0);
+		n += snprintf(buf + n, len - (size_t)n, "%.2f", lat / 1000.0);
 	else
-		snprintf(buf + n, len - (size_t)n, "null}");
+		n += snprintf(buf + n, len - (size_t)n, "null");
+	char cal[120];
+
+	calib_status(d, cal, sizeof(cal));
+	n += snprintf(buf + n, len - (size_t)n, ",\"calibration\":%s", cal);
+	if (d->live) {
+		struct disp_live_stats ls;
+
+		disp_live_get_stats(d->live, &ls);
+		snprintf(buf + n, len - (size_t)n, ",\"screen\":{\"mode\":\"%s\",\"frames_in\":%" PRIu64
+			 ",\"frames_shown\":%" PRIu64 ",\"poses_in\":%" PRIu64 ",\"playbacks\":%u}}",
+			 !d->view ? "closed" : d->playback ? "playback" : "live", ls.frames_in, ls.frames_shown,
+			 ls.poses_in, atomic_load(&d->playbacks));
+	} else {
+		snprintf(buf + n, len - (size_t)n, ",\"screen\":null}");
+	}
 	pthread_mutex_unlock(&d->mu);
 }
 
@@ -374,7 +395,15 @@ static void handle_line(struct daemon *d, struct client *c, char *line)
 			reply(c, "ok stopped %s frames %d", name, frames);
 		notify_status(d);
 	} else if (!strcmp(line, "calibrate")) {
-		reply(c, "error calibration needs the skeleton solver, which mocapd does not have yet");
+		char why[300];
+
+		if (calib_begin(d, why, sizeof(why)))
+			reply(c, "error %s", why);
+		else
+			reply(c, "ok calibrating: background model from %u empty-scene frames (status "
+			      "\"calibration\" says when it is stored); calibration pose not taken: the "
+			      "tracker starts from the configured pose (%s)", d->cfg.calibrate_frames,
+			      d->have_model ? "body_init/body_truth" : "none configured");
 	} else if (!strcmp(line, "status")) {
 		status_json(d, buf, sizeof(buf));
 		reply(c, "ok %s", buf);
@@ -493,6 +522,24 @@ static void reload(struct daemon *d)
 		 *c.sketch ? c.sketch : "default", c.paths, c.record_frames ? "yes" : "no");
 }
 
+/* Keys pressed in the window: Enter starts or stops a take, as the socket would. */
+static void screen_events(struct daemon *d)
+{
+	struct client none = { .fd = -1 };
+	enum disp_event ev;
+
+	if (!d->live)
+		return;
+	while ((ev = disp_live_next_event(d->live)) != DISP_EV_NONE) {
+		char line[8];
+
+		if (ev != DISP_EV_TAKE_TOGGLE)
+			continue;
+		snprintf(line, sizeof(line), "%s", d->take ? "stop" : "start");
+		handle_line(d, &none, line);
+	}
+}
+
 static int serve(struct daemon *d, int lfd, int sfd)
 {
 	struct client clients[MAX_CLIENTS];
@@ -506,13 +553,23 @@ static int serve(struct daemon *d, int lfd, int sfd)
 
 		for (int i = 0; i < n_clients; i++)
 			p[i + 2] = (struct pollfd){ .fd = clients[i].fd, .events = POLLIN };
-		int rc = poll(p, (nfds_t)n_clients + 2, 200);
+		/* With a window the loop also draws it, at up to about 60 frames a second. */
+		int rc = poll(p, (nfds_t)n_clients + 2, d->view ? 16 : 200);
 		int64_t now = now_ns();
+
+		if (d->view) {
+			if (screen_step(d) == 1) {
+				log_info("preview window closed: stopping");
+				break;
+			}
+			screen_events(d);
+		}
 
 		if (wd && now >= next_wd) {
 			notify_watchdog(d);
 			next_wd = now + (int64_t)wd_usec * 1000 / 3;
 		}
+		calib_poll(d);
 		if (now >= next_status) {
 			notify_status(d);
 			next_status = now + 2000000000;
@@ -613,9 +670,9 @@ int main(int argc, char **argv)
 	pipeline_choose_source(d);
 	log_info("source: %s (%s)", d->source_uri, d->source_why);
 	if (!d->cfg.headless && !getenv("DISPLAY") && !getenv("WAYLAND_DISPLAY"))
-		log_info("no screen: headless");
-	else if (!d->cfg.headless)
-		log_info("preview window: not wired into mocapd yet (display/ is landing); running headless");
+		log_info("no screen (neither DISPLAY nor WAYLAND_DISPLAY): headless");
+	else if (!d->cfg.headless && screen_open(d))
+		log_warn("preview window: cannot open one (see above): headless");
 	lfd = listen_control(d);
 	if (lfd < 0 || pipeline_start(d) || jobs_start(d))
 		return 1;
@@ -632,6 +689,8 @@ int main(int argc, char **argv)
 	}
 	pipeline_stop(d);
 	jobs_stop(d);
+	if (d->live)
+		screen_close(d);
 	if (lfd != SD_LISTEN_FDS_START)
 		unlink(d->cfg.control);
 	close(lfd);

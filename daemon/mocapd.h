@@ -13,6 +13,10 @@
 
 #define MOCAPD_NAME_MAX 64
 
+struct disp_live;
+struct disp_view;
+struct calib;
+
 struct mocapd_config {
 	char source[1024];        /* "" or "auto": first camera, else the bundled clip */
 	char takes[1024];         /* take directories go here */
@@ -32,6 +36,7 @@ struct mocapd_config {
 	unsigned max_width, max_height;  /* largest frame the rings hold */
 	unsigned ring_frames;     /* frames between capture and tracking */
 	double watchdog_stale_s;  /* a stage silent this long stops the watchdog pings */
+	unsigned calibrate_frames; /* empty-scene frames in the background model */
 };
 
 void config_defaults(struct mocapd_config *c);
@@ -60,6 +65,7 @@ struct take {
 	atomic_bool track_failed, frames_failed;  /* that file stopped; the other goes on */
 	unsigned width, height;
 	double fps;
+	char calib_json[700];      /* the calibration this take was recorded after, "" none */
 };
 
 struct daemon {
@@ -102,6 +108,22 @@ struct daemon {
 	struct job *jobs;
 	atomic_int jobs_pending;
 	char job_note[256];        /* the last job's outcome, for status */
+
+	/* calibration (calib.c) */
+	_Atomic(struct calib *) calib;  /* collecting, or NULL */
+	char calib_json[700];      /* under mu: the last calibration's record, "" none */
+
+	/* preview window (screen.c), main thread only unless noted */
+	struct disp_live *live;    /* hand-over the capture and tracking threads put into */
+	struct disp_view *view;
+	bool playback;             /* showing sketch vs results, not live */
+	int64_t playback_until;
+	int64_t last_draw_ns;
+#define SCREEN_MAX_FIGURES 5
+	struct mo_motion *pb_motion[SCREEN_MAX_FIGURES];
+	atomic_uint playbacks;     /* playbacks shown, for status */
+	bool preview_pending;      /* under mu: the worker textured preview_dir */
+	char preview_dir[2048], preview_sketch[1024];
 };
 
 int64_t now_ns(void);
@@ -147,6 +169,22 @@ int take_write_skeleton(const char *dir, const struct mo_motion *skel, const dou
 int take_preview(const char *take_dir, const char *sketch_path, char *record, size_t record_len);
 /* Whether memory may be mapped writable and executable (llvmpipe's JIT needs it). */
 bool preview_jit_allowed(void);
+
+/* calib.c: the background model of the calibrate step. */
+int calib_begin(struct daemon *d, char *why, size_t why_len);  /* main thread */
+void calib_frame(struct daemon *d, const struct frame *f);     /* tracking thread, per frame */
+void calib_poll(struct daemon *d);                             /* main: write it when done */
+void calib_status(struct daemon *d, char *buf, size_t len);   /* JSON for status */
+void calib_link_into(struct daemon *d, const char *take_dir);  /* background.pgm into a take */
+
+/* screen.c: the preview window on the main thread. */
+int screen_open(struct daemon *d);       /* 0, or a negative errno (logged): headless */
+/* One turn: status, hand-over, playback switching, draw. Returns 1 when the live window
+ * was closed (the daemon stops), 0 otherwise. */
+int screen_step(struct daemon *d);
+void screen_live(struct daemon *d);      /* back to the live view (a take starts) */
+void screen_take_textured(struct daemon *d, const char *take_dir, const char *sketch); /* any thread */
+void screen_close(struct daemon *d);
 
 /* jobs.c: the texture worker thread (process finished takes, texture on request). */
 int jobs_start(struct daemon *d);

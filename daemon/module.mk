@@ -51,6 +51,7 @@ install: $(BUILD)/mocap $(BUILD)/mocapd $(BUILD)/mocapctl $(BUILD)/default_sketc
 	sed 's|@BINDIR@|$(PREFIX)/bin|g' systemd/mocapd.service.in >$(DESTDIR)$(UNITDIR)/mocapd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/mocapd.service
 	install -m 0644 systemd/mocapd.socket $(DESTDIR)$(UNITDIR)/
+	install -m 0644 systemd/mocapd-kiosk.conf $(DESTDIR)$(DATADIR)/mocapd-kiosk.conf.example
 	install -m 0644 systemd/90-mocapd.rules $(DESTDIR)$(UDEVDIR)/
 	install -m 0644 systemd/mocapd.sysusers $(DESTDIR)/usr/lib/sysusers.d/mocapd.conf
 	install -m 0644 systemd/mocapd.tmpfiles $(DESTDIR)/usr/lib/tmpfiles.d/mocapd.conf
@@ -60,7 +61,8 @@ install: $(BUILD)/mocap $(BUILD)/mocapd $(BUILD)/mocapctl $(BUILD)/default_sketc
 # Unit tests of the daemon's parts link the daemon objects they test (the Makefile's
 # TEST_HELPER_OBJS is defined after this file is read).
 DAEMON_TEST_HELPERS := $(patsubst %.c,$(BUILD)/%.o,$(wildcard tests/lib/*.c))
-$(BUILD)/tests/test_daemon_%: tests/unit/test_daemon_%.c $(BUILD)/daemon/config.o $(DAEMON_TEST_HELPERS) $(DAEMON_LIBS)
+DAEMON_TEST_OBJS := $(BUILD)/daemon/config.o $(BUILD)/daemon/take_bvh.o
+$(BUILD)/tests/test_daemon_%: tests/unit/test_daemon_%.c $(DAEMON_TEST_OBJS) $(DAEMON_TEST_HELPERS) $(DAEMON_LIBS)
 	@mkdir -p $(dir $@)
-	$(LINK) $(CPPFLAGS) $(DAEMON_CFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(BUILD)/daemon/config.o \
+	$(LINK) $(CPPFLAGS) $(DAEMON_CFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(DAEMON_TEST_OBJS) \
 		$(DAEMON_TEST_HELPERS) $(DAEMON_LIBS) $(LDLIBS) $(DAEMON_LDLIBS)

@@ -24,6 +24,7 @@
 
 #include "common/log.h"
 #include "common/xalloc.h"
+#include "display/display.h"
 
 /* A track.jsonl line: the frame's numbers, the motion, and a pose of up to a few hundred
  * channels. Made once by the tracking thread, so a line costs no allocation. */
@@ -282,6 +283,9 @@ static void *capture_main(void *arg)
 		/* When the frame left capture: the tracking thread's latency is measured from here
 		 * (a replay clip's timestamps are its own timeline, not the clock). */
 		atomic_store(&d->arrival_ns[copy.sequence & 255], now_ns());
+		/* The window's copy: a pointer swap, never a wait for the view. */
+		if (d->live)
+			disp_live_put_frame(d->live, &copy);
 		if (cap_ring_push(d->track_ring, &copy) || cap_ring_push(d->write_ring, &copy))
 			log_on_change(&last_err, -EOVERFLOW, "frame %ux%u is larger than max_size %ux%u",
 				      copy.width, copy.height, d->cfg.max_width, d->cfg.max_height);
@@ -449,6 +453,7 @@ static void *track_main(void *arg)
 			break;
 		if (err)
 			continue;
+		calib_frame(d, f);
 		struct stage_result r = { .quality = -1 };
 		bool ok = false;
 		/* The frame that carried FRAME_GAP may have been dropped from the ring: the
@@ -474,8 +479,12 @@ static void *track_main(void *arg)
 			}
 			ok = state && d->stage->frame(state, f, &r) == 0;
 			int64_t lat_us = (now_ns() - atomic_load(&d->arrival_ns[f->sequence & 255])) / 1000;
-			if (ok && r.have_pose)
+			if (ok && r.have_pose) {
 				atomic_store(&d->latency_us, lat_us);
+				if (d->live)
+					disp_live_put_pose(d->live, d->stage->skeleton(state), r.pose, NULL,
+							   f->timestamp_ns);
+			}
 			if (!atomic_load(&tf.take->track_failed))
 				track_line(d, &tf, f, &r, ok, gap, line, lat_us,
 					   ok && r.have_pose ? d->stage->skeleton(state)->n_channels : 0);

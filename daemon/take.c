@@ -150,7 +150,14 @@ int take_begin(struct daemon *d, struct take *t, char *why, size_t why_len)
 	t->fps = atomic_load(&d->fps_milli) / 1000.0;
 	struct meta m = { .name = t->name, .status = "recording", .source = d->source_uri,
 			  .start_wall_s = t->start_wall_s, .fps = t->fps, .stage = d->stage->name };
+	pthread_mutex_lock(&d->mu);
+	snprintf(t->calib_json, sizeof(t->calib_json), "%s", d->calib_json);
+	pthread_mutex_unlock(&d->mu);
+	m.calibrate_json = *t->calib_json ? t->calib_json : NULL;
 	int err = write_meta(t->dir, &m);
+
+	if (!err && *t->calib_json)
+		calib_link_into(d, t->dir);
 
 	/* The hierarchy the poses in track.jsonl are on, so the process step and recovery
 	 * need nothing but the take directory. */
@@ -233,6 +240,10 @@ void take_finish(struct daemon *d, struct take *t)
 		.dropped = atomic_load(&t->dropped), .gaps = atomic_load(&t->gaps),
 		.record_ms = (double)(t->stop_ns - t->start_ns) * 1e-6,
 		.stage = d->stage->name, .body = d->stage->body,
+		.calibrate_json = *t->calib_json ? t->calib_json : NULL,
+		.preview_json = d->live ? "{\"window\": \"sketch vs results played after texturing\"}"
+			: d->cfg.preview_images ? "{\"images\": \"preview-1..3.png after texturing (see texture.preview)\"}"
+			: NULL,
 	};
 
 	if (err) {

@@ -8,7 +8,7 @@
 #      started from the clip's known pose (its truth file: automatic initialization and
 #      the skeleton solver have not been built yet), and the process step writes take.bvh;
 #   3. mocapd textures the shipped keyframed sketch with the take (textured-1..P.bvh);
-#   4. the preview, sketch beside enhanced take, is rendered to preview.png.
+#   4. mocapd renders the preview, sketch beside enhanced take, to preview-1..3.png.
 # Everything lands in takes/<name>/ (MOCAP_TAKES overrides the folder).
 # Usage: scripts/run.sh BUILD_DIR
 set -euo pipefail
@@ -57,9 +57,12 @@ for _ in $(seq 600); do
 done
 [ -f "$take/textured-1.bvh" ] || { say "texturing produced nothing:"; cat "$take/meta.json"; exit 1; }
 
-say "rendering the preview (sketch, blue; enhanced take, purple)"
-"$build/mocap" view "$build/default_sketch.bvh" "$take/textured-1.bvh" --names sketch,enhanced \
-	--snapshot "$take/preview.png" --frame 30 --size 960x540
+say "preview images (sketch, blue; enhanced take, purple)"
+for _ in $(seq 600); do
+	grep -q '"preview": {' "$take/meta.json" 2>/dev/null && break
+	sleep 0.1
+done
+[ -f "$take/preview-2.png" ] || { say "no preview images:"; cat "$take/meta.json"; exit 1; }
 
 say "done: $take"
 ls -l "$take" | sed 's/^/    /'

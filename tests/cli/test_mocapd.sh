@@ -99,7 +99,34 @@ EOF
 ctl list | grep -q '^ok take1$' || fail "list: $(ctl list)"
 ctl start 'bad/name' | grep -q '^error bad take name' || fail "a bad name was accepted"
 ctl start take1 | grep -q '^error take take1 exists' || fail "an existing name was accepted"
-ctl calibrate | grep -q '^error' || fail "calibrate without a solver should say so"
+# Calibrate: a background model from 30 frames, said honestly to be all it does today.
+ans=$(ctl calibrate)
+echo "$ans" | grep -q '^ok calibrating: background model from 30 empty-scene frames.*calibration pose not taken' ||
+	fail "calibrate: $ans"
+ctl calibrate | grep -q '^error busy' || fail "a second calibrate while collecting"
+wait_for "ctl status | grep -q '\"calibration\":{\"state\":\"done\"}'" || fail "calibration not done: $(ctl status)"
+python3 - "$TAKES/.calibration" <<'EOF' || fail "background model"
+import json, sys
+d = sys.argv[1]
+def pgm(path):
+    data = open(path, "rb").read()
+    magic, w, h, mx, px = data.split(maxsplit=4)
+    assert magic == b"P5" and mx == b"255", data[:20]
+    w, h = int(w), int(h)
+    assert len(px) == w * h, (len(px), w, h)
+    return w, h, px
+w, h, mean = pgm(d + "/background.pgm")
+_, _, sd = pgm(d + "/background-sd.pgm")
+assert (w, h) == (320, 240)
+# The clip's background is flat grey 90 without noise (its truth's render settings):
+# a corner pixel's mean is 90 and its deviation 0; where the walker passes it is not.
+for x, y in ((0, 0), (319, 0), (0, 239), (319, 239)):
+    assert mean[y * w + x] == 90 and sd[y * w + x] == 0, (x, y, mean[y * w + x], sd[y * w + x])
+assert max(sd) > 20, max(sd)
+c = json.load(open(d + "/calibration.json"))
+assert c["background"]["frames"] == 30 and c["background"]["used_by_tracker"] is False, c
+assert "not taken" in c["pose"], c
+EOF
 
 # Texturing: a take with a real BVH (there is no body tracker to make one from video).
 if [ -r "$walk" ]; then
@@ -131,6 +158,9 @@ wait "$PID"; rc=$?
 PID=
 [ $rc -eq 0 ] || fail "mocapd exited $rc on SIGTERM"
 [ -s "$TAKES/take2/track.jsonl" ] && [ -s "$TAKES/take2/frames.y4m" ] || fail "take2 not saved at SIGTERM"
+# Recorded after the calibration: the take has its background model and record.
+cmp -s "$TAKES/take2/background.pgm" "$TAKES/.calibration/background.pgm" || fail "take2 has no background.pgm"
+grep -q '"calibrate": {"background": {"frames": 30' "$TAKES/take2/meta.json" || fail "take2 meta calibrate step"
 grep -q '"status": "complete"' "$TAKES/take2/meta.json" || fail "take2 meta after SIGTERM"
 [ -e "$CONTROL" ] && fail "the control socket was left behind"
 
@@ -156,4 +186,30 @@ ctl texture nobody | grep -q '^error take nobody has no take.bvh' || fail "textu
 kill -TERM "$PID"; wait "$PID"; PID=
 daemon_start --source "file:$clip?realtime=1&loop=1" --body-truth "$TMPDIR/missing.json"
 ctl status | grep -q '"body_note":"kinematic-chain: not started: .*missing.json' || fail "bad truth: $(ctl status)"
+kill -TERM "$PID"; wait "$PID"; PID=
+
+# W^X memory forbidden, as systemd's MemoryDenyWriteExecute=yes does (here by the kernel's
+# own PR_SET_MDWE): the software renderer's JIT cannot run, so the preview images are
+# skipped with the reason, and the take is otherwise whole.
+mdwe_exec='import ctypes, os, sys
+libc = ctypes.CDLL(None, use_errno=True)
+if libc.prctl(65, 1, 0, 0, 0):   # PR_SET_MDWE, PR_MDWE_REFUSE_EXEC_GAIN
+    sys.exit(77)
+os.execv(sys.argv[1], sys.argv[1:])'
+if python3 -c "$mdwe_exec" /bin/true; then
+	python3 -c "$mdwe_exec" "$MOCAPD" --takes "$TAKES" --control "$CONTROL" --headless --config=/dev/null \
+		--source "file:$clip?realtime=1&loop=1" >>"$LOG" 2>&1 &
+	PID=$!
+	wait_for "ctl status >/dev/null 2>&1" 100 || fail "mocapd under MDWE did not answer"
+	ctl start wx | grep -q '^ok' || fail "start wx"
+	wait_for "[ \$(grep -c '\"pose\"' $TAKES/.wx.partial/track.jsonl 2>/dev/null || echo 0) -ge 10 ]" || fail "no poses under MDWE"
+	ctl stop | grep -q '^ok' || fail "stop wx"
+	wait_for "grep -q '\"preview\"' $TAKES/wx/meta.json 2>/dev/null" 300 || fail "no preview record under MDWE"
+	grep -q '"preview": {"skipped": "memory that is written and executed is forbidden' "$TAKES/wx/meta.json" ||
+		fail "preview under MDWE: $(grep texture "$TAKES/wx/meta.json")"
+	ls "$TAKES/wx" | grep -q preview && fail "preview images under MDWE"
+	[ -e "$TAKES/wx/textured-3.bvh" ] || fail "no textured results under MDWE"
+else
+	echo "note: PR_SET_MDWE not available (kernel before 6.3): the W^X part skipped"
+fi
 echo "PASS"
