@@ -423,6 +423,28 @@ static void track_line(struct daemon *d, struct track_file *tf, const struct fra
 		atomic_fetch_add(&t->gaps, 1);
 }
 
+/* The model drawn over the camera frame: a segment from every joint to its parent, and
+ * the joints, coloured by the fit's quality. */
+static void make_overlay(const struct mo_motion *sk, const struct stage_result *r, struct disp_overlay *o)
+{
+	float q = r->quality >= 0 ? (float)r->quality : 0.5f;
+
+	o->n_segments = o->n_points = 0;
+	if (!r->joints_2d)
+		return;
+	for (int j = 0; j < sk->n_joints; j++) {
+		int p = sk->joints[j].parent;
+
+		if (p >= 0 && o->n_segments < DISP_MAX_OVERLAY)
+			o->segments[o->n_segments++] = (struct disp_segment){
+				{ r->joints_2d[p][0], r->joints_2d[p][1] },
+				{ r->joints_2d[j][0], r->joints_2d[j][1] }, 0, q };
+		if (o->n_points < DISP_MAX_OVERLAY)
+			o->points[o->n_points++] = (struct disp_point){
+				{ r->joints_2d[j][0], r->joints_2d[j][1] }, 0, q };
+	}
+}
+
 static void *track_main(void *arg)
 {
 	struct daemon *d = arg;
@@ -431,6 +453,7 @@ static void *track_main(void *arg)
 	unsigned sw = 0, sh = 0;
 	int64_t prev_ts = INT64_MIN;
 	char *line = xmalloc(TRACK_LINE_BYTES);
+	struct disp_overlay *overlay = xcalloc(1, sizeof(*overlay));  /* the window's, made once */
 	int create_err = 0;
 
 	pthread_setname_np(pthread_self(), "mocap-track");
@@ -481,9 +504,13 @@ static void *track_main(void *arg)
 			int64_t lat_us = (now_ns() - atomic_load(&d->arrival_ns[f->sequence & 255])) / 1000;
 			if (ok && r.have_pose) {
 				atomic_store(&d->latency_us, lat_us);
-				if (d->live)
-					disp_live_put_pose(d->live, d->stage->skeleton(state), r.pose, NULL,
+				if (d->live) {
+					const struct mo_motion *sk = d->stage->skeleton(state);
+
+					make_overlay(sk, &r, overlay);
+					disp_live_put_pose(d->live, sk, r.pose, r.joints_2d ? overlay : NULL,
 							   f->timestamp_ns);
+				}
 			}
 			if (!atomic_load(&tf.take->track_failed))
 				track_line(d, &tf, f, &r, ok, gap, line, lat_us,
@@ -497,6 +524,7 @@ static void *track_main(void *arg)
 	if (state)
 		d->stage->destroy(state);
 	free(line);
+	free(overlay);
 	return NULL;
 }
 

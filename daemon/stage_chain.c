@@ -18,6 +18,7 @@ struct chain_state {
 	struct trk_camera cam;
 	double *values;
 	struct mo_xform *world;
+	float (*uv)[2];           /* joints in frame pixels, for the window */
 	unsigned width, height;
 	bool started;
 };
@@ -42,6 +43,7 @@ static int chain_create(const struct stage_config *cfg, void **state)
 	}
 	s->values = xcalloc((size_t)s->bm->skel->n_channels + 1, sizeof(double));
 	s->world = xcalloc((size_t)s->bm->skel->n_joints, sizeof(*s->world));
+	s->uv = xcalloc((size_t)s->bm->skel->n_joints, sizeof(*s->uv));
 	*state = s;
 	return 0;
 }
@@ -82,6 +84,15 @@ static int chain_frame(void *state, const struct frame *f, struct stage_result *
 	}
 	res->have_pose = true;
 	res->pose = s->values;
+	/* Where the model's joints are in the picture: the same camera the tracker used. */
+	mo_fk(s->bm->skel, s->values, s->world);
+	for (int j = 0; j < s->bm->skel->n_joints; j++) {
+		double uv[2];
+
+		trk_camera_project(&s->cam, s->world[j].t, uv, NULL);
+		s->uv[j][0] = (float)uv[0], s->uv[j][1] = (float)uv[1];
+	}
+	res->joints_2d = (const float (*)[2])s->uv;
 	return 0;
 }
 
@@ -99,6 +110,7 @@ static void chain_destroy(void *state)
 	trk_track_destroy(s->tt);
 	free(s->values);
 	free(s->world);
+	free(s->uv);
 	free(s);
 }
 

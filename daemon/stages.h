@@ -35,6 +35,8 @@ struct stage_result {
 	const char *pose_status; /* "start" (pose set, not tracked), or trk_status_name() */
 	unsigned iterations;     /* of the body fit */
 	double pose_rms;         /* It over the support pixels, gray levels */
+	const float (*joints_2d)[2];  /* with a pose: every joint of skeleton() in frame pixels,
+				       * borrowed until the next frame() (the window's overlay) */
 };
 
 struct tracking_stage {

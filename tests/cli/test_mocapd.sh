@@ -202,7 +202,9 @@ if python3 -c "$mdwe_exec" /bin/true; then
 	PID=$!
 	wait_for "ctl status >/dev/null 2>&1" 100 || fail "mocapd under MDWE did not answer"
 	ctl start wx | grep -q '^ok' || fail "start wx"
-	wait_for "[ \$(grep -c '\"pose\"' $TAKES/.wx.partial/track.jsonl 2>/dev/null || echo 0) -ge 10 ]" || fail "no poses under MDWE"
+	# Two seconds of poses: texturing needs a take of more than a few bands.
+	wait_for "[ \$(grep -c '\"pose\"' $TAKES/.wx.partial/track.jsonl 2>/dev/null || echo 0) -ge 60 ]" 300 ||
+		fail "no poses under MDWE"
 	ctl stop | grep -q '^ok' || fail "stop wx"
 	wait_for "grep -q '\"preview\"' $TAKES/wx/meta.json 2>/dev/null" 300 || fail "no preview record under MDWE"
 	grep -q '"preview": {"skipped": "memory that is written and executed is forbidden' "$TAKES/wx/meta.json" ||
