@@ -231,6 +231,9 @@ void take_finish(struct daemon *d, struct take *t)
 	int64_t t0 = now_ns();
 	int err = atomic_load(&t->error);
 	char errbuf[160];
+
+	if (t->fps <= 0)   /* started before the source had a measured rate */
+		t->fps = atomic_load(&d->fps_milli) / 1000.0;
 	struct meta m = {
 		.name = t->name, .source = d->source_uri, .start_wall_s = t->start_wall_s,
 		.width = t->width, .height = t->height, .fps = t->fps,

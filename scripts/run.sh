@@ -59,7 +59,7 @@ done
 
 say "preview images (sketch, blue; enhanced take, purple)"
 for _ in $(seq 600); do
-	grep -q '"preview": {' "$take/meta.json" 2>/dev/null && break
+	grep -q '"texture": {.*"preview": {' "$take/meta.json" 2>/dev/null && break
 	sleep 0.1
 done
 [ -f "$take/preview-2.png" ] || { say "no preview images:"; cat "$take/meta.json"; exit 1; }
