@@ -28,11 +28,14 @@ void config_defaults(struct mocapd_config *c)
 		 "LeftForeArm.?rotation,RightForeArm.?rotation,Spine,LowerBack");
 	c->paths = 3;
 	c->record_frames = true;
+	c->preview_images = true;
 	c->global_motion = true;
+	snprintf(c->tracking, sizeof(c->tracking), "auto");
 	c->max_width = 1280;
 	c->max_height = 720;
 	c->ring_frames = 8;
 	c->watchdog_stale_s = 5;
+	c->calibrate_frames = 30;
 }
 
 static int parse_bool(const char *v, bool *out)
@@ -63,7 +66,8 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 {
 	static const struct { const char *key; size_t size, off; } strs[] = {
 		STR(source), STR(takes), STR(control), STR(control_group), STR(sketch),
-		STR(match), STR(texture), STR(synthesize),
+		STR(match), STR(texture), STR(synthesize), STR(tracking), STR(body_init),
+		STR(body_truth), STR(body_camera),
 	};
 	char key[64];
 	unsigned u = 0;
@@ -79,6 +83,12 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 				snprintf(err, err_len, "%s: value too long", key);
 				return -EINVAL;
 			}
+			if (!strcmp(key, "tracking") && strcmp(v, "auto") && strcmp(v, "kinematic-chain") &&
+			    strcmp(v, "global-motion") && strcmp(v, "none")) {
+				snprintf(err, err_len, "tracking: bad value '%s' (auto, kinematic-chain, "
+					 "global-motion, none)", v);
+				return -EINVAL;
+			}
 			memcpy((char *)c + strs[i].off, v, strlen(v) + 1);
 			return 0;
 		}
@@ -86,10 +96,14 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 		rc = parse_bool(v, &c->headless);
 	else if (!strcmp(key, "record_frames"))
 		rc = parse_bool(v, &c->record_frames);
+	else if (!strcmp(key, "preview_images"))
+		rc = parse_bool(v, &c->preview_images);
 	else if (!strcmp(key, "global_motion"))
 		rc = parse_bool(v, &c->global_motion);
 	else if (!strcmp(key, "paths"))
 		rc = parse_uint(v, 1, 20, (unsigned *)&c->paths);
+	else if (!strcmp(key, "calibrate_frames"))
+		rc = parse_uint(v, 2, 3000, &c->calibrate_frames);
 	else if (!strcmp(key, "ring_frames"))
 		rc = parse_uint(v, 2, 256, &c->ring_frames);
 	else if (!strcmp(key, "watchdog_stale_s")) {

@@ -21,6 +21,7 @@
 #include <sys/signalfd.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <sys/un.h>
 #include <systemd/sd-daemon.h>
 #include <time.h>
@@ -28,6 +29,7 @@
 
 #include "common/log.h"
 #include "common/xalloc.h"
+#include "display/display.h"
 
 #define MAX_CLIENTS 32
 #define MAX_LINE 256          /* a command longer than this is refused */
@@ -51,7 +53,15 @@ static const char usage_text[] =
 	"  control_group=NAME    group of the control socket\n"
 	"  headless=yes|no       no preview window\n"
 	"  record_frames=yes|no  frames.y4m in each take (yes)\n"
-	"  global_motion=yes|no  per-frame global image motion in track.jsonl (yes)\n"
+	"  global_motion=yes|no  per-frame global image motion when no body is tracked (yes)\n"
+	"  tracking=auto|kinematic-chain|global-motion|none   the tracking stage (auto: the\n"
+	"                        body tracker when it can start, else the global motion)\n"
+	"  body_init=SKEL.bvh    skeleton of the body to track (default with a truth: the shipped one)\n"
+	"  body_truth=T.json     render truth: camera, and the start pose of every clip frame\n"
+	"                        (a replay clip's X.truth.json beside it is used by itself)\n"
+	"  body_camera=C.json    camera only; the start pose is frame 0 of body_init\n"
+	"  calibrate_frames=N    empty-scene frames in calibrate's background model (30)\n"
+	"  preview_images=yes|no preview-1..3.png in each textured take (yes)\n"
 	"  sketch=FILE.bvh       sketch to texture takes with (the shipped default sketch)\n"
 	"  match=, texture=, synthesize=   channel selections for texturing (see mocap texture)\n"
 	"  paths=P               textured results per take (3)\n"
@@ -181,6 +191,10 @@ static void reply(struct client *c, const char *fmt, ...)
 	if ((size_t)n > sizeof(buf) - 2)
 		n = (int)sizeof(buf) - 2;
 	buf[n++] = '\n';
+	if (c->fd < 0) {   /* a key in the window: the answer goes to the log */
+		log_info("window: %.*s", n - 1, buf);
+		return;
+	}
 	/* A client that does not read its answers loses them, never the daemon its time. */
 	if (send(c->fd, buf, (size_t)n, MSG_NOSIGNAL | MSG_DONTWAIT) < 0 && errno != EAGAIN)
 		log_debug("control: send: %s", strerror(errno));
@@ -220,6 +234,7 @@ static void cmd_start(struct daemon *d, struct client *c, const char *arg)
 	pthread_mutex_lock(&d->mu);
 	d->take = t;
 	pthread_mutex_unlock(&d->mu);
+	screen_live(d);   /* a playback in the window gives way to the live view */
 	log_info("take %s: recording", t->name);
 	reply(c, "ok started %s", t->name);
 	notify_status(d);
@@ -260,6 +275,17 @@ static int stop_take(struct daemon *d, char *name, size_t len)
 	return (int)(frames > INT32_MAX ? INT32_MAX : frames);
 }
 
+/* Text for a JSON string: quotes and backslashes dropped, control characters too. */
+static void json_text(const char *s, char *out, size_t len)
+{
+	size_t o = 0;
+
+	for (; *s && o + 1 < len; s++)
+		if (*s != '"' && *s != '\\' && (unsigned char)*s >= 0x20)
+			out[o++] = *s;
+	out[o] = 0;
+}
+
 static void status_json(struct daemon *d, char *buf, size_t len)
 {
 	char src[1200] = "", note[600] = "", job[600] = "";
@@ -292,9 +318,33 @@ static void status_json(struct daemon *d, char *buf, size_t len)
 			      ? strerror(-atomic_load(&t->error)) : "null", atomic_load(&t->error) ? "\"" : "");
 	else
 		n += snprintf(buf + n, len - (size_t)n, ",\"take\":null");
-	snprintf(buf + n, len - (size_t)n, ",\"last_take\":\"%s\",\"jobs\":%d,\"note\":\"%s\",\"job\":\"%s\","
-		 "\"body_tracker\":false,\"tracking_stage\":\"%s\"}", d->last_take,
-		 atomic_load(&d->jobs_pending), note, job, d->stage->name);
+	char body[700];
+	int64_t lat = atomic_load(&d->latency_us);
+
+	json_text(d->body_note, body, sizeof(body));
+	n += snprintf(buf + n, len - (size_t)n, ",\"last_take\":\"%s\",\"jobs\":%d,\"note\":\"%s\","
+		      "\"job\":\"%s\",\"body_tracker\":%s,\"tracking_stage\":\"%s\",\"body_note\":\"%s\","
+		      "\"latency_ms\":", d->last_take, atomic_load(&d->jobs_pending), note, job,
+		      d->stage->body ? "true" : "false", d->stage->name, body);
+	if (lat > 0)
+		n += snprintf(buf + n, len - (size_t)n, "%.2f", lat / 1000.0);
+	else
+		n += snprintf(buf + n, len - (size_t)n, "null");
+	char cal[120];
+
+	calib_status(d, cal, sizeof(cal));
+	n += snprintf(buf + n, len - (size_t)n, ",\"calibration\":%s", cal);
+	if (d->live) {
+		struct disp_live_stats ls;
+
+		disp_live_get_stats(d->live, &ls);
+		snprintf(buf + n, len - (size_t)n, ",\"screen\":{\"mode\":\"%s\",\"frames_in\":%" PRIu64
+			 ",\"frames_shown\":%" PRIu64 ",\"poses_in\":%" PRIu64 ",\"playbacks\":%u}}",
+			 !d->view ? "closed" : d->playback ? "playback" : "live", ls.frames_in, ls.frames_shown,
+			 ls.poses_in, atomic_load(&d->playbacks));
+	} else {
+		snprintf(buf + n, len - (size_t)n, ",\"screen\":null}");
+	}
 	pthread_mutex_unlock(&d->mu);
 }
 
@@ -315,7 +365,7 @@ static void cmd_texture(struct daemon *d, struct client *c, char *arg)
 		return;
 	}
 	if (access(path, R_OK)) {
-		reply(c, "error take %s has no take.bvh (no body tracker has made one)", arg);
+		reply(c, "error take %s has no take.bvh (no body tracker made one: see its meta.json)", arg);
 		return;
 	}
 	if (sketch && *sketch)
@@ -353,7 +403,15 @@ static void handle_line(struct daemon *d, struct client *c, char *line)
 			reply(c, "ok stopped %s frames %d", name, frames);
 		notify_status(d);
 	} else if (!strcmp(line, "calibrate")) {
-		reply(c, "error calibration needs the skeleton solver, which mocapd does not have yet");
+		char why[300];
+
+		if (calib_begin(d, why, sizeof(why)))
+			reply(c, "error %s", why);
+		else
+			reply(c, "ok calibrating: background model from %u empty-scene frames (status "
+			      "\"calibration\" says when it is stored); calibration pose not taken: the "
+			      "tracker starts from the configured pose (%s)", d->cfg.calibrate_frames,
+			      d->have_model ? "body_init/body_truth" : "none configured");
 	} else if (!strcmp(line, "status")) {
 		status_json(d, buf, sizeof(buf));
 		reply(c, "ok %s", buf);
@@ -472,6 +530,24 @@ static void reload(struct daemon *d)
 		 *c.sketch ? c.sketch : "default", c.paths, c.record_frames ? "yes" : "no");
 }
 
+/* Keys pressed in the window: Enter starts or stops a take, as the socket would. */
+static void screen_events(struct daemon *d)
+{
+	struct client none = { .fd = -1 };
+	enum disp_event ev;
+
+	if (!d->live)
+		return;
+	while ((ev = disp_live_next_event(d->live)) != DISP_EV_NONE) {
+		char line[8];
+
+		if (ev != DISP_EV_TAKE_TOGGLE)
+			continue;
+		snprintf(line, sizeof(line), "%s", d->take ? "stop" : "start");
+		handle_line(d, &none, line);
+	}
+}
+
 static int serve(struct daemon *d, int lfd, int sfd)
 {
 	struct client clients[MAX_CLIENTS];
@@ -485,13 +561,23 @@ static int serve(struct daemon *d, int lfd, int sfd)
 
 		for (int i = 0; i < n_clients; i++)
 			p[i + 2] = (struct pollfd){ .fd = clients[i].fd, .events = POLLIN };
-		int rc = poll(p, (nfds_t)n_clients + 2, 200);
+		/* With a window the loop also draws it, at up to about 60 frames a second. */
+		int rc = poll(p, (nfds_t)n_clients + 2, d->view ? 16 : 200);
 		int64_t now = now_ns();
+
+		if (d->view) {
+			if (screen_step(d) == 1) {
+				log_info("preview window closed: stopping");
+				break;
+			}
+			screen_events(d);
+		}
 
 		if (wd && now >= next_wd) {
 			notify_watchdog(d);
 			next_wd = now + (int64_t)wd_usec * 1000 / 3;
 		}
+		calib_poll(d);
 		if (now >= next_status) {
 			notify_status(d);
 			next_status = now + 2000000000;
@@ -533,6 +619,20 @@ static int serve(struct daemon *d, int lfd, int sfd)
 	return 0;
 }
 
+static pid_t main_tid;
+
+/* A library may start a thread that does not block our signals (OpenBLAS's pool, started
+ * when the V4L2 path loads OpenCV): a SIGTERM picked by that thread would kill us by its
+ * default action. Caught there, it is sent on to the main thread, where it is blocked and
+ * read from the signalfd like any other. tgkill is async-signal-safe. */
+static void forward_signal(int sig)
+{
+	int saved = errno;
+
+	syscall(SYS_tgkill, getpid(), main_tid, sig);
+	errno = saved;
+}
+
 int main(int argc, char **argv)
 {
 	static struct daemon dd;
@@ -562,6 +662,13 @@ int main(int argc, char **argv)
 	sigaddset(&sigs, SIGPIPE);
 	pthread_sigmask(SIG_BLOCK, &sigs, NULL);
 	sfd = signalfd(-1, &sigs, SFD_CLOEXEC);
+	main_tid = (pid_t)syscall(SYS_gettid);
+	struct sigaction sa = { .sa_handler = forward_signal };
+	sigemptyset(&sa.sa_mask);
+	sa.sa_flags = SA_RESTART;
+	sigaction(SIGTERM, &sa, NULL);
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
 
 	if (mkdir(d->cfg.takes, 0750) && errno != EEXIST) {
 		log_error("takes directory %s: %s", d->cfg.takes, strerror(errno));
@@ -571,9 +678,9 @@ int main(int argc, char **argv)
 	pipeline_choose_source(d);
 	log_info("source: %s (%s)", d->source_uri, d->source_why);
 	if (!d->cfg.headless && !getenv("DISPLAY") && !getenv("WAYLAND_DISPLAY"))
-		log_info("no screen: headless");
-	else if (!d->cfg.headless)
-		log_info("preview window: not wired into mocapd yet (display/ is landing); running headless");
+		log_info("no screen (neither DISPLAY nor WAYLAND_DISPLAY): headless");
+	else if (!d->cfg.headless && screen_open(d))
+		log_warn("preview window: cannot open one (see above): headless");
 	lfd = listen_control(d);
 	if (lfd < 0 || pipeline_start(d) || jobs_start(d))
 		return 1;
@@ -590,6 +697,8 @@ int main(int argc, char **argv)
 	}
 	pipeline_stop(d);
 	jobs_stop(d);
+	if (d->live)
+		screen_close(d);
 	if (lfd != SD_LISTEN_FDS_START)
 		unlink(d->cfg.control);
 	close(lfd);

@@ -8,9 +8,14 @@
 #include <stdio.h>
 
 #include "capture/capture.h"
+#include "daemon/body_init.h"
 #include "daemon/stages.h"
 
 #define MOCAPD_NAME_MAX 64
+
+struct disp_live;
+struct disp_view;
+struct calib;
 
 struct mocapd_config {
 	char source[1024];        /* "" or "auto": first camera, else the bundled clip */
@@ -22,10 +27,16 @@ struct mocapd_config {
 	int paths;                /* P textured results */
 	bool headless;
 	bool record_frames;       /* frames.y4m in each take */
+	bool preview_images;      /* preview-1..3.png in each textured take (offscreen render) */
 	bool global_motion;       /* the affine global-motion stage (else no per-frame tracking) */
+	char tracking[32];        /* auto | kinematic-chain | global-motion | none */
+	char body_init[1024];     /* skeleton BVH of the body to track (its capsules, start pose) */
+	char body_truth[1024];    /* render truth file: camera, and the pose of every clip frame */
+	char body_camera[1024];   /* camera only (render truth format); pose = body_init's frame */
 	unsigned max_width, max_height;  /* largest frame the rings hold */
 	unsigned ring_frames;     /* frames between capture and tracking */
 	double watchdog_stale_s;  /* a stage silent this long stops the watchdog pings */
+	unsigned calibrate_frames; /* empty-scene frames in the background model */
 };
 
 void config_defaults(struct mocapd_config *c);
@@ -54,6 +65,7 @@ struct take {
 	atomic_bool track_failed, frames_failed;  /* that file stopped; the other goes on */
 	unsigned width, height;
 	double fps;
+	char calib_json[700];      /* the calibration this take was recorded after, "" none */
 };
 
 struct daemon {
@@ -84,6 +96,11 @@ struct daemon {
 	unsigned take_counter;
 	atomic_int quality_milli;  /* last frame's stage quality x 1000, -1 none */
 	const struct tracking_stage *stage;
+	struct body_model model;   /* loaded at start when the body tracker is configured */
+	bool have_model;
+	char body_note[300];       /* why there is (no) body tracking, for status and meta.json */
+	atomic_int_fast64_t arrival_ns[256];  /* when capture handed frame seq & 255 on */
+	atomic_int_fast64_t latency_us;       /* last frame: hand-off to pose available */
 
 	/* texture worker */
 	pthread_mutex_t job_mu;
@@ -91,6 +108,22 @@ struct daemon {
 	struct job *jobs;
 	atomic_int jobs_pending;
 	char job_note[256];        /* the last job's outcome, for status */
+
+	/* calibration (calib.c) */
+	_Atomic(struct calib *) calib;  /* collecting, or NULL */
+	char calib_json[700];      /* under mu: the last calibration's record, "" none */
+
+	/* preview window (screen.c), main thread only unless noted */
+	struct disp_live *live;    /* hand-over the capture and tracking threads put into */
+	struct disp_view *view;
+	bool playback;             /* showing sketch vs results, not live */
+	int64_t playback_until;
+	int64_t last_draw_ns;
+#define SCREEN_MAX_FIGURES 5
+	struct mo_motion *pb_motion[SCREEN_MAX_FIGURES];
+	atomic_uint playbacks;     /* playbacks shown, for status */
+	bool preview_pending;      /* under mu: the worker textured preview_dir */
+	char preview_dir[2048], preview_sketch[1024];
 };
 
 int64_t now_ns(void);
@@ -116,6 +149,42 @@ void take_recover_all(struct daemon *d);
 int take_texture(struct daemon *d, const char *take_dir, const char *sketch, char *why, size_t why_len);
 /* Writes "name name ..." of complete takes into buf. */
 void take_list(struct daemon *d, char *buf, size_t len);
+
+/* take_bvh.c: take.bvh from track.jsonl's poses and the take's skeleton.bvh. */
+struct take_bvh_info {
+	size_t frames;   /* in take.bvh */
+	size_t poses;    /* tracked poses read */
+	size_t filled;   /* frames between them, interpolated or held */
+	double fps;
+};
+/* Returns 0, -ENOENT (no skeleton.bvh: no body tracker ran), -ENODATA (no poses) or another
+ * negative errno; why says which. fps_hint is used when track.jsonl's header has none. */
+int take_bvh_from_track(const char *dir, double fps_hint, struct take_bvh_info *info, char *why,
+			size_t why_len);
+/* skeleton.bvh in the take: the hierarchy poses are on, one frame (pose, or zeros). */
+int take_write_skeleton(const char *dir, const struct mo_motion *skel, const double *pose);
+
+/* preview.c: preview-1..3.png (sketch beside textured-1) rendered offscreen into the take;
+ * record gets the step's JSON. Returns 0 or a negative errno (-EPERM: no JIT allowed). */
+int take_preview(const char *take_dir, const char *sketch_path, char *record, size_t record_len);
+/* Whether memory may be mapped writable and executable (llvmpipe's JIT needs it). */
+bool preview_jit_allowed(void);
+
+/* calib.c: the background model of the calibrate step. */
+int calib_begin(struct daemon *d, char *why, size_t why_len);  /* main thread */
+void calib_frame(struct daemon *d, const struct frame *f);     /* tracking thread, per frame */
+void calib_poll(struct daemon *d);                             /* main: write it when done */
+void calib_status(struct daemon *d, char *buf, size_t len);   /* JSON for status */
+void calib_link_into(struct daemon *d, const char *take_dir);  /* background.pgm into a take */
+
+/* screen.c: the preview window on the main thread. */
+int screen_open(struct daemon *d);       /* 0, or a negative errno (logged): headless */
+/* One turn: status, hand-over, playback switching, draw. Returns 1 when the live window
+ * was closed (the daemon stops), 0 otherwise. */
+int screen_step(struct daemon *d);
+void screen_live(struct daemon *d);      /* back to the live view (a take starts) */
+void screen_take_textured(struct daemon *d, const char *take_dir, const char *sketch); /* any thread */
+void screen_close(struct daemon *d);
 
 /* jobs.c: the texture worker thread (process finished takes, texture on request). */
 int jobs_start(struct daemon *d);
