@@ -12,15 +12,8 @@
 #include <string.h>
 
 #include "tests/check.h"
+#include "tests/lib/texlib.h"
 
-static int select_all(const struct mo_motion *m, const char *globs, int **out)
-{
-	int n = mo_select_channels(m, globs, NULL, 0);
-
-	CHECK(n > 0);
-	*out = malloc(n * sizeof(int));
-	return mo_select_channels(m, globs, *out, n);
-}
 
 static double dist3(const double *a, const double *b)
 {
@@ -73,39 +66,24 @@ static double max_d2(const struct mo_motion *m, int ch)
 static void walk_case(const char *data_file, const char *sketch_file)
 {
 	struct mo_motion *data, *sketch, *back;
-	int *match, *tex, *synth, n_match, n_tex, n_synth, *map, feet[4], n_feet;
+	int feet[4], n_feet;
+	struct test_tex_case tc;
 	struct tex_options o;
 	struct tex_result *plain, *planted;
 	struct tex_path_info info;
-	enum tex_role *role;
-	bool *needed, *changed;
+	bool *changed;
 	char err[200];
 
 	CHECK(mo_bvh_read(test_data_path(data_file), NULL, &data) == 0);
 	CHECK(mo_bvh_read(test_data_path(sketch_file), NULL, &sketch) == 0);
-	n_match = select_all(sketch, "UpperLeg_L.Yrotation,LowerLeg_L.Yrotation", &match);
-	n_synth = select_all(sketch, "UpperArm_?.?rotation,LowerArm_?.?rotation", &synth);
-	n_tex = select_all(sketch, "UpperLeg_?.?rotation,LowerLeg_?.?rotation,Foot_?.?rotation",
-			   &tex);
-	role = calloc(sketch->n_channels, sizeof(*role));
-	needed = calloc(sketch->n_channels, sizeof(*needed));
-	map = malloc(sketch->n_channels * sizeof(*map));
-	for (int i = 0; i < n_synth; i++)
-		role[synth[i]] = TEX_SYNTHESIZED, needed[synth[i]] = true;
-	for (int i = 0; i < n_tex; i++)
-		role[tex[i]] = TEX_TEXTURED, needed[tex[i]] = true;
-	for (int i = 0; i < n_match; i++)
-		needed[match[i]] = true;
-	CHECK(tex_map_channels(sketch, data, NULL, needed, map, err, sizeof(err)) == 0);
-	const struct mo_motion *takes[1] = { data };
-	const int *maps[1] = { map };
-	struct tex_problem pb = { .sketch = sketch, .n_data = 1, .data = takes, .map = maps,
-				  .match = match, .n_match = n_match, .role = role };
+	test_tex_case_init(&tc, sketch, data, "UpperLeg_L.Yrotation,LowerLeg_L.Yrotation",
+			   "UpperArm_?.?rotation,LowerArm_?.?rotation",
+			   "UpperLeg_?.?rotation,LowerLeg_?.?rotation,Foot_?.?rotation");
 	tex_options_default(&o);
 	o.paths = 2;
-	CHECK(tex_run(&pb, &o, &plain) == 0);
+	CHECK(tex_run(&tc.pb, &o, &plain) == 0);
 	o.plant_feet = "auto";
-	CHECK(tex_run(&pb, &o, &planted) == 0);
+	CHECK(tex_run(&tc.pb, &o, &planted) == 0);
 	CHECK(tex_result_count(planted) == tex_result_count(plain));
 
 	n_feet = tex_find_feet(sketch, NULL, feet, 4, err, sizeof(err));
@@ -186,7 +164,7 @@ static void walk_case(const char *data_file, const char *sketch_file)
 		for (int c = 0; c < sketch->n_channels; c++) {
 			if (!changed[c])
 				continue;
-			double d2a = max_d2(a, c), d2b = max_d2(b, c), d2d = max_d2(data, map[c]);
+			double d2a = max_d2(a, c), d2b = max_d2(b, c), d2d = max_d2(data, tc.map[c]);
 
 			printf("  channel %d: max second difference %.2f -> %.2f deg (data %.2f)\n", c,
 			       d2a, d2b, d2d);
@@ -199,7 +177,8 @@ static void walk_case(const char *data_file, const char *sketch_file)
 	tex_result_destroy(planted);
 	mo_motion_destroy(data);
 	mo_motion_destroy(sketch);
-	free(match), free(tex), free(synth), free(role), free(needed), free(map), free(changed);
+	test_tex_case_free(&tc);
+	free(changed);
 }
 
 static void errors(void)

@@ -9,15 +9,7 @@
 #include <string.h>
 
 #include "tests/check.h"
-
-static int select_all(const struct mo_motion *m, const char *globs, int **out)
-{
-	int n = mo_select_channels(m, globs, NULL, 0);
-
-	CHECK(n > 0);
-	*out = malloc(n * sizeof(int));
-	return mo_select_channels(m, globs, *out, n);
-}
+#include "tests/lib/texlib.h"
 
 /* Pixels of colour rgb (within 24 per component: anti-aliased lines blend into the
  * white background at their edges, their centres keep the colour). */
@@ -75,37 +67,21 @@ static void check_figure(const char *dir, const char *name, int panels, unsigned
 int main(void)
 {
 	struct mo_motion *data, *sketch;
-	int *match, *tex, *synth, n_match, n_tex, n_synth, *map;
+	struct test_tex_case tc;
 	struct tex_options o;
 	struct tex_result *res;
-	enum tex_role *role;
-	bool *needed;
-	char err[200], dir[4096];
+	char dir[4096];
 
 	CHECK(mo_bvh_read(test_data_path("bvh/bandai1_walk_normal_001.bvh"), NULL, &data) == 0);
 	CHECK(mo_bvh_read(test_data_path("bvh/bandai1_walk_happy_001.bvh"), NULL, &sketch) == 0);
-	n_match = select_all(sketch, "UpperLeg_L.Yrotation,LowerLeg_L.Yrotation", &match);
-	n_synth = select_all(sketch, "UpperArm_?.?rotation,LowerArm_?.?rotation", &synth);
-	n_tex = select_all(sketch, "UpperLeg_?.?rotation,LowerLeg_?.?rotation", &tex);
-	role = calloc(sketch->n_channels, sizeof(*role));
-	needed = calloc(sketch->n_channels, sizeof(*needed));
-	map = malloc(sketch->n_channels * sizeof(*map));
-	for (int i = 0; i < n_synth; i++)
-		role[synth[i]] = TEX_SYNTHESIZED, needed[synth[i]] = true;
-	for (int i = 0; i < n_tex; i++)
-		role[tex[i]] = TEX_TEXTURED, needed[tex[i]] = true;
-	for (int i = 0; i < n_match; i++)
-		needed[match[i]] = true;
-	CHECK(tex_map_channels(sketch, data, NULL, needed, map, err, sizeof(err)) == 0);
-	const struct mo_motion *takes[1] = { data };
-	const int *maps[1] = { map };
-	struct tex_problem pb = { .sketch = sketch, .n_data = 1, .data = takes, .map = maps,
-				  .match = match, .n_match = n_match, .role = role };
+	test_tex_case_init(&tc, sketch, data, "UpperLeg_L.Yrotation,LowerLeg_L.Yrotation",
+			   "UpperArm_?.?rotation,LowerArm_?.?rotation",
+			   "UpperLeg_?.?rotation,LowerLeg_?.?rotation");
 	tex_options_default(&o);
 	o.keep_analysis = true;
-	CHECK(tex_run(&pb, &o, &res) == 0);
+	CHECK(tex_run(&tc.pb, &o, &res) == 0);
 	snprintf(dir, sizeof(dir), "%s", test_tmpdir());
-	CHECK(tex_plot(res, &pb, dir) == 0);
+	CHECK(tex_plot(res, &tc.pb, dir) == 0);
 
 	/* One panel per band 2..B. */
 	int nb = tex_band_count(sketch->n_frames, 8);
@@ -120,6 +96,6 @@ int main(void)
 	tex_result_destroy(res);
 	mo_motion_destroy(data);
 	mo_motion_destroy(sketch);
-	free(match), free(tex), free(synth), free(role), free(needed), free(map);
+	test_tex_case_free(&tc);
 	return 0;
 }

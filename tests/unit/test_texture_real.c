@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "tests/check.h"
+#include "tests/lib/texlib.h"
 
 struct pairing {
 	const char *data, *truth;
@@ -25,14 +26,6 @@ static double *column(const struct mo_motion *m, int ch)
 	return x;
 }
 
-static int select_all(const struct mo_motion *m, const char *globs, int **out)
-{
-	int n = mo_select_channels(m, globs, NULL, 0);
-
-	CHECK(n > 0);
-	*out = malloc(n * sizeof(int));
-	return mo_select_channels(m, globs, *out, n);
-}
 
 static double corr(const double *a, const double *b, size_t n)
 {
@@ -50,21 +43,18 @@ static double corr(const double *a, const double *b, size_t n)
 static void run(const struct pairing *p)
 {
 	struct mo_motion *data, *truth, *sketch;
-	int *match, *tex, *synth, n_match, n_tex, n_synth;
+	struct test_tex_case cs;
 	struct tex_options o;
 	struct tex_result *res, *again;
-	char err[200];
 
 	CHECK(mo_bvh_read(test_data_path(p->data), NULL, &data) == 0);
 	CHECK(mo_bvh_read(test_data_path(p->truth), NULL, &truth) == 0);
-	n_match = select_all(truth, p->match, &match);
-	n_tex = select_all(truth, p->texture, &tex);
-	n_synth = select_all(truth, p->synth, &synth);
-
 	/* The sketch: the truth made continuous, its textured channels low-passed to bands
 	 * 4.., its synthesized channels held at their first value. */
 	size_t first = tex_has_reference_frame(truth), n = truth->n_frames - first;
 	sketch = mo_motion_clone(truth);
+	test_tex_case_init(&cs, sketch, data, p->match, p->synth, p->texture);
+	const int *tex = cs.tex, *synth = cs.synth, n_tex = cs.n_tex, n_synth = cs.n_synth;
 	tex_make_continuous(sketch, first);
 	double *scratch = malloc(2 * n * sizeof(double)), *low = malloc(n * sizeof(double));
 	int nb = tex_band_count(n, 8);
@@ -80,23 +70,9 @@ static void run(const struct pairing *p)
 		for (size_t f = first; f < sketch->n_frames; f++)
 			mo_frame(sketch, f)[synth[i]] = mo_frame(sketch, first)[synth[i]];
 
-	enum tex_role *role = calloc(truth->n_channels, sizeof(*role));
-	bool *needed = calloc(truth->n_channels, sizeof(bool));
-	int *map = malloc(truth->n_channels * sizeof(int));
-	for (int i = 0; i < n_tex; i++)
-		role[tex[i]] = TEX_TEXTURED, needed[tex[i]] = true;
-	for (int i = 0; i < n_synth; i++)
-		role[synth[i]] = TEX_SYNTHESIZED, needed[synth[i]] = true;
-	for (int i = 0; i < n_match; i++)
-		needed[match[i]] = true;
-	CHECK(tex_map_channels(sketch, data, NULL, needed, map, err, sizeof(err)) == 0);
-	const struct mo_motion *takes[] = { data };
-	const int *maps[] = { map };
-	struct tex_problem pb = { .sketch = sketch, .n_data = 1, .data = takes, .map = maps,
-				  .match = match, .n_match = n_match, .role = role };
 	tex_options_default(&o);
 	o.paths = 2;
-	CHECK(tex_run(&pb, &o, &res) == 0);
+	CHECK(tex_run(&cs.pb, &o, &res) == 0);
 	const struct mo_motion *out = tex_result_motion(res, 0);
 
 	/* Work on continuous curves of result and truth (the result is written wrapped). */
@@ -166,7 +142,7 @@ static void run(const struct pairing *p)
 	/* Synthesized arms move with the hidden truth's (a held pose scores 0). */
 	CHECK(n_corr > 0 && corr_sum / n_corr > p->min_corr);
 
-	CHECK(tex_run(&pb, &o, &again) == 0);
+	CHECK(tex_run(&cs.pb, &o, &again) == 0);
 	for (int i = 0; i < 2; i++)
 		CHECK(!memcmp(tex_result_motion(res, i)->values, tex_result_motion(again, i)->values,
 			      sketch->n_frames * sketch->n_channels * sizeof(double)));
@@ -174,7 +150,7 @@ static void run(const struct pairing *p)
 	tex_result_destroy(res);
 	mo_motion_destroy(rc), mo_motion_destroy(tc);
 	mo_motion_destroy(data), mo_motion_destroy(truth), mo_motion_destroy(sketch);
-	free(match), free(tex), free(synth), free(role), free(needed), free(map);
+	test_tex_case_free(&cs);
 	free(scratch), free(low);
 }
 
