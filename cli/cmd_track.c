@@ -19,6 +19,7 @@
 #include "common/xalloc.h"
 #include "motion/motion.h"
 #include "render/render.h"
+#include "skeleton_solve/skeleton_solve.h"
 #include "tracker/tracker.h"
 
 static const char usage_text[] =
@@ -51,6 +52,9 @@ static const char usage_text[] =
     "      --overlay OUT.y4m     the frames with the model's outline, bones and joints drawn\n"
     "  -o, --output TAKE.bvh     the take (written atomically)\n"
     "      --init SKEL.bvh       skeleton and body shapes (capsules as mocap render makes them)\n"
+    "      --skeleton S.bvh      bone lengths from S.bvh (mocap solve's output): every joint's\n"
+    "                            OFFSET copied by name into the --init skeleton, whose\n"
+    "                            channels and pose are kept; the capsules follow\n"
     "      --init-frame N        the pose of frame N of SKEL.bvh starts the track (0);\n"
     "                            with --truth, frame N of the truth file\n"
     "      --truth T.json        a render truth file: its camera, and the channel values of\n"
@@ -69,7 +73,7 @@ static const char usage_text[] =
     "  -q, --quiet               no progress line\n";
 
 struct options {
-	const char *video, *out, *init, *truth, *camera, *shape, *log, *background, *hold, *overlay;
+	const char *video, *out, *init, *skeleton, *truth, *camera, *shape, *log, *background, *hold, *overlay;
 	long init_frame, iterations, calibrate;
 	double box[4];
 	int have_box;
@@ -103,7 +107,7 @@ static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct
 static int parse(int argc, char **argv, struct options *o)
 {
 	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE,
-	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX };
+	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX, O_SKELETON };
 	static const struct option opts[] = {
 		{ "output", required_argument, NULL, 'o' },     { "init", required_argument, NULL, O_INIT },
 		{ "init-frame", required_argument, NULL, O_INIT_FRAME },
@@ -117,6 +121,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "silhouette", required_argument, NULL, O_SIL }, { "coverage", required_argument, NULL, O_COV },
 		{ "fg-threshold", required_argument, NULL, O_FGT }, { "hold", required_argument, NULL, O_HOLD },
 		{ "overlay", required_argument, NULL, O_OVERLAY }, { "init-box", required_argument, NULL, O_BOX },
+		{ "skeleton", required_argument, NULL, O_SKELETON },
 		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -135,6 +140,7 @@ static int parse(int argc, char **argv, struct options *o)
 		case 'o': o->out = optarg; break;
 		case 'q': o->quiet = 1; break;
 		case O_INIT: o->init = optarg; break;
+		case O_SKELETON: o->skeleton = optarg; break;
 		case O_INIT_FRAME:
 			if (cli_parse_long("--init-frame", optarg, 0, 1L << 30, &o->init_frame))
 				return 2;
@@ -420,6 +426,9 @@ static int run(const struct options *o)
 	const struct rnd_camera *rc_cam = NULL;
 
 	if (mo_bvh_read(o->init, NULL, &m))
+		goto done;
+	/* Before the body and capsules are made from m, so both take the solved offsets. */
+	if (o->skeleton && skel_offsets_from_bvh(o->skeleton, m))
 		goto done;
 	if (o->truth && rnd_truth_read(o->truth, &truth))
 		goto done;

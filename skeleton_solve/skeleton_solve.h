@@ -176,6 +176,18 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 int skel_capsules_follow(const struct mo_motion *old_skel, const struct mo_motion *solved,
 			 struct trk_capsule *caps, int n_caps);
 
+/* ---- using a solved skeleton (skel_take.c) -------------------------------------------- */
+
+/* Copies every joint's OFFSET (End Sites included) from src into dst by joint name: a solved
+ * skeleton's file (the BVH writer's safe form, every joint 3 rotation channels) into the
+ * tracker's skeleton, whose channels are kept. Every joint of dst must be in src with the
+ * same parent (same hierarchy); otherwise nothing is changed. src_name names src in the log
+ * (NULL: "solved skeleton"). Returns the number of joints copied, or -EINVAL (logged). */
+int skel_offsets_by_name(struct mo_motion *dst, const struct mo_motion *src, const char *src_name);
+/* The same from a BVH file (mocap solve's output). Returns 0 or a negative errno (logged,
+ * naming the file). */
+int skel_offsets_from_bvh(const char *path, struct mo_motion *dst);
+
 #ifdef __cplusplus
 }
 #endif

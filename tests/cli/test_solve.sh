@@ -63,6 +63,55 @@ grep -q "missing.bvh" "$t/err" || fail "missing prior error: $(cat "$t/err")"
 grep -q "video ends" "$t/err" || fail "short video error: $(cat "$t/err")"
 "$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --calibrate 5 -o "$t/keep.bvh" 2> "$t/err" \
 	&& fail "--calibrate accepted"
+
+if command -v python3 >/dev/null; then
+# mocap track --skeleton: the solved offsets, copied by name into the prior (--init), drive
+# the track. Frames 20..29 of the fixture (the solve's frames), started from the truth's
+# frame 20: the start line of the log is the solved skeleton at that pose, so every solved
+# joint sits where the solve put it (to the report's 3 decimals), and the take carries its offsets.
+python3 - "$t/hop.y4m" "$t/hop20.y4m" <<'PY' || fail "cut the video"
+import sys
+data = open(sys.argv[1], "rb").read()
+head, pos = data[:data.index(b"\n")], data.index(b"\n") + 1
+f = {t[0]: t[1:] for t in head.decode().split()[1:]}
+size = int(f["W"]) * int(f["H"])  # Cmono: luma only
+assert f["C"].startswith("mono"), head
+frames = []
+while pos < len(data):
+    pos = data.index(b"\n", pos) + 1
+    frames.append(data[pos:pos + size])
+    pos += size
+open(sys.argv[2], "wb").write(head + b"\n" + b"".join(b"FRAME\n" + x for x in frames[20:30]))
+PY
+"$MOCAP" track "$t/hop20.y4m" --init "$t/prior.bvh" --skeleton "$t/skel.bvh" --truth "$cam" --init-frame 20 \
+	--shape "$fx/planar_hop.shape" -o "$t/take.bvh" --log "$t/track.jsonl" -q || fail "track --skeleton"
+"$MOCAP" bvh info "$t/take.bvh" | grep -q "frames:    10" || fail "take frames: $("$MOCAP" bvh info "$t/take.bvh")"
+python3 - "$t/report.json" "$t/track.jsonl" "$t/take.bvh" "$t/skel.bvh" "$t/prior.bvh" <<'PY' || fail "track --skeleton"
+import json, math, sys
+r = json.load(open(sys.argv[1]))
+start = json.loads(open(sys.argv[2]).readline())
+def offsets(path):
+    return [[float(x) for x in l.split()[1:4]] for l in open(path) if l.strip().startswith("OFFSET")]
+take, skel, prior = offsets(sys.argv[3]), offsets(sys.argv[4]), offsets(sys.argv[5])
+# same hierarchy, same order: the writer keeps the joints' order
+if len(take) != len(skel) or any(math.dist(a, b) > 1e-6 for a, b in zip(take, skel)):
+    sys.exit(f"take offsets {take} not the solved {skel}")
+if all(math.dist(a, b) < 1e-6 for a, b in zip(take, prior)):
+    sys.exit("take offsets are the prior's")
+# (an unsolved joint's report holds the prior's place, but it rides along with its parent)
+for k, j in enumerate(r["joints"]):
+    if j["status"] == "solved" and math.dist(start["uv"][k], j["uv"]) > 2e-3:
+        sys.exit(f"{j['name']}: starts at {start['uv'][k]}, solved at {j['uv']}")
+PY
+# a skeleton of another hierarchy is refused, naming the file and the joint
+sed 's/Knee/Kneecap/' "$t/skel.bvh" > "$t/other.bvh"
+"$MOCAP" track "$t/hop20.y4m" --init "$t/prior.bvh" --skeleton "$t/other.bvh" --truth "$cam" --init-frame 20 \
+	-o "$t/keep.bvh" -q 2> "$t/err" && fail "another hierarchy accepted"
+grep -q "other.bvh: no joint Knee" "$t/err" || fail "hierarchy error: $(cat "$t/err")"
+"$MOCAP" track "$t/hop20.y4m" --init "$t/prior.bvh" --skeleton "$t/missing.bvh" --truth "$cam" --init-frame 20 \
+	-o "$t/keep.bvh" -q 2> "$t/err" && fail "missing skeleton accepted"
+grep -q "missing.bvh" "$t/err" || fail "missing skeleton error: $(cat "$t/err")"
+fi
 [ "$(cat "$t/keep.bvh")" = keep ] || fail "an existing output was touched"
 echo "ok"
 exit 0

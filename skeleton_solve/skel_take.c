@@ -1,0 +1,64 @@
+/* SPDX-License-Identifier: MIT */
+/* skel_take: a solved skeleton put to use: its offsets copied by joint name into the tracker's
+ * skeleton, and the appliance's one call (solve on a take's first frames, then the body and
+ * capsules to track the take with). */
+#include "skeleton_solve/skeleton_solve.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/log.h"
+#include "common/xalloc.h"
+
+#define TAG "skeleton_solve"
+
+static const char *parent_name(const struct mo_motion *m, int k)
+{
+	int p = m->joints[k].parent;
+
+	return p < 0 ? "" : m->joints[p].name;
+}
+
+int skel_offsets_by_name(struct mo_motion *dst, const struct mo_motion *src, const char *src_name)
+{
+	const char *what = src_name ? src_name : "solved skeleton";
+
+	if (!dst || !src)
+		return -EINVAL;
+	/* Check everything first: a mismatch leaves dst as it was. */
+	for (int k = 0; k < dst->n_joints; k++) {
+		const struct mo_joint *jd = &dst->joints[k];
+		int s = mo_find_joint(src, jd->name);
+
+		if (s < 0) {
+			log_write(LOG_LEVEL_ERROR, TAG, "%s: no joint %s (another hierarchy?)", what, jd->name);
+			return -EINVAL;
+		}
+		if (src->joints[s].end_site != jd->end_site || strcmp(parent_name(src, s), parent_name(dst, k))) {
+			log_write(LOG_LEVEL_ERROR, TAG, "%s: joint %s hangs from %s, expected %s", what, jd->name,
+				  src->joints[s].parent < 0 ? "nothing (a root)" : parent_name(src, s),
+				  jd->parent < 0 ? "nothing (a root)" : parent_name(dst, k));
+			return -EINVAL;
+		}
+	}
+	for (int k = 0; k < dst->n_joints; k++)
+		memcpy(dst->joints[k].offset, src->joints[mo_find_joint(src, dst->joints[k].name)].offset,
+		       sizeof(dst->joints[k].offset));
+	return dst->n_joints;
+}
+
+int skel_offsets_from_bvh(const char *path, struct mo_motion *dst)
+{
+	struct mo_motion *src = NULL;
+	int r;
+
+	if (!path || !dst)
+		return -EINVAL;
+	r = mo_bvh_read(path, NULL, &src);
+	if (r)
+		return r < 0 ? r : -EINVAL;
+	r = skel_offsets_by_name(dst, src, path);
+	mo_motion_destroy(src);
+	return r < 0 ? r : 0;
+}
