@@ -185,6 +185,140 @@ static double solve_row(struct scene *s, int n, double noise, const char *label)
 	return ms;
 }
 
+
+/* Tracks frames[0..n) of the render with the chain tracker (bench/track_bench's settings, the
+ * defaults of mocap track) on skeleton skel with capsules caps, from the true channel values
+ * of the first frame; returns the 2D joint error against the true skeleton (mean over the
+ * joints and frames 1..n-1, the mean over the last frame, and the mean over the joints mask
+ * selects) in *mean, *last and *mean_mask. */
+static int track_error(struct scene *s, int n, const struct mo_motion *skel, const struct trk_body *body,
+		       const int *map, int n_free, const struct trk_capsule *caps, int n_caps, const int *mask,
+		       double *mean, double *last, double *mean_mask, double *ms_per_frame)
+{
+	struct trk_track_config cfg = { .width = s->w, .height = s->h, .iterations = 8, .prior = 1e-3,
+					.scale_prior = 1e6 };
+	struct trk_track *tt = NULL;
+	int nj = s->m->n_joints, nc = s->m->n_channels;
+	struct mo_xform *wt = calloc((size_t)nj, sizeof(*wt)), *we = calloc((size_t)nj, sizeof(*we));
+	struct mo_xform *scratch = calloc((size_t)nj, sizeof(*scratch));
+	double *values = calloc((size_t)nc, sizeof(double)), *rv = calloc((size_t)nc + 1, sizeof(double));
+	struct trk_camera cam = s->tcam;
+	double sum = 0, cpu = 0, msum = 0;
+	long cnt = 0, mcnt = 0;
+	int rc = -1;
+
+	memcpy(values, mo_frame(s->m, (size_t)s->first), (size_t)nc * sizeof(double));
+	for (int k = 0; k < n_free; k++)
+		rv[k] = values[map[k]];
+	if (trk_track_create(&cfg, body, caps, n_caps, &tt) || trk_track_start(tt, s->fp[0], rv, &cam))
+		goto done;
+	for (int f = 1; f < n; f++) {
+		struct trk_track_result res;
+		double t0 = now_cpu(), fsum = 0;
+
+		trk_track_step(tt, s->fp[f], rv, &cam, &res);
+		cpu += now_cpu() - t0;
+		for (int k = 0; k < n_free; k++)
+			values[map[k]] = rv[k];
+		mo_fk(skel, values, we);
+		rnd_pose_at(s->m, s->first + s->step * f, wt, scratch);
+		for (int j = 0; j < nj; j++) {
+			double a[2], b[2];
+
+			trk_camera_project(&cam, we[j].t, a, NULL);
+			trk_camera_project(&s->tcam, wt[j].t, b, NULL);
+			double e = hypot(a[0] - b[0], a[1] - b[1]);
+
+			fsum += e;
+			if (mask[j]) {
+				msum += e;
+				mcnt++;
+			}
+		}
+		sum += fsum;
+		cnt += nj;
+		*last = fsum / nj;
+		if (getenv("SOLVE_BENCH_DEBUG"))
+			fprintf(stderr, "f%d %s it %u rms %.1f px %zu err %.2f\n", f, trk_status_name(res.status),
+				res.iterations, res.rms_residual, res.pixels, fsum / nj);
+	}
+	*mean = sum / (double)cnt;
+	*mean_mask = mcnt ? msum / (double)mcnt : NAN;
+	*ms_per_frame = 1e3 * cpu / (n - 1);
+	rc = 0;
+done:
+	trk_track_destroy(tt);
+	free(wt);
+	free(we);
+	free(scratch);
+	free(values);
+	free(rv);
+	return rc;
+}
+
+/* The issue's figure: the tracker's 2D joint error on the same render with the perturbed
+ * (prior) skeleton, with the skeleton skel_solve_take solved from the first n_solve frames,
+ * and with the true one (the floor). n frames from source frame 20. */
+static void tracker_figure(struct scene *s, int n, int n_solve, double step)
+{
+	/* The figure moves in the image plane: the root's turns out of it are held (at 0), as
+	 * mocap track --hold would. */
+	static const char hold[] = "Pelvis.Xrotation,Pelvis.Yrotation";
+	struct skel_planar_config cfg = { .width = s->w, .height = s->h };
+	struct skel_planar *sp = NULL;
+	struct skel_take take = { 0 };
+	struct trk_body *tb_prior = NULL, *tb_true = NULL;
+	struct trk_capsule *caps_true = calloc((size_t)s->rb->n_segments, sizeof(*caps_true));
+	int *map = calloc((size_t)s->m->n_channels + 1, sizeof(int)), *map_true = calloc((size_t)s->m->n_channels + 1, sizeof(int));
+	int n_free = 0, n_free_true = 0;
+	double mean, last, ms, mm;
+	int *mask = calloc((size_t)s->m->n_joints, sizeof(int));
+
+	for (int i = 0; i < s->rb->n_segments; i++) {
+		caps_true[i].joint = s->rb->seg[i].joint;
+		memcpy(caps_true[i].a, s->rb->seg[i].a, sizeof(caps_true->a));
+		memcpy(caps_true[i].b, s->rb->seg[i].b, sizeof(caps_true->b));
+		caps_true[i].radius = s->rb->seg[i].radius;
+	}
+	render(s, n, 20, step, 0);
+	double t0 = now_cpu();
+	int r = skel_planar_create(&cfg, &sp) ? -1
+		: skel_solve_take(sp, s->fp, n_solve, s->prior, mo_frame(s->m, 20), &s->tcam, s->caps, s->n_caps,
+				  hold, &take);
+	double solve_ms = 1e3 * (now_cpu() - t0);
+	if (r && r != -ENODATA) {
+		printf("skel_solve_take failed (%d)\n", r);
+		goto done;
+	}
+	for (int k = 0; k < s->m->n_joints; k++)
+		mask[k] = take.fits[k].status == SKEL_SOLVED;
+	if (trk_body_create_held(s->prior, hold, mo_frame(s->m, 20), &tb_prior, map, &n_free) ||
+	    trk_body_create_held(s->m, hold, mo_frame(s->m, 20), &tb_true, map_true, &n_free_true))
+		goto done;
+	printf("tracker on the %ux%u hop, %d frames from source frame 20 at %.2f source frames per frame,\n"
+	       "started at the true pose, %s held;\n"
+	       "skeleton solved by skel_solve_take on the first %d frames (%d joints solved, %.0f ms CPU).\n"
+	       "2D joint error against the truth, px: all %d joints (End Sites included), and the solved ones:\n\n",
+	       s->w, s->h, n, step, hold, n_solve, take.n_solved, solve_ms, s->m->n_joints);
+	printf("| skeleton | mean error | last frame | solved joints | track ms/frame |\n|---|---|---|---|---|\n");
+	if (!track_error(s, n, s->prior, tb_prior, map, n_free, s->caps, s->n_caps, mask, &mean, &last, &mm, &ms))
+		printf("| prior (bones +-20 %%) | %.2f | %.2f | %.2f | %.1f |\n", mean, last, mm, ms);
+	if (!track_error(s, n, take.skel, take.body, take.map, take.n_free, take.caps, take.n_caps, mask, &mean, &last, &mm, &ms))
+		printf("| solved | %.2f | %.2f | %.2f | %.1f |\n", mean, last, mm, ms);
+	if (!track_error(s, n, s->m, tb_true, map_true, n_free_true, caps_true, s->rb->n_segments, mask, &mean, &last, &mm, &ms))
+		printf("| true | %.2f | %.2f | %.2f | %.1f |\n", mean, last, mm, ms);
+	printf("\n");
+done:
+	skel_take_release(&take);
+	skel_planar_destroy(sp);
+	trk_body_destroy(tb_prior);
+	trk_body_destroy(tb_true);
+	free(caps_true);
+	free(map);
+	free(map_true);
+	free(mask);
+}
+
 static void header(const struct scene *s, size_t first)
 {
 	struct mo_xform *world = calloc((size_t)s->prior->n_joints, sizeof(*world));
@@ -210,8 +344,12 @@ static void header(const struct scene *s, size_t first)
 	free(pw);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
+	/* --tracker: only the tracker figure (solved against perturbed skeleton) */
+	int only_tracker = argc > 1 && !strcmp(argv[1], "--tracker");
+	double tracker_step = argc > 2 ? atof(argv[2]) : 0.5;
+	int tracker_solve = argc > 3 ? atoi(argv[3]) : 10;
 	const char *root = getenv("MOCAP_ROOT") ? getenv("MOCAP_ROOT") : ".";
 	static const int frames[] = { 2, 4, 8, 10, 30 };
 	static const double noises[] = { 0, 2, 5 };
@@ -223,6 +361,11 @@ int main(void)
 		if (scene_create(&s, root, scale)) {
 			fprintf(stderr, "solve_bench: cannot set up the scene (run from the repo root)\n");
 			return 1;
+		}
+		if (only_tracker) {
+			tracker_figure(&s, 60, tracker_solve, tracker_step);
+			scene_destroy(&s);
+			continue;
 		}
 		printf("### %ux%u\n\n", s.w, s.h);
 		header(&s, 20);
@@ -243,6 +386,7 @@ int main(void)
 		header(&s, 0);
 		double ms = solve_row(&s, 100, 0, "100 frames");
 		printf("100 frames at %ux%u: %.1f ms CPU (goal 100 ms)\n\n", s.w, s.h, ms);
+		tracker_figure(&s, 60, tracker_solve, tracker_step);
 		scene_destroy(&s);
 	}
 	return 0;

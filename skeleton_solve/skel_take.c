@@ -62,3 +62,59 @@ int skel_offsets_from_bvh(const char *path, struct mo_motion *dst)
 	mo_motion_destroy(src);
 	return r < 0 ? r : 0;
 }
+
+void skel_take_release(struct skel_take *take)
+{
+	if (!take)
+		return;
+	mo_motion_destroy(take->skel);
+	trk_body_destroy(take->body);
+	free(take->map);
+	free(take->caps);
+	free(take->fits);
+	memset(take, 0, sizeof(*take));
+}
+
+int skel_solve_take(struct skel_planar *sp, const struct frame *const *frames, int n_frames,
+		    const struct mo_motion *prior, const double *values0, const struct trk_camera *cam,
+		    const struct trk_capsule *caps, int n_caps, const char *hold, struct skel_take *out)
+{
+	int r, rs;
+
+	if (!out)
+		return -EINVAL;
+	memset(out, 0, sizeof(*out));
+	if (!sp || !prior || !values0 || !cam || n_caps < 1 || !caps) {
+		log_write(LOG_LEVEL_ERROR, TAG, "solve take: missing input");
+		return -EINVAL;
+	}
+	out->fits = xcalloc((size_t)prior->n_joints, sizeof(*out->fits));
+	rs = skel_planar_solve(sp, frames, n_frames, prior, values0, cam, caps, n_caps, out->fits, &out->skel);
+	if (rs && rs != -ENODATA)
+		goto fail;
+	if (!out->skel)
+		out->skel = mo_motion_clone(prior);
+	/* One frame, the starting pose: a skeleton that can be written or posed as it is. */
+	mo_motion_set_frames(out->skel, 1);
+	memcpy(mo_frame(out->skel, 0), values0, (size_t)prior->n_channels * sizeof(double));
+	for (int k = 0; k < prior->n_joints; k++)
+		out->n_solved += out->fits[k].status == SKEL_SOLVED;
+	out->caps = xcalloc((size_t)n_caps, sizeof(*out->caps));
+	memcpy(out->caps, caps, (size_t)n_caps * sizeof(*caps));
+	out->n_caps = n_caps;
+	r = skel_capsules_follow(prior, out->skel, out->caps, n_caps);
+	if (r < 0) {
+		rs = r;
+		goto fail;
+	}
+	out->map = xcalloc((size_t)prior->n_channels + 1, sizeof(int));
+	r = trk_body_create_held(out->skel, hold, values0, &out->body, out->map, &out->n_free);
+	if (r) {
+		rs = r;
+		goto fail;
+	}
+	return rs;
+fail:
+	skel_take_release(out);
+	return rs;
+}

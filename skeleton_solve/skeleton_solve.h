@@ -188,6 +188,32 @@ int skel_offsets_by_name(struct mo_motion *dst, const struct mo_motion *src, con
  * naming the file). */
 int skel_offsets_from_bvh(const char *path, struct mo_motion *dst);
 
+/* The appliance's flow in one call: solve the joint locations on the first frames of a take
+ * (or a warm-up where every limb moves) with skel_planar_solve, then give back what the
+ * tracker needs to follow the whole take with this dancer's proportions: the skeleton (the
+ * prior's hierarchy and channels, solved offsets), its trk_body (hold: channels held fixed,
+ * trk_body_create_held's patterns, NULL or "" none; map/n_free say which skeleton channel
+ * every DOF is) and the capsules moved with the offsets (skel_capsules_follow). Start the
+ * tracker with trk_track_create(cfg, out->body, out->caps, out->n_caps) and the pose values0
+ * (through map) at frames[0]. */
+struct skel_take {
+	struct mo_motion *skel;       /* solved skeleton, one frame: values0 */
+	struct trk_body *body;
+	int *map, n_free;             /* DOF k of body is channel map[k] of skel */
+	struct trk_capsule *caps;
+	int n_caps;
+	struct skel_joint_fit *fits;  /* skel->n_joints: per joint, solved or why not */
+	int n_solved;
+};
+/* Returns 0 (out filled; some joints may be unsolved, see fits), -ENODATA (no joint solved:
+ * out is still filled, with the prior's offsets, so the take can be tracked anyway), or
+ * -EINVAL (logged: bad input, a hold pattern the skeleton refuses; out is empty). Free out
+ * with skel_take_release (also fine on an empty or zeroed one). */
+int skel_solve_take(struct skel_planar *sp, const struct frame *const *frames, int n_frames,
+		    const struct mo_motion *prior, const double *values0, const struct trk_camera *cam,
+		    const struct trk_capsule *caps, int n_caps, const char *hold, struct skel_take *out);
+void skel_take_release(struct skel_take *take);
+
 #ifdef __cplusplus
 }
 #endif
