@@ -348,6 +348,8 @@ int main(int argc, char **argv)
 {
 	/* --tracker: only the tracker figure (solved against perturbed skeleton) */
 	int only_tracker = argc > 1 && !strcmp(argv[1], "--tracker");
+	/* --speed: only the 100-frame 640x480 solve, three times (for profiling) */
+	int only_speed = argc > 1 && !strcmp(argv[1], "--speed");
 	double tracker_step = argc > 2 ? atof(argv[2]) : 0.5;
 	int tracker_solve = argc > 3 ? atoi(argv[3]) : 10;
 	const char *root = getenv("MOCAP_ROOT") ? getenv("MOCAP_ROOT") : ".";
@@ -361,6 +363,16 @@ int main(int argc, char **argv)
 		if (scene_create(&s, root, scale)) {
 			fprintf(stderr, "solve_bench: cannot set up the scene (run from the repo root)\n");
 			return 1;
+		}
+		if (only_speed) {
+			if (scale == 2) {
+				render(&s, 100, 0, 0.85, 0);
+				header(&s, 0);
+				for (int rep = 0; rep < 3; rep++)
+					solve_row(&s, 100, 0, "100 frames");
+			}
+			scene_destroy(&s);
+			continue;
 		}
 		if (only_tracker) {
 			tracker_figure(&s, 60, tracker_solve, tracker_step);

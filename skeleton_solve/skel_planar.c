@@ -26,7 +26,15 @@ struct skel_planar {
 	struct trk_image gx[TRK_MAX_LEVELS], gy[TRK_MAX_LEVELS];
 	uint8_t *labels;
 	float *depth, *dist;
+	double *rows;  /* track_segment's rows of one level, 8 per pixel (max_pixels of them) */
 };
+
+/* The per-pixel loops get an AVX2/FMA clone where the CPU has it (as tracker/'s do). */
+#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#define HOT __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define HOT
+#endif
 
 int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar **out)
 {
@@ -77,6 +85,7 @@ int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar 
 	sp->labels = xmalloc(n);
 	sp->depth = xmalloc(n * sizeof(float));
 	sp->dist = xmalloc(n * sizeof(float));
+	sp->rows = xmalloc(sp->cfg.max_pixels * 8 * sizeof(double));
 	*out = sp;
 	return 0;
 }
@@ -94,6 +103,7 @@ void skel_planar_destroy(struct skel_planar *sp)
 	free(sp->labels);
 	free(sp->depth);
 	free(sp->dist);
+	free(sp->rows);
 	free(sp);
 }
 
@@ -141,7 +151,7 @@ static void distance_map(const uint8_t *seg, unsigned w, unsigned h, float *d)
 		d[i] /= 3;
 }
 
-static int sample(const struct trk_image *im, double x, double y, double *v)
+static inline int sample(const struct trk_image *im, double x, double y, double *v)
 {
 	if (!(x >= 0 && y >= 0 && x <= im->width - 1 && y <= im->height - 1))
 		return 0;
@@ -216,10 +226,11 @@ struct seg_px {
  * tried and ran away at coarse levels, where the smoothed template is nearly flat and gain
  * and offset are collinear.) Returns the rms residual at the finest level used, or -1 if
  * no level had pixels enough. */
-static double track_segment(const struct skel_planar *sp, const struct seg_px *s, struct skel_rigid2 *m)
+static HOT double track_segment(const struct skel_planar *sp, const struct seg_px *s, struct skel_rigid2 *m)
 {
 	double br[3] = { 0, 0, 0 }, rms = -1;
 	int used = 0;
+	double *rows = sp->rows;
 
 	for (int l = (int)sp->levels - 1; l >= 0; l--) {
 		if (s->n[l] < level_min(sp, l))
@@ -228,7 +239,19 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 		double sc = 1.0 / (double)(1u << l);
 		double c[2] = { s->c0[0] * sc, s->c0[1] * sc }, rad = s->r0 * sc + 1;
 		struct skel_rigid2 ml = { m->angle, { m->d[0] * sc, m->d[1] * sc } };
+		size_t np = s->n[l] < sp->cfg.max_pixels ? s->n[l] : sp->cfg.max_pixels;
 
+		/* The rows are the template's (inverse compositional): the same every iteration. */
+		for (size_t i = 0; i < np; i++) {
+			const struct px *p = &s->p[l][i];
+			double *row = rows + 8 * i;
+			row[0] = p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]);
+			row[1] = p->gx;
+			row[2] = p->gy;
+			row[3] = 1;
+			row[4] = (p->x - c[0]) / rad;
+			row[5] = (p->y - c[1]) / rad;
+		}
 		for (unsigned it = 0; it < sp->cfg.iterations; it++) {
 			double h[36] = { 0 }, b[6] = { 0 }, ss = 0, wsum = 0;
 			size_t inside = 0;
@@ -237,15 +260,15 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 			double k2 = sp->cfg.robust_k * sp->cfg.robust_k;
 
 			for (int pass = 0; pass < 2; pass++) {
-				for (size_t i = 0; i < s->n[l]; i++) {
+				for (size_t i = 0; i < np; i++) {
 					const struct px *p = &s->p[l][i];
+					const double *row = rows + 8 * i;
 					double wx = co * p->x - si * p->y + ml.d[0];
 					double wy = si * p->x + co * p->y + ml.d[1];
 					double v;
 					if (!sample(im, wx, wy, &v))
 						continue;
-					double ex = (p->x - c[0]) / rad, ey = (p->y - c[1]) / rad;
-					double r = v - (p->t + br[0] + br[1] * ex + br[2] * ey);
+					double r = v - (p->t + br[0] + br[1] * row[4] + br[2] * row[5]);
 					double w = 1;
 					if (robust) {
 						if (r * r >= k2)
@@ -253,19 +276,18 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 						double u = 1 - r * r / k2;
 						w = u * u;
 					}
-					double row[6] = { p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]), p->gx,
-							  p->gy, 1, ex, ey };
 					for (int a = 0; a < 6; a++) {
-						b[a] += w * row[a] * r;
-						for (int q = a; q < 6; q++)
-							h[a * 6 + q] += w * row[a] * row[q];
+						double wa = w * row[a];
+						b[a] += wa * r;
+						for (int q = 0; q < 6; q++)
+							h[a * 6 + q] += wa * row[q];
 					}
 					ss += w * r * r;
 					wsum += w;
 					inside++;
 				}
 				/* Tukey rejected nearly everything (a bad start): least squares once */
-				if (robust && wsum < 0.2 * (double)s->n[l]) {
+				if (robust && wsum < 0.2 * (double)np) {
 					robust = 0;
 					memset(h, 0, sizeof(h));
 					memset(b, 0, sizeof(b));
@@ -277,9 +299,6 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 			}
 			if (inside < level_min(sp, l) / 2 + 6)
 				break;
-			for (int a = 0; a < 6; a++)
-				for (int q = 0; q < a; q++)
-					h[a * 6 + q] = h[q * 6 + a];
 			if (solve_small(h, b, 6))
 				break;
 			/* m <- m o W(dp)^-1, W(dp)(x) = R(dth) (x - c) + c + dt */
@@ -310,7 +329,7 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 
 /* Mean Tukey cost (in units of k^2) of the segment under map m at level l, over its pixels
  * that land inside the frame: how well a candidate start fits. */
-static double segment_cost(const struct skel_planar *sp, const struct seg_px *s, int l,
+static HOT double segment_cost(const struct skel_planar *sp, const struct seg_px *s, int l,
 			   const struct skel_rigid2 *m)
 {
 	const struct trk_image *im = trk_pyramid_level(sp->p1, (unsigned)l);
@@ -441,7 +460,7 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 /* The segment's frame-0 pixels carried into frame j-1 (sp->p0 and its gradients) by m, the
  * segment's motion from frame 0 to frame j-1: the template of the pair (j-1, j), sampled
  * there. out's arrays hold base's counts. */
-static void carry_pixels(const struct skel_planar *sp, const struct seg_px *base, const struct skel_rigid2 *m,
+static HOT void carry_pixels(const struct skel_planar *sp, const struct seg_px *base, const struct skel_rigid2 *m,
 			 struct seg_px *out)
 {
 	double co = cos(m->angle), si = sin(m->angle);
