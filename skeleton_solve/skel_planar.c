@@ -36,6 +36,12 @@ struct skel_planar {
 #define HOT
 #endif
 
+/* Two doubles (GCC/Clang vector extension): the upper triangle of the 6x6 normal matrix is
+ * 12 of them and the right side 3, all in registers, 15 multiply-adds a pixel. (Four-wide
+ * vectors were measured slower overall: GCC left no vzeroupper in the AVX2 clone, and the
+ * SSE code after it, trk_gradient and libm, ran 4-5 times slower.) */
+typedef double v2d __attribute__((vector_size(16)));
+
 int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar **out)
 {
 	struct skel_planar *sp;
@@ -251,15 +257,22 @@ static HOT double track_segment(const struct skel_planar *sp, const struct seg_p
 			row[3] = 1;
 			row[4] = (p->x - c[0]) / rad;
 			row[5] = (p->y - c[1]) / rad;
+			row[6] = row[7] = 0;
 		}
 		for (unsigned it = 0; it < sp->cfg.iterations; it++) {
-			double h[36] = { 0 }, b[6] = { 0 }, ss = 0, wsum = 0;
+			double h[36], b[6], ss = 0, wsum = 0;
 			size_t inside = 0;
 			double co = cos(ml.angle), si = sin(ml.angle);
 			int robust = it > 0 && sp->cfg.robust_k > 0;
-			double k2 = sp->cfg.robust_k * sp->cfg.robust_k;
+			double k2 = sp->cfg.robust_k * sp->cfg.robust_k, ik2 = 1 / k2;
+			v2d h0a, h0b, h0c, h1a, h1b, h1c, h2b, h2c, h3b, h3c, h4c, h5c, b01, b23, b45;
 
 			for (int pass = 0; pass < 2; pass++) {
+				const v2d zero = { 0, 0 };
+				h0a = h0b = h0c = h1a = h1b = h1c = h2b = h2c = h3b = h3c = h4c = h5c = zero;
+				b01 = b23 = b45 = zero;
+				ss = wsum = 0;
+				inside = 0;
 				for (size_t i = 0; i < np; i++) {
 					const struct px *p = &s->p[l][i];
 					const double *row = rows + 8 * i;
@@ -273,29 +286,54 @@ static HOT double track_segment(const struct skel_planar *sp, const struct seg_p
 					if (robust) {
 						if (r * r >= k2)
 							continue;
-						double u = 1 - r * r / k2;
+						double u = 1 - r * r * ik2;
 						w = u * u;
 					}
-					for (int a = 0; a < 6; a++) {
-						double wa = w * row[a];
-						b[a] += wa * r;
-						for (int q = 0; q < 6; q++)
-							h[a * 6 + q] += wa * row[q];
-					}
-					ss += w * r * r;
+					v2d r01, r23, r45;
+					memcpy(&r01, row, sizeof(r01));
+					memcpy(&r23, row + 2, sizeof(r23));
+					memcpy(&r45, row + 4, sizeof(r45));
+					double wr = w * r, w0 = w * row[0], w1 = w * row[1], w2 = w * row[2];
+					double w3 = w * row[3], w4 = w * row[4], w5 = w * row[5];
+					b01 += wr * r01;
+					b23 += wr * r23;
+					b45 += wr * r45;
+					h0a += w0 * r01;
+					h0b += w0 * r23;
+					h0c += w0 * r45;
+					h1a += w1 * r01;
+					h1b += w1 * r23;
+					h1c += w1 * r45;
+					h2b += w2 * r23;
+					h2c += w2 * r45;
+					h3b += w3 * r23;
+					h3c += w3 * r45;
+					h4c += w4 * r45;
+					h5c += w5 * r45;
+					ss += wr * r;
 					wsum += w;
 					inside++;
 				}
 				/* Tukey rejected nearly everything (a bad start): least squares once */
 				if (robust && wsum < 0.2 * (double)np) {
 					robust = 0;
-					memset(h, 0, sizeof(h));
-					memset(b, 0, sizeof(b));
-					ss = wsum = 0;
-					inside = 0;
 					continue;
 				}
 				break;
+			}
+			{
+				/* the upper triangle, row by row, then mirrored */
+				const v2d *up[6][3] = { { &h0a, &h0b, &h0c }, { &h1a, &h1b, &h1c }, { NULL, &h2b, &h2c },
+							{ NULL, &h3b, &h3c }, { NULL, NULL, &h4c }, { NULL, NULL, &h5c } };
+				for (int a = 0; a < 6; a++)
+					for (int q = a; q < 6; q++)
+						h[a * 6 + q] = h[q * 6 + a] = (*up[a][q / 2])[q % 2];
+				b[0] = b01[0];
+				b[1] = b01[1];
+				b[2] = b23[0];
+				b[3] = b23[1];
+				b[4] = b45[0];
+				b[5] = b45[1];
 			}
 			if (inside < level_min(sp, l) / 2 + 6)
 				break;
