@@ -495,6 +495,28 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 	free(seg);
 }
 
+/* The image and trk_gradient's central differences at (x, y), bilinear: the differences of
+ * bilinear samples one pixel apart are the bilinear samples of the differences (exactly,
+ * away from the border, where the differences turn one-sided). Computed here at the
+ * segments' pixels only, instead of gradient images of every level of every frame. */
+static inline int sample_with_gradient(const struct trk_image *im, double x, double y, double *v, double *gx,
+				       double *gy)
+{
+	double a = 0, b = 0;
+	double xl = x - 1 >= 0 ? x - 1 : 0, xr = x + 1 <= im->width - 1 ? x + 1 : im->width - 1;
+	double yu = y - 1 >= 0 ? y - 1 : 0, yd = y + 1 <= im->height - 1 ? y + 1 : im->height - 1;
+
+	if (!sample(im, x, y, v) || !(xr > xl) || !(yd > yu))
+		return 0;
+	sample(im, xr, y, &a);
+	sample(im, xl, y, &b);
+	*gx = (a - b) / (xr - xl);
+	sample(im, x, yd, &a);
+	sample(im, x, yu, &b);
+	*gy = (a - b) / (yd - yu);
+	return 1;
+}
+
 /* The segment's frame-0 pixels carried into frame j-1 (sp->p0 and its gradients) by m, the
  * segment's motion from frame 0 to frame j-1: the template of the pair (j-1, j), sampled
  * there. out's arrays hold base's counts. */
@@ -511,7 +533,7 @@ static HOT void carry_pixels(const struct skel_planar *sp, const struct seg_px *
 		for (size_t i = 0; i < base->n[l]; i++) {
 			const struct px *b = &base->p[l][i];
 			double x = co * b->x - si * b->y + dx, y = si * b->x + co * b->y + dy, v, gx, gy;
-			if (!sample(im, x, y, &v) || !sample(&sp->gx[l], x, y, &gx) || !sample(&sp->gy[l], x, y, &gy))
+			if (!sample_with_gradient(im, x, y, &v, &gx, &gy))
 				continue;
 			out->p[l][n++] = (struct px){ (float)x, (float)y, (float)v, (float)gx, (float)gy };
 		}
@@ -760,7 +782,6 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 			struct trk_pyramid *tmp = sp->p0;
 			sp->p0 = sp->p1;
 			sp->p1 = tmp;
-			build_level_gradients(sp);
 		}
 		n_solved = 0;
 		memcpy(prev, fits, (size_t)nj * sizeof(*fits));
