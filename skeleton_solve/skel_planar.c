@@ -373,29 +373,26 @@ static HOT double segment_cost(const struct skel_planar *sp, const struct seg_px
 	const struct trk_image *im = trk_pyramid_level(sp->p1, (unsigned)l);
 	double sc = 1.0 / (double)(1u << l), co = cos(m->angle), si = sin(m->angle);
 	double k2 = 400, sum = 0, mean = 0;
+	double *res = sp->rows; /* free between segment fits; max_pixels * 8 entries */
 	size_t n = 0;
 
-	/* the offset first (shading), so that a brightness change does not pick the angle */
-	for (int pass = 0; pass < 2; pass++) {
-		for (size_t i = 0; i < s->n[l]; i++) {
-			const struct px *p = &s->p[l][i];
-			double v;
-			if (!sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
-				continue;
-			double r = v - p->t;
-			if (pass == 0) {
-				mean += r;
-				n++;
-				continue;
-			}
-			r -= mean;
-			sum += r * r < k2 ? 1 - (1 - r * r / k2) * (1 - r * r / k2) * (1 - r * r / k2) : 1;
-		}
-		if (pass == 0) {
-			if (n < s->n[l] / 2 + 1)
-				return 1e9;
-			mean /= (double)n;
-		}
+	/* the offset first (shading), so that a brightness change does not pick the angle;
+	 * the residuals are kept for the second sweep */
+	for (size_t i = 0; i < s->n[l] && i < sp->cfg.max_pixels * 8; i++) {
+		const struct px *p = &s->p[l][i];
+		double v;
+		if (!sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
+			continue;
+		res[n] = v - p->t;
+		mean += res[n];
+		n++;
+	}
+	if (n < s->n[l] / 2 + 1)
+		return 1e9;
+	mean /= (double)n;
+	for (size_t i = 0; i < n; i++) {
+		double r = res[i] - mean;
+		sum += r * r < k2 ? 1 - (1 - r * r / k2) * (1 - r * r / k2) * (1 - r * r / k2) : 1;
 	}
 	return sum / (double)n;
 }
