@@ -26,7 +26,21 @@ struct skel_planar {
 	struct trk_image gx[TRK_MAX_LEVELS], gy[TRK_MAX_LEVELS];
 	uint8_t *labels;
 	float *depth, *dist;
+	double *rows;  /* track_segment's rows of one level, 8 per pixel (max_pixels of them) */
 };
+
+/* The per-pixel loops get an AVX2/FMA clone where the CPU has it (as tracker/'s do). */
+#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#define HOT __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define HOT
+#endif
+
+/* Two doubles (GCC/Clang vector extension): the upper triangle of the 6x6 normal matrix is
+ * 12 of them and the right side 3, all in registers, 15 multiply-adds a pixel. (Four-wide
+ * vectors were measured slower overall: GCC left no vzeroupper in the AVX2 clone, and the
+ * SSE code after it, trk_gradient and libm, ran 4-5 times slower.) */
+typedef double v2d __attribute__((vector_size(16)));
 
 int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar **out)
 {
@@ -77,6 +91,7 @@ int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar 
 	sp->labels = xmalloc(n);
 	sp->depth = xmalloc(n * sizeof(float));
 	sp->dist = xmalloc(n * sizeof(float));
+	sp->rows = xmalloc(sp->cfg.max_pixels * 8 * sizeof(double));
 	*out = sp;
 	return 0;
 }
@@ -94,6 +109,7 @@ void skel_planar_destroy(struct skel_planar *sp)
 	free(sp->labels);
 	free(sp->depth);
 	free(sp->dist);
+	free(sp->rows);
 	free(sp);
 }
 
@@ -141,7 +157,7 @@ static void distance_map(const uint8_t *seg, unsigned w, unsigned h, float *d)
 		d[i] /= 3;
 }
 
-static int sample(const struct trk_image *im, double x, double y, double *v)
+static inline int sample(const struct trk_image *im, double x, double y, double *v)
 {
 	if (!(x >= 0 && y >= 0 && x <= im->width - 1 && y <= im->height - 1))
 		return 0;
@@ -216,10 +232,11 @@ struct seg_px {
  * tried and ran away at coarse levels, where the smoothed template is nearly flat and gain
  * and offset are collinear.) Returns the rms residual at the finest level used, or -1 if
  * no level had pixels enough. */
-static double track_segment(const struct skel_planar *sp, const struct seg_px *s, struct skel_rigid2 *m)
+static HOT double track_segment(const struct skel_planar *sp, const struct seg_px *s, struct skel_rigid2 *m)
 {
 	double br[3] = { 0, 0, 0 }, rms = -1;
 	int used = 0;
+	double *rows = sp->rows;
 
 	for (int l = (int)sp->levels - 1; l >= 0; l--) {
 		if (s->n[l] < level_min(sp, l))
@@ -228,58 +245,98 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 		double sc = 1.0 / (double)(1u << l);
 		double c[2] = { s->c0[0] * sc, s->c0[1] * sc }, rad = s->r0 * sc + 1;
 		struct skel_rigid2 ml = { m->angle, { m->d[0] * sc, m->d[1] * sc } };
+		size_t np = s->n[l] < sp->cfg.max_pixels ? s->n[l] : sp->cfg.max_pixels;
 
+		/* The rows are the template's (inverse compositional): the same every iteration. */
+		for (size_t i = 0; i < np; i++) {
+			const struct px *p = &s->p[l][i];
+			double *row = rows + 8 * i;
+			row[0] = p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]);
+			row[1] = p->gx;
+			row[2] = p->gy;
+			row[3] = 1;
+			row[4] = (p->x - c[0]) / rad;
+			row[5] = (p->y - c[1]) / rad;
+			row[6] = row[7] = 0;
+		}
 		for (unsigned it = 0; it < sp->cfg.iterations; it++) {
-			double h[36] = { 0 }, b[6] = { 0 }, ss = 0, wsum = 0;
+			double h[36], b[6], ss = 0, wsum = 0;
 			size_t inside = 0;
 			double co = cos(ml.angle), si = sin(ml.angle);
 			int robust = it > 0 && sp->cfg.robust_k > 0;
-			double k2 = sp->cfg.robust_k * sp->cfg.robust_k;
+			double k2 = sp->cfg.robust_k * sp->cfg.robust_k, ik2 = 1 / k2;
+			v2d h0a, h0b, h0c, h1a, h1b, h1c, h2b, h2c, h3b, h3c, h4c, h5c, b01, b23, b45;
 
 			for (int pass = 0; pass < 2; pass++) {
-				for (size_t i = 0; i < s->n[l]; i++) {
+				const v2d zero = { 0, 0 };
+				h0a = h0b = h0c = h1a = h1b = h1c = h2b = h2c = h3b = h3c = h4c = h5c = zero;
+				b01 = b23 = b45 = zero;
+				ss = wsum = 0;
+				inside = 0;
+				for (size_t i = 0; i < np; i++) {
 					const struct px *p = &s->p[l][i];
+					const double *row = rows + 8 * i;
 					double wx = co * p->x - si * p->y + ml.d[0];
 					double wy = si * p->x + co * p->y + ml.d[1];
 					double v;
 					if (!sample(im, wx, wy, &v))
 						continue;
-					double ex = (p->x - c[0]) / rad, ey = (p->y - c[1]) / rad;
-					double r = v - (p->t + br[0] + br[1] * ex + br[2] * ey);
+					double r = v - (p->t + br[0] + br[1] * row[4] + br[2] * row[5]);
 					double w = 1;
 					if (robust) {
 						if (r * r >= k2)
 							continue;
-						double u = 1 - r * r / k2;
+						double u = 1 - r * r * ik2;
 						w = u * u;
 					}
-					double row[6] = { p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]), p->gx,
-							  p->gy, 1, ex, ey };
-					for (int a = 0; a < 6; a++) {
-						b[a] += w * row[a] * r;
-						for (int q = a; q < 6; q++)
-							h[a * 6 + q] += w * row[a] * row[q];
-					}
-					ss += w * r * r;
+					v2d r01, r23, r45;
+					memcpy(&r01, row, sizeof(r01));
+					memcpy(&r23, row + 2, sizeof(r23));
+					memcpy(&r45, row + 4, sizeof(r45));
+					double wr = w * r, w0 = w * row[0], w1 = w * row[1], w2 = w * row[2];
+					double w3 = w * row[3], w4 = w * row[4], w5 = w * row[5];
+					b01 += wr * r01;
+					b23 += wr * r23;
+					b45 += wr * r45;
+					h0a += w0 * r01;
+					h0b += w0 * r23;
+					h0c += w0 * r45;
+					h1a += w1 * r01;
+					h1b += w1 * r23;
+					h1c += w1 * r45;
+					h2b += w2 * r23;
+					h2c += w2 * r45;
+					h3b += w3 * r23;
+					h3c += w3 * r45;
+					h4c += w4 * r45;
+					h5c += w5 * r45;
+					ss += wr * r;
 					wsum += w;
 					inside++;
 				}
 				/* Tukey rejected nearly everything (a bad start): least squares once */
-				if (robust && wsum < 0.2 * (double)s->n[l]) {
+				if (robust && wsum < 0.2 * (double)np) {
 					robust = 0;
-					memset(h, 0, sizeof(h));
-					memset(b, 0, sizeof(b));
-					ss = wsum = 0;
-					inside = 0;
 					continue;
 				}
 				break;
 			}
+			{
+				/* the upper triangle, row by row, then mirrored */
+				const v2d *up[6][3] = { { &h0a, &h0b, &h0c }, { &h1a, &h1b, &h1c }, { NULL, &h2b, &h2c },
+							{ NULL, &h3b, &h3c }, { NULL, NULL, &h4c }, { NULL, NULL, &h5c } };
+				for (int a = 0; a < 6; a++)
+					for (int q = a; q < 6; q++)
+						h[a * 6 + q] = h[q * 6 + a] = (*up[a][q / 2])[q % 2];
+				b[0] = b01[0];
+				b[1] = b01[1];
+				b[2] = b23[0];
+				b[3] = b23[1];
+				b[4] = b45[0];
+				b[5] = b45[1];
+			}
 			if (inside < level_min(sp, l) / 2 + 6)
 				break;
-			for (int a = 0; a < 6; a++)
-				for (int q = 0; q < a; q++)
-					h[a * 6 + q] = h[q * 6 + a];
 			if (solve_small(h, b, 6))
 				break;
 			/* m <- m o W(dp)^-1, W(dp)(x) = R(dth) (x - c) + c + dt */
@@ -310,35 +367,32 @@ static double track_segment(const struct skel_planar *sp, const struct seg_px *s
 
 /* Mean Tukey cost (in units of k^2) of the segment under map m at level l, over its pixels
  * that land inside the frame: how well a candidate start fits. */
-static double segment_cost(const struct skel_planar *sp, const struct seg_px *s, int l,
+static HOT double segment_cost(const struct skel_planar *sp, const struct seg_px *s, int l,
 			   const struct skel_rigid2 *m)
 {
 	const struct trk_image *im = trk_pyramid_level(sp->p1, (unsigned)l);
 	double sc = 1.0 / (double)(1u << l), co = cos(m->angle), si = sin(m->angle);
 	double k2 = 400, sum = 0, mean = 0;
+	double *res = sp->rows; /* free between segment fits; max_pixels * 8 entries */
 	size_t n = 0;
 
-	/* the offset first (shading), so that a brightness change does not pick the angle */
-	for (int pass = 0; pass < 2; pass++) {
-		for (size_t i = 0; i < s->n[l]; i++) {
-			const struct px *p = &s->p[l][i];
-			double v;
-			if (!sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
-				continue;
-			double r = v - p->t;
-			if (pass == 0) {
-				mean += r;
-				n++;
-				continue;
-			}
-			r -= mean;
-			sum += r * r < k2 ? 1 - (1 - r * r / k2) * (1 - r * r / k2) * (1 - r * r / k2) : 1;
-		}
-		if (pass == 0) {
-			if (n < s->n[l] / 2 + 1)
-				return 1e9;
-			mean /= (double)n;
-		}
+	/* the offset first (shading), so that a brightness change does not pick the angle;
+	 * the residuals are kept for the second sweep */
+	for (size_t i = 0; i < s->n[l] && i < sp->cfg.max_pixels * 8; i++) {
+		const struct px *p = &s->p[l][i];
+		double v;
+		if (!sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
+			continue;
+		res[n] = v - p->t;
+		mean += res[n];
+		n++;
+	}
+	if (n < s->n[l] / 2 + 1)
+		return 1e9;
+	mean /= (double)n;
+	for (size_t i = 0; i < n; i++) {
+		double r = res[i] - mean;
+		sum += r * r < k2 ? 1 - (1 - r * r / k2) * (1 - r * r / k2) * (1 - r * r / k2) : 1;
 	}
 	return sum / (double)n;
 }
@@ -438,10 +492,32 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 	free(seg);
 }
 
+/* The image and trk_gradient's central differences at (x, y), bilinear: the differences of
+ * bilinear samples one pixel apart are the bilinear samples of the differences (exactly,
+ * away from the border, where the differences turn one-sided). Computed here at the
+ * segments' pixels only, instead of gradient images of every level of every frame. */
+static inline int sample_with_gradient(const struct trk_image *im, double x, double y, double *v, double *gx,
+				       double *gy)
+{
+	double a = 0, b = 0;
+	double xl = x - 1 >= 0 ? x - 1 : 0, xr = x + 1 <= im->width - 1 ? x + 1 : im->width - 1;
+	double yu = y - 1 >= 0 ? y - 1 : 0, yd = y + 1 <= im->height - 1 ? y + 1 : im->height - 1;
+
+	if (!sample(im, x, y, v) || !(xr > xl) || !(yd > yu))
+		return 0;
+	sample(im, xr, y, &a);
+	sample(im, xl, y, &b);
+	*gx = (a - b) / (xr - xl);
+	sample(im, x, yd, &a);
+	sample(im, x, yu, &b);
+	*gy = (a - b) / (yd - yu);
+	return 1;
+}
+
 /* The segment's frame-0 pixels carried into frame j-1 (sp->p0 and its gradients) by m, the
  * segment's motion from frame 0 to frame j-1: the template of the pair (j-1, j), sampled
  * there. out's arrays hold base's counts. */
-static void carry_pixels(const struct skel_planar *sp, const struct seg_px *base, const struct skel_rigid2 *m,
+static HOT void carry_pixels(const struct skel_planar *sp, const struct seg_px *base, const struct skel_rigid2 *m,
 			 struct seg_px *out)
 {
 	double co = cos(m->angle), si = sin(m->angle);
@@ -454,7 +530,7 @@ static void carry_pixels(const struct skel_planar *sp, const struct seg_px *base
 		for (size_t i = 0; i < base->n[l]; i++) {
 			const struct px *b = &base->p[l][i];
 			double x = co * b->x - si * b->y + dx, y = si * b->x + co * b->y + dy, v, gx, gy;
-			if (!sample(im, x, y, &v) || !sample(&sp->gx[l], x, y, &gx) || !sample(&sp->gy[l], x, y, &gy))
+			if (!sample_with_gradient(im, x, y, &v, &gx, &gy))
 				continue;
 			out->p[l][n++] = (struct px){ (float)x, (float)y, (float)v, (float)gx, (float)gy };
 		}
@@ -703,7 +779,6 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 			struct trk_pyramid *tmp = sp->p0;
 			sp->p0 = sp->p1;
 			sp->p1 = tmp;
-			build_level_gradients(sp);
 		}
 		n_solved = 0;
 		memcpy(prev, fits, (size_t)nj * sizeof(*fits));
