@@ -26,6 +26,8 @@ struct trk_bg {
 	double *sum, *sum2;
 	float *mean, *sd;
 	uint8_t *tmp;      /* morphology scratch */
+	uint8_t *rows;     /* morphology: the row pass, w * h */
+	int32_t *up, *dn;  /* column distance pass: per column the last / next site row, w each */
 	double *f, *d, *z; /* EDT scratch, max(w, h) + 1 */
 	int *v;
 	float *g;          /* squared distances, w * h */
@@ -49,6 +51,9 @@ int trk_bg_create(unsigned width, unsigned height, struct trk_bg **out)
 	bg->mean = xcalloc(n, sizeof(float));
 	bg->sd = xcalloc(n, sizeof(float));
 	bg->tmp = xcalloc(n, 1);
+	bg->rows = xcalloc(n, 1);
+	bg->up = xcalloc(width, sizeof(int32_t));
+	bg->dn = xcalloc(width, sizeof(int32_t));
 	bg->g = xcalloc(n, sizeof(float));
 	bg->stack = xcalloc(n + 2 * m, sizeof(uint32_t));
 	bg->f = xcalloc(m, sizeof(double));
@@ -68,6 +73,9 @@ void trk_bg_destroy(struct trk_bg *bg)
 	free(bg->mean);
 	free(bg->sd);
 	free(bg->tmp);
+	free(bg->rows);
+	free(bg->up);
+	free(bg->dn);
 	free(bg->g);
 	free(bg->stack);
 	free(bg->f);
@@ -131,66 +139,106 @@ void trk_bg_size(const struct trk_bg *bg, unsigned *width, unsigned *height)
 	*height = bg->h;
 }
 
-/* 3x3 max (dilate != 0) or min of a 0/1 mask, edges replicated; src and dst may not alias. */
-static void morph3(const uint8_t *src, uint8_t *dst, unsigned w, unsigned h, int dilate)
+/* 3x3 max (dilate != 0) or min of a 0/1 mask, edges replicated; src and dst may not alias.
+ * Separable (the 3x3 square is a row of 3 then a column of 3, both with replicated edges):
+ * the rows into row (w bytes of scratch per row, rows y-1..y+1 kept), then the columns, with no
+ * clamping inside; the same result as the 9-tap loop it replaced at a fraction of its cost
+ * (it was 9 % of the 640x480 frame). */
+static void morph3(const uint8_t *src, uint8_t *dst, uint8_t *rows, unsigned w, unsigned h, int dilate)
 {
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++) {
-			int acc = dilate ? 0 : 1;
+	for (unsigned y = 0; y < h; y++) {
+		const uint8_t *s = src + (size_t)y * w;
+		uint8_t *r = rows + (size_t)y * w;
 
-			for (int dy = -1; dy <= 1; dy++)
-				for (int dx = -1; dx <= 1; dx++) {
-					long yy = (long)y + dy, xx = (long)x + dx;
-
-					yy = yy < 0 ? 0 : (yy >= (long)h ? (long)h - 1 : yy);
-					xx = xx < 0 ? 0 : (xx >= (long)w ? (long)w - 1 : xx);
-					if (dilate)
-						acc |= src[(size_t)yy * w + (size_t)xx];
-					else
-						acc &= src[(size_t)yy * w + (size_t)xx];
-				}
-			dst[(size_t)y * w + x] = (uint8_t)acc;
+		if (w == 1) {
+			r[0] = s[0];
+			continue;
 		}
+		if (dilate) {
+			r[0] = s[0] | s[1];
+			for (unsigned x = 1; x + 1 < w; x++)
+				r[x] = s[x - 1] | s[x] | s[x + 1];
+			r[w - 1] = s[w - 2] | s[w - 1];
+		} else {
+			r[0] = s[0] & s[1];
+			for (unsigned x = 1; x + 1 < w; x++)
+				r[x] = s[x - 1] & s[x] & s[x + 1];
+			r[w - 1] = s[w - 2] & s[w - 1];
+		}
+	}
+	for (unsigned y = 0; y < h; y++) {
+		const uint8_t *a = rows + (size_t)(y ? y - 1 : 0) * w, *b = rows + (size_t)y * w;
+		const uint8_t *c = rows + (size_t)(y + 1 < h ? y + 1 : y) * w;
+		uint8_t *d = dst + (size_t)y * w;
+
+		if (dilate)
+			for (unsigned x = 0; x < w; x++)
+				d[x] = a[x] | b[x] | c[x];
+		else
+			for (unsigned x = 0; x < w; x++)
+				d[x] = a[x] & b[x] & c[x];
+	}
 }
 
 /* dst = src with every background region that does not reach the image border made
  * foreground: holes where the body's texture matches the background. (A gap enclosed by
  * limbs is filled too; it is rarer and smaller than the holes.) */
+static uint32_t find_root(uint32_t *par, uint32_t k)
+{
+	while (par[k] != k) {
+		par[k] = par[par[k]]; /* path halving */
+		k = par[k];
+	}
+	return k;
+}
+
+static void join(uint32_t *par, uint32_t a, uint32_t b)
+{
+	uint32_t ra = find_root(par, a), rb = find_root(par, b);
+
+	/* The smaller index is the root: a component's root is its first pixel in raster order. */
+	if (ra < rb)
+		par[rb] = ra;
+	else if (rb < ra)
+		par[ra] = rb;
+}
+
+/* Labels the 4-connected background components in two raster passes (union-find in
+ * bg->stack) rather than a flood fill from the border: the same set, but sequential memory
+ * access and no division per pixel (the flood fill was most of trk_bg_foreground). */
 static void fill_holes(struct trk_bg *bg, const uint8_t *src, uint8_t *dst)
 {
 	unsigned w = bg->w, h = bg->h;
-	size_t top = 0, n = (size_t)w * h;
+	size_t n = (size_t)w * h;
+	uint32_t *par = bg->stack;
 
-	/* dst: 1 foreground or not yet reached, 0 background reached from the border */
-	memset(dst, 1, n);
-	for (size_t k = 0; k < n; k++) {
-		unsigned x = (unsigned)(k % w), y = (unsigned)(k / w);
+	for (unsigned y = 0; y < h; y++)
+		for (unsigned x = 0; x < w; x++) {
+			uint32_t k = (uint32_t)((size_t)y * w + x);
 
-		if ((x == 0 || y == 0 || x == w - 1 || y == h - 1) && !src[k]) {
-			dst[k] = 0;
-			bg->stack[top++] = (uint32_t)k;
+			if (src[k])
+				continue;
+			int left = x > 0 && !src[k - 1];
+
+			/* With the left pixel: its root directly (k is new). With the one above: unless
+			 * the upper-left one is background too, which already joins left and up. */
+			par[k] = left ? find_root(par, k - 1) : k;
+			if (y > 0 && !src[k - w] && !(left && !src[k - w - 1]))
+				join(par, k, k - w);
 		}
-	}
-	while (top) {
-		size_t k = bg->stack[--top];
-		unsigned x = (unsigned)(k % w), y = (unsigned)(k / w);
-		size_t nb[4];
-		int m = 0;
+	/* dst at a root: 0 if its component reaches the border. A root is its component's first
+	 * pixel, so the last pass reads dst[root] after it is final. */
+	memset(dst, 1, n);
+	for (unsigned y = 0; y < h; y++)
+		for (unsigned x = 0; x < w; x++) {
+			uint32_t k = (uint32_t)((size_t)y * w + x);
 
-		if (x > 0)
-			nb[m++] = k - 1;
-		if (x + 1 < w)
-			nb[m++] = k + 1;
-		if (y > 0)
-			nb[m++] = k - w;
-		if (y + 1 < h)
-			nb[m++] = k + w;
-		for (int i = 0; i < m; i++)
-			if (dst[nb[i]] && !src[nb[i]]) {
-				dst[nb[i]] = 0;
-				bg->stack[top++] = (uint32_t)nb[i];
-			}
-	}
+			if ((x == 0 || y == 0 || x == w - 1 || y == h - 1) && !src[k])
+				dst[find_root(par, k)] = 0;
+		}
+	for (uint32_t k = 0; k < (uint32_t)n; k++)
+		if (!src[k])
+			dst[k] = dst[find_root(par, k)];
 }
 
 int trk_bg_foreground(struct trk_bg *bg, const struct frame *f, double threshold, uint8_t *mask)
@@ -213,8 +261,8 @@ int trk_bg_foreground(struct trk_bg *bg, const struct frame *f, double threshold
 			bg->tmp[k] = d > (float)threshold + 3 * bg->sd[k];
 		}
 	/* Close: a textured body has pixels that match the background by chance. */
-	morph3(bg->tmp, mask, bg->w, bg->h, 1);
-	morph3(mask, bg->tmp, bg->w, bg->h, 0);
+	morph3(bg->tmp, mask, bg->rows, bg->w, bg->h, 1);
+	morph3(mask, bg->tmp, bg->rows, bg->w, bg->h, 0);
 	fill_holes(bg, bg->tmp, mask);
 	for (size_t k = 0; k < (size_t)bg->w * bg->h; k++)
 		count += mask[k];
@@ -296,6 +344,63 @@ static void edt1_arg(const double *f, double *d, int *arg, int *v, double *z, in
 	}
 }
 
+/* The column pass of the squared EDT for a 0/1 input (sites where sel[] == target): for every
+ * pixel the squared distance to the nearest site in its column into bg->g (FAR for a column
+ * without one) and, if row != NULL, that site's row (the upper one on a tie, as edt1_arg
+ * gives; -1 without one). With only 0 or FAR samples the lower envelope of edt1 is exactly
+ * the nearest site's parabola, so this is the same result, from two sweeps over whole rows
+ * (contiguous, all columns at once) instead of w strided edt1 calls: those were most of the
+ * silhouette's cost per frame. */
+static void column_pass(struct trk_bg *bg, const uint8_t *sel, uint8_t target, int32_t *row)
+{
+	unsigned w = bg->w, h = bg->h;
+	int32_t *up = bg->up, *dn = bg->dn;
+	const int32_t none = -(1 << 30);
+
+	for (unsigned x = 0; x < w; x++)
+		up[x] = none;
+	/* Down: the last site at or above; stored as its row in row[] or, without row[], the
+	 * distance in g for now. */
+	for (unsigned y = 0; y < h; y++) {
+		const uint8_t *s = sel + (size_t)y * w;
+		float *g = bg->g + (size_t)y * w;
+
+		for (unsigned x = 0; x < w; x++) {
+			if ((s[x] != 0) == (target != 0))
+				up[x] = (int32_t)y;
+			g[x] = (float)up[x]; /* the site row above, or `none` */
+		}
+	}
+	for (unsigned x = 0; x < w; x++)
+		dn[x] = none;
+	for (unsigned y = h; y-- > 0;) {
+		const uint8_t *s = sel + (size_t)y * w;
+		float *g = bg->g + (size_t)y * w;
+		int32_t *r = row ? row + (size_t)y * w : NULL;
+
+		for (unsigned x = 0; x < w; x++) {
+			int32_t a = (int32_t)g[x], best;
+			int64_t da, db;
+
+			if ((s[x] != 0) == (target != 0))
+				dn[x] = (int32_t)y;
+			da = a == none ? INT64_MAX : (int64_t)y - a;
+			db = dn[x] == none ? INT64_MAX : (int64_t)dn[x] - (int64_t)y;
+			if (da == INT64_MAX && db == INT64_MAX) {
+				g[x] = (float)FAR;
+				if (r)
+					r[x] = -1;
+				continue;
+			}
+			best = da <= db ? a : dn[x];
+			da = da <= db ? da : db;
+			g[x] = (float)(da * da);
+			if (r)
+				r[x] = best;
+		}
+	}
+}
+
 int trk_nearest_site(struct trk_bg *bg, const uint8_t *sites, int32_t *nearest)
 {
 	unsigned w = bg->w, h = bg->h;
@@ -304,18 +409,11 @@ int trk_nearest_site(struct trk_bg *bg, const uint8_t *sites, int32_t *nearest)
 	int32_t *row = (int32_t *)bg->stack + m;
 	int any = 0;
 
-	/* Columns: nearest site row of every pixel (row[] = w * h entries after arg). */
-	for (unsigned x = 0; x < w; x++) {
-		for (unsigned y = 0; y < h; y++) {
-			bg->f[y] = sites[(size_t)y * w + x] ? 0 : FAR;
-			any |= sites[(size_t)y * w + x] != 0;
-		}
-		edt1_arg(bg->f, bg->d, arg, bg->v, bg->z, (int)h);
-		for (unsigned y = 0; y < h; y++) {
-			bg->g[(size_t)y * w + x] = (float)fmin(bg->d[y], FAR);
-			nearest[(size_t)y * w + x] = arg[y];
-		}
-	}
+	/* Columns: nearest site row of every pixel. */
+	for (size_t k = 0; k < (size_t)w * h && !any; k++)
+		any |= sites[k] != 0;
+	if (any)
+		column_pass(bg, sites, 1, nearest);
 	if (!any) {
 		for (size_t k = 0; k < (size_t)w * h; k++)
 			nearest[k] = -1;
@@ -338,19 +436,16 @@ static void edt2(struct trk_bg *bg, const uint8_t *mask, uint8_t target)
 {
 	unsigned w = bg->w, h = bg->h;
 
-	for (unsigned x = 0; x < w; x++) {
-		for (unsigned y = 0; y < h; y++)
-			bg->f[y] = mask[(size_t)y * w + x] == target ? 0 : FAR;
-		edt1(bg->f, bg->d, bg->v, bg->z, (int)h);
-		for (unsigned y = 0; y < h; y++)
-			bg->g[(size_t)y * w + x] = (float)fmin(bg->d[y], FAR);
-	}
+	column_pass(bg, mask, target, NULL);
 	for (unsigned y = 0; y < h; y++) {
 		for (unsigned x = 0; x < w; x++)
 			bg->f[x] = bg->g[(size_t)y * w + x];
 		edt1(bg->f, bg->d, bg->v, bg->z, (int)w);
-		for (unsigned x = 0; x < w; x++)
-			bg->g[(size_t)y * w + x] = (float)fmin(bg->d[x], FAR);
+		for (unsigned x = 0; x < w; x++) {
+			double d = bg->d[x];
+
+			bg->g[(size_t)y * w + x] = (float)(d < FAR ? d : FAR); /* fmin, not a libm call */
+		}
 	}
 }
 
@@ -368,14 +463,18 @@ void trk_signed_distance(struct trk_bg *bg, const uint8_t *mask, struct trk_imag
 
 			/* Half-pixel convention: the outline lies between the last foreground and the
 			 * first background pixel centre, -0.5 and +0.5, so the map has slope 1 across. */
-			out->data[(size_t)y * out->stride + x] = g > 0 ? fminf(sqrtf(g), cap) - 0.5f : 0;
+			float r = sqrtf(g);
+
+			out->data[(size_t)y * out->stride + x] = g > 0 ? (r < cap ? r : cap) - 0.5f : 0;
 		}
 	edt2(bg, mask, 0); /* to the nearest background pixel */
 	for (unsigned y = 0; y < h; y++)
 		for (unsigned x = 0; x < w; x++) {
 			float g = bg->g[(size_t)y * w + x];
 
+			float r = sqrtf(g);
+
 			if (mask[(size_t)y * w + x])
-				out->data[(size_t)y * out->stride + x] = -(fminf(sqrtf(g), cap) - 0.5f);
+				out->data[(size_t)y * out->stride + x] = -((r < cap ? r : cap) - 0.5f);
 		}
 }

@@ -123,6 +123,96 @@ static void test_foreground(struct trk_bg *bg)
 	CHECK(trk_bg_add(bg, &f) == -EINVAL);
 }
 
+/* trk_nearest_site against brute force on random site sets (any nearest site will do on a
+ * tie: the distance is what is checked), and with no site at all. */
+static void test_nearest_site(struct trk_bg *bg)
+{
+	static uint8_t sites[W * H];
+	static int32_t near[W * H];
+
+	for (int trial = 0; trial < 4; trial++) {
+		int per_mille = trial == 0 ? 2 : trial == 1 ? 20 : trial == 2 ? 200 : 900;
+
+		for (int k = 0; k < W * H; k++)
+			sites[k] = (uint8_t)(next_rand() % 1000 < (unsigned)per_mille);
+		sites[(next_rand() % H) * W + next_rand() % W] = 1; /* at least one */
+		CHECK(trk_nearest_site(bg, sites, near) == 0);
+		for (int y = 0; y < H; y++)
+			for (int x = 0; x < W; x++) {
+				int best = 1 << 30, k = near[y * W + x];
+
+				for (int q = 0; q < W * H; q++)
+					if (sites[q])
+						best = fmin(best, (q % W - x) * (q % W - x) + (q / W - y) * (q / W - y));
+				CHECK(k >= 0 && k < W * H && sites[k]);
+				/* Exact integer squared distances. */
+				CHECK((k % W - x) * (k % W - x) + (k / W - y) * (k / W - y) == best);
+			}
+	}
+	memset(sites, 0, sizeof(sites));
+	CHECK(trk_nearest_site(bg, sites, near) == -ENODATA);
+	for (int k = 0; k < W * H; k++)
+		CHECK(near[k] == -1);
+}
+
+/* The foreground's closing and hole filling against a plain reference on random frames over a
+ * flat background: threshold, 3x3 dilation then erosion with replicated edges, then every
+ * background pixel not 4-connected to the border (flood fill here) made foreground. */
+static void test_foreground_random(struct trk_bg *bg)
+{
+	static uint8_t luma[W * H], mask[W * H], a[W * H], b[W * H], out[W * H];
+	static int stack[W * H];
+	struct frame f = { .luma = luma, .width = W, .height = H, .stride = W };
+
+	trk_bg_set_flat(bg, 90);
+	for (int trial = 0; trial < 6; trial++) {
+		int per_mille = 150 + 100 * trial, top = 0, count = 0;
+
+		for (int k = 0; k < W * H; k++)
+			luma[k] = (uint8_t)(next_rand() % 1000 < (unsigned)per_mille ? 150 : 90);
+		for (int k = 0; k < W * H; k++)
+			a[k] = luma[k] > 100;
+		for (int pass = 0; pass < 2; pass++) {
+			const uint8_t *src = pass ? b : a;
+			uint8_t *dst = pass ? a : b;
+
+			for (int y = 0; y < H; y++)
+				for (int x = 0; x < W; x++) {
+					int acc = pass ? 1 : 0;
+
+					for (int dy = -1; dy <= 1; dy++)
+						for (int dx = -1; dx <= 1; dx++) {
+							int yy = y + dy < 0 ? 0 : y + dy >= H ? H - 1 : y + dy;
+							int xx = x + dx < 0 ? 0 : x + dx >= W ? W - 1 : x + dx;
+
+							acc = pass ? acc & src[yy * W + xx] : acc | src[yy * W + xx];
+						}
+					dst[y * W + x] = (uint8_t)acc;
+				}
+		}
+		memset(out, 1, sizeof(out));
+		for (int k = 0; k < W * H; k++)
+			if ((k % W == 0 || k / W == 0 || k % W == W - 1 || k / W == H - 1) && !a[k]) {
+				out[k] = 0;
+				stack[top++] = k;
+			}
+		while (top) {
+			int k = stack[--top], nb[4] = { k % W > 0 ? k - 1 : -1, k % W < W - 1 ? k + 1 : -1,
+						      k >= W ? k - W : -1, k < W * (H - 1) ? k + W : -1 };
+
+			for (int i = 0; i < 4; i++)
+				if (nb[i] >= 0 && out[nb[i]] && !a[nb[i]]) {
+					out[nb[i]] = 0;
+					stack[top++] = nb[i];
+				}
+		}
+		for (int k = 0; k < W * H; k++)
+			count += out[k];
+		CHECK(trk_bg_foreground(bg, &f, 10, mask) == count);
+		CHECK(memcmp(mask, out, sizeof(out)) == 0);
+	}
+}
+
 static void test_held(void)
 {
 	const char *path = test_data_path("bvh/cmu_07_01_walk.bvh");
@@ -194,6 +284,8 @@ int main(void)
 	}
 	test_signed_distance(bg);
 	test_foreground(bg);
+	test_nearest_site(bg);
+	test_foreground_random(bg);
 	trk_bg_destroy(bg);
 	test_held();
 	return 0;
