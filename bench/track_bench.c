@@ -129,7 +129,8 @@ done:
 
 struct opts {
 	double radius_scale, robust, prior, scale_prior, silhouette, coverage, fg_threshold, sil_cutoff, bg_level, ambient;
-	int predict, iterations, verbose, oracle, guess_truth;
+	double twist_anchor, twist_prior; /* per-DOF priors: gain times trk_twist_share^2 */
+	int predict, iterations, verbose, oracle, guess_truth, limits;
 	const char *mocap, *tmp, *hold;
 };
 
@@ -144,7 +145,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	struct trk_bg *bg = NULL;
 	struct cap_source *src = NULL;
 	const struct frame *f;
-	int rc = -1;
+	double *share = NULL, *anchor = NULL, *dprior = NULL, *lo = NULL, *hi = NULL;
+	int rc = -1, nlim = 0;
 
 	snprintf(video, sizeof(video), "%s/track_bench_%s.y4m", o->tmp, c->name);
 	if (c->render_args) {
@@ -216,6 +218,18 @@ static int run_clip(const struct clip *c, const struct opts *o)
 #define TO_RV(full) do { for (int k_ = 0; k_ < nfree; k_++) rv[k_] = (full)[map[k_]]; } while (0)
 #define FROM_RV() do { for (int k_ = 0; k_ < nfree; k_++) values[map[k_]] = rv[k_]; } while (0)
 	TO_RV(values);
+	/* Per-DOF priors and joint limits of the tracker's DOFs. */
+	share = calloc((size_t)nc + 1, sizeof(double));
+	anchor = calloc((size_t)nc + 1, sizeof(double));
+	dprior = calloc((size_t)nc + 1, sizeof(double));
+	lo = calloc((size_t)nc + 1, sizeof(double));
+	hi = calloc((size_t)nc + 1, sizeof(double));
+	trk_twist_share(m, map, nfree, share);
+	for (int k = 0; k < nfree; k++) {
+		anchor[k] = o->twist_anchor * share[k] * share[k];
+		dprior[k] = 1 + o->twist_prior * share[k] * share[k];
+	}
+	nlim = o->limits ? trk_cmu_limits(m, map, nfree, lo, hi) : 0;
 	snprintf(uri, sizeof(uri), "file:%s", video);
 	if (cap_open(&(struct cap_config){ .uri = uri }, &src))
 		goto cleanup;
@@ -228,7 +242,10 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.robust_k = o->robust, .predict = o->predict,
 							.prior = o->prior, .scale_prior = o->scale_prior,
 							.silhouette = o->silhouette, .fg_threshold = o->fg_threshold,
-							.sil_cutoff = o->sil_cutoff, .coverage = o->coverage };
+							.sil_cutoff = o->sil_cutoff, .coverage = o->coverage,
+							.anchor = o->twist_anchor > 0 ? anchor : NULL,
+							.dof_prior = o->twist_prior > 0 ? dprior : NULL,
+							.lo = nlim ? lo : NULL, .hi = nlim ? hi : NULL };
 
 			/* The renders' background is flat (mocap render's default, 90): what frames
 			 * of the empty scene would teach the model. */
@@ -337,6 +354,11 @@ static int run_clip(const struct clip *c, const struct opts *o)
 cleanup:
 	free(map);
 	free(rv);
+	free(share);
+	free(anchor);
+	free(dprior);
+	free(lo);
+	free(hi);
 	free(prev);
 	free(caps);
 	free(major);
@@ -399,6 +421,12 @@ int main(int argc, char **argv)
 			o.hold = argv[++i];
 		else if (!strcmp(argv[i], "--ambient") && i + 1 < argc)
 			o.ambient = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--twist-anchor") && i + 1 < argc)
+			o.twist_anchor = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--twist-prior") && i + 1 < argc)
+			o.twist_prior = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--limits"))
+			o.limits = 1;
 		else if (!strcmp(argv[i], "--oracle"))
 			o.oracle = 1;
 		else if (!strcmp(argv[i], "--guess-truth"))
@@ -408,6 +436,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
+				" [--twist-anchor G] [--twist-prior G] [--limits]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}
@@ -426,9 +455,9 @@ int main(int argc, char **argv)
 	int fails = 0;
 
 	printf("track_bench: radius scale %.2f, robust %.1f, iterations %d/level, predict %d, prior %g, scale prior %g,"
-	       " silhouette %g coverage %g (threshold %g, cut-off %g), hold %s%s%s\n",
+	       " silhouette %g coverage %g (threshold %g, cut-off %g), twist anchor %g, twist prior %g, limits %d, hold %s%s%s\n",
 	       o.radius_scale, o.robust, o.iterations, o.predict, o.prior, o.scale_prior, o.silhouette, o.coverage,
-	       o.fg_threshold, o.sil_cutoff, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
+	       o.fg_threshold, o.sil_cutoff, o.twist_anchor, o.twist_prior, o.limits, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
 	       o.guess_truth ? ", steps start at the true pose" : "");
 	for (size_t i = 0; i < sizeof(clips) / sizeof(clips[0]); i++)
 		if (only < 0 || (size_t)only == i)

@@ -222,6 +222,10 @@ void trk_chain_add(struct trk_chain *chain, int joint, const double img[2], doub
  * DOFs the image barely sees then stay put instead of taking noise-driven steps. Call after
  * the last add. */
 void trk_chain_prior(struct trk_chain *chain, double weight, double scale_weight, const double *offset);
+/* The same with a weight per unknown: weight[u] (trk_chain_n_unknowns entries, u = 0 the
+ * scale, 1 + k DOF k) times the mean diagonal of B^T B over the DOFs goes onto u's diagonal,
+ * pulling it towards -offset[u] (NULL: zeros). Call after the last add. */
+void trk_chain_prior_dofs(struct trk_chain *chain, const double *weight, const double *offset);
 /* Solves (B^T B + damping diag(B^T B)) phi = B^T z (Cholesky); DOFs no pixel constrains get 0.
  * phi has trk_chain_n_unknowns entries. Returns 0 or -EDOM (not positive definite). */
 int trk_chain_solve(struct trk_chain *chain, double damping, double *phi);
@@ -282,6 +286,14 @@ struct trk_track_config {
 	double good_iou;         /* a frame at least this good is remembered as the last good
 				  * pose; 0: 0.7 */
 	int no_smoothing;        /* 1: level 0 is the raw luma */
+	/* Per-DOF priors and joint limits (arrays of trk_body_n_dofs entries, borrowed: they
+	 * must outlive the tracker; NULL: none). */
+	const double *dof_prior; /* multiplies `prior` for each DOF; NULL: 1 each */
+	const double *anchor;    /* weight (relative like `prior`) of a pull towards the pose
+				  * given to trk_track_start: for DOFs the image barely sees, such
+				  * as a limb's twist about its own axis (trk_twist_share) */
+	const double *lo, *hi;   /* joint limits in the channels' units (degrees, position units):
+				  * every estimate is clamped into [lo, hi] (trk_cmu_limits) */
 };
 
 struct trk_track_result {
@@ -331,6 +343,19 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
  * malformed pattern or one that matches nothing, a held rotation not 0; logged). */
 int trk_body_create_held(const struct mo_motion *skel, const char *patterns, const double *values,
 			 struct trk_body **out, int *map, int *n_free);
+
+/* Per DOF of a body made by trk_body_create_held (map, n_free as it returned): how much the
+ * DOF is a twist of its segment about its own axis, |cos| of the angle between the channel's
+ * rest axis and the joint's first non-zero child offset (1: pure twist, which moves the
+ * segment's pixels only through its thin radius; 0 for positions and joints without a child
+ * segment). */
+void trk_twist_share(const struct mo_motion *skel, const int *map, int n_free, double *share);
+/* Anatomical joint limits for CMU skeleton joint names (hips, knees, ankles, toes, spine,
+ * neck, head, elbows; the shoulders and wrists are left free, their Euler angles wrap in
+ * dance takes), in degrees, wide enough to hold every frame of the CMU walk and dance takes:
+ * lo/hi (n_free entries) get the range of each DOF, -INFINITY/INFINITY where none is known.
+ * Returns the number of limited DOFs. */
+int trk_cmu_limits(const struct mo_motion *skel, const int *map, int n_free, double *lo, double *hi);
 
 /* Background model and foreground silhouettes (trk_silhouette.c). */
 struct trk_bg; /* opaque: per-pixel mean and spread of the empty scene, and scratch */

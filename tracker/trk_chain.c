@@ -356,6 +356,31 @@ void trk_chain_prior(struct trk_chain *c, double weight, double scale_weight, co
 	}
 }
 
+void trk_chain_prior_dofs(struct trk_chain *c, const double *weight, const double *offset)
+{
+	double sum = 0;
+	int used = 0;
+
+	fold(c);
+	for (int k = 1; k < c->n; k++)
+		if (c->btb[(size_t)k * c->n + k] > 0) {
+			sum += c->btb[(size_t)k * c->n + k];
+			used++;
+		}
+	if (!used)
+		return;
+	for (int k = 0; k < c->n; k++) {
+		double w = weight[k] * sum / used, o = offset ? offset[k] : 0;
+
+		if (!(w > 0))
+			continue;
+		if (k && trk_body_dof_rotation(c->body, k - 1))
+			o *= M_PI / 180;
+		c->btb[(size_t)k * c->n + k] += w;
+		c->btz[k] -= w * o;
+	}
+}
+
 int trk_chain_solve(struct trk_chain *c, double damping, double *phi)
 {
 	int n = c->n;

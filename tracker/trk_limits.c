@@ -72,3 +72,95 @@ done:
 	free(held);
 	return rc < 0 ? rc : 0;
 }
+
+/* The skeleton joint and channel type of free DOF k. */
+static int dof_channel(const struct mo_motion *skel, int channel, int *type)
+{
+	for (int j = 0; j < skel->n_joints; j++) {
+		const struct mo_joint *jt = &skel->joints[j];
+
+		if (channel >= jt->first_channel && channel < jt->first_channel + jt->n_channels) {
+			*type = jt->channels[channel - jt->first_channel];
+			return j;
+		}
+	}
+	*type = MO_XPOS;
+	return -1;
+}
+
+void trk_twist_share(const struct mo_motion *skel, const int *map, int n_free, double *share)
+{
+	for (int k = 0; k < n_free; k++) {
+		int type, j = dof_channel(skel, map[k], &type);
+		double best = 0;
+
+		share[k] = 0;
+		if (j < 0 || type < MO_XROT)
+			continue;
+		/* The rest axis: every joint frame is aligned with the world at rest (trk_body.c);
+		 * the segment: the first child with a non-zero offset. */
+		for (int c = j + 1; c < skel->n_joints; c++) {
+			const double *o = skel->joints[c].offset;
+			double len = sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
+
+			if (skel->joints[c].parent != j || !(len > 0))
+				continue;
+			best = fabs(o[type - MO_XROT]) / len;
+			break;
+		}
+		share[k] = best;
+	}
+}
+
+/* Ranges in degrees per CMU joint name, Z, Y, X rotation (the CMU BVH order). Knees and
+ * elbows are hinges in a tilted frame (in the takes their Z and Y follow X at about a quarter
+ * of it), hence one-signed ranges on all three. Signs and sizes checked against every frame of
+ * cmu_07_01_walk and cmu_05_02_dance (tests/unit/test_tracker_limits.c), with margins of
+ * 10-20 degrees beyond them. */
+static const struct {
+	const char *name;
+	double z[2], y[2], x[2];
+} cmu_ranges[] = {
+	{ "LeftUpLeg", { -70, 45 }, { -60, 60 }, { -120, 45 } },
+	{ "RightUpLeg", { -45, 70 }, { -60, 60 }, { -120, 45 } },
+	{ "LeftLeg", { -5, 40 }, { -5, 50 }, { -5, 150 } },
+	{ "RightLeg", { -40, 5 }, { -50, 5 }, { -5, 150 } },
+	{ "LeftFoot", { -40, 40 }, { -45, 75 }, { -80, 70 } },
+	{ "RightFoot", { -40, 40 }, { -75, 45 }, { -80, 70 } },
+	{ "LeftToeBase", { -30, 30 }, { -40, 40 }, { -70, 75 } },
+	{ "RightToeBase", { -30, 30 }, { -40, 40 }, { -70, 75 } },
+	{ "LowerBack", { -40, 40 }, { -40, 40 }, { -45, 45 } },
+	{ "Spine", { -40, 40 }, { -40, 40 }, { -45, 45 } },
+	{ "Spine1", { -40, 40 }, { -40, 40 }, { -45, 45 } },
+	{ "Neck", { -45, 45 }, { -50, 50 }, { -60, 45 } },
+	{ "Neck1", { -45, 45 }, { -60, 60 }, { -45, 70 } },
+	{ "Head", { -40, 40 }, { -50, 50 }, { -45, 50 } },
+	{ "LeftForeArm", { -5, 165 }, { -80, 5 }, { -130, 5 } },
+	{ "RightForeArm", { -165, 5 }, { -5, 80 }, { -130, 5 } },
+};
+
+int trk_cmu_limits(const struct mo_motion *skel, const int *map, int n_free, double *lo, double *hi)
+{
+	int n = 0;
+
+	for (int k = 0; k < n_free; k++) {
+		int type, j = dof_channel(skel, map[k], &type);
+
+		lo[k] = -INFINITY;
+		hi[k] = INFINITY;
+		if (j < 0 || type < MO_XROT)
+			continue;
+		for (size_t i = 0; i < sizeof(cmu_ranges) / sizeof(cmu_ranges[0]); i++) {
+			const double *r;
+
+			if (strcmp(skel->joints[j].name, cmu_ranges[i].name))
+				continue;
+			r = type == MO_ZROT ? cmu_ranges[i].z : type == MO_YROT ? cmu_ranges[i].y : cmu_ranges[i].x;
+			lo[k] = r[0];
+			hi[k] = r[1];
+			n++;
+			break;
+		}
+	}
+	return n;
+}

@@ -71,7 +71,18 @@ struct trk_track {
 	struct trk_camera good_cam;
 	int have_good;
 	double (*twist)[6];
+	double *start;              /* the pose given to trk_track_start (the anchor's target) */
+	double *pw, *poff;          /* per unknown: the prior's weight and offset */
 };
+
+/* The joint limits: v clamped into [lo, hi] per DOF. */
+static void clamp_limits(const struct trk_track *t, double *v)
+{
+	if (!t->cfg.lo || !t->cfg.hi)
+		return;
+	for (int k = 0; k < t->n_dofs; k++)
+		v[k] = fmin(fmax(v[k], t->cfg.lo[k]), t->cfg.hi[k]);
+}
 
 static struct trk_camera level_camera(const struct trk_camera *cam, unsigned l)
 {
@@ -279,6 +290,9 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 	t->best = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->guess = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->phi = xcalloc((size_t)t->n_dofs + 2, sizeof(double));
+	t->start = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->pw = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->poff = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->world = xcalloc((size_t)nj, sizeof(*t->world));
 	t->m = xcalloc((size_t)nj, sizeof(*t->m));
 	*out = t;
@@ -323,6 +337,9 @@ void trk_track_destroy(struct trk_track *t)
 	free(t->best);
 	free(t->guess);
 	free(t->phi);
+	free(t->start);
+	free(t->pw);
+	free(t->poff);
 	free(t->world);
 	free(t->m);
 	free(t);
@@ -347,6 +364,7 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
 		return rc;
 	trk_pyramid_build(t->pyr[t->cur], f0->luma, f0->stride, !t->cfg.no_smoothing);
 	memcpy(t->values, values, (size_t)t->n_dofs * sizeof(double));
+	memcpy(t->start, values, (size_t)t->n_dofs * sizeof(double));
 	t->cam = *cam;
 	t->started = 1;
 	t->have_prev = 0;
@@ -525,6 +543,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 			t->est[k] += t->values[k] - t->prev_values[k];
 		est_cam.scale *= t->cam.scale / t->prev_cam.scale;
 	}
+	clamp_limits(t, t->est);
 	for (int l = (int)t->levels - 1; l >= 0; l--) {
 		const struct level_support *s = &t->sup[l];
 		const struct trk_image *i1 = trk_pyramid_level(t->pyr[nxt], (unsigned)l);
@@ -661,21 +680,39 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 			memcpy(t->best, t->est, (size_t)t->n_dofs * sizeof(double));
 			best_cam = c;
 			best_cost = cost;
-			if (t->cfg.prior > 0 || t->cfg.scale_prior > 0) {
-				t->phi[0] = ldexp(c.scale, l) / t->cam.scale - 1;
-				for (int k = 0; k < t->n_dofs; k++)
-					t->phi[1 + k] = t->est[k] - t->values[k];
-				trk_chain_prior(t->chain, t->cfg.prior, t->cfg.scale_prior, t->phi);
+			if (t->cfg.prior > 0 || t->cfg.scale_prior > 0 || t->cfg.anchor) {
+				/* Two pulls on a DOF, w1 towards frame t's pose and w2 towards the
+				 * start (anchor), are one of weight w1 + w2 towards their weighted
+				 * mean: w1 (x - a)^2 + w2 (x - b)^2 differs from (w1 + w2) (x - m)^2 by
+				 * a constant. */
+				t->pw[0] = t->cfg.scale_prior;
+				t->poff[0] = ldexp(c.scale, l) / t->cam.scale - 1;
+				for (int k = 0; k < t->n_dofs; k++) {
+					double w1 = t->cfg.prior * (t->cfg.dof_prior ? t->cfg.dof_prior[k] : 1);
+					double w2 = t->cfg.anchor ? t->cfg.anchor[k] : 0, w = w1 + w2;
+
+					t->pw[1 + k] = w;
+					/* Without an anchor exactly the old offset: the tracks are chaotic,
+					 * a rounding change moves them by several pixels. */
+					t->poff[1 + k] = !(w2 > 0) ? t->est[k] - t->values[k]
+						       : (w1 * (t->est[k] - t->values[k]) + w2 * (t->est[k] - t->start[k])) / w;
+				}
+				trk_chain_prior_dofs(t->chain, t->pw, t->poff);
 			}
 			if (trk_chain_solve(t->chain, lambda, t->phi)) {
 				res->status = TRK_DEGENERATE;
 				goto out;
 			}
 			trk_chain_apply(t->chain, t->phi, t->est, &c);
+			clamp_limits(t, t->est);
 			res->iterations++;
 			for (int k = 0; k < t->n_dofs; k++) {
 				double d = fabs(t->phi[1 + k]);
 
+				/* A DOF held at its limit keeps proposing the same step: count what moved. */
+				if (t->cfg.lo && t->cfg.hi)
+					d = fabs(t->est[k] - t->best[k]) *
+					    (trk_body_dof_rotation(t->body, k) ? M_PI / 180 : 1.0);
 				/* Positions as the pixels they move, against 0.01 px. */
 				step = fmax(step, trk_body_dof_rotation(t->body, k) ? d * 180 / M_PI
 										 : d * c.scale * t->cfg.min_step_deg / 0.01);

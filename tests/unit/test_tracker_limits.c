@@ -1,0 +1,233 @@
+/* SPDX-License-Identifier: MIT */
+/* Per-DOF priors and joint limits: trk_cmu_limits holds every frame of the real CMU walk and
+ * dance takes and still bounds knees and elbows to one side, trk_twist_share finds the limb
+ * twists, and in trk_track a limit clamps the estimate while an anchor holds a twist the
+ * image barely sees.
+ *
+ * The tracked clip: a rendered leg (pelvis with a free position, thigh Z X Y, shin X) seen from
+ * the side at 320x240, as in test_tracker_recover.c; the knee bends 2 degrees a frame from 5,
+ * the thigh's Y rotation (its twist about its own axis) stays 0. */
+#include "tracker/tracker.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "render/render.h"
+#include "tests/check.h"
+
+#define W 320
+#define H 240
+#define FRAMES 10
+#define KNEE_LIMIT 9.0
+
+static const uint8_t pos_xyz[3] = { MO_XPOS, MO_YPOS, MO_ZPOS };
+static const uint8_t rot_zxy[3] = { MO_ZROT, MO_XROT, MO_YROT };
+static const uint8_t rot_x[1] = { MO_XROT };
+
+/* The CMU ranges against every frame of a real take. Returns the number of limited DOFs. */
+static int check_take(const char *rel)
+{
+	struct mo_motion *m;
+	struct trk_body *tb;
+	int *map, nfree, nlim;
+	double *lo, *hi, *share;
+
+	if (mo_bvh_read(test_data_path(rel), NULL, &m))
+		SKIP("%s not readable\n", rel);
+	map = calloc((size_t)m->n_channels, sizeof(int));
+	lo = calloc((size_t)m->n_channels, sizeof(double));
+	hi = calloc((size_t)m->n_channels, sizeof(double));
+	share = calloc((size_t)m->n_channels, sizeof(double));
+	CHECK(trk_body_create_held(m, "*HipJoint,*Shoulder", mo_frame(m, 0), &tb, map, &nfree) == 0);
+	nlim = trk_cmu_limits(m, map, nfree, lo, hi);
+	trk_twist_share(m, map, nfree, share);
+	for (size_t f = 0; f < m->n_frames; f++) {
+		const double *v = mo_frame(m, f);
+
+		for (int k = 0; k < nfree; k++)
+			if (!(v[map[k]] >= lo[k] && v[map[k]] <= hi[k])) {
+				fprintf(stderr, "%s frame %zu channel %d: %g outside [%g, %g]\n", rel, f, map[k],
+					v[map[k]], lo[k], hi[k]);
+				CHECK(0);
+			}
+	}
+	for (int k = 0; k < nfree; k++) {
+		int sel[2];
+		/* Knee flexion may not go backwards by more than the margin; the forearm's X
+		 * rotation is its twist (CMU arms lie along x), the shin's Y nearly so. */
+		if (mo_select_channels(m, "LeftLeg.Xrotation", sel, 2) == 1 && sel[0] == map[k])
+			CHECK(lo[k] >= -10 && isfinite(hi[k]) && share[k] < 0.5);
+		if (mo_select_channels(m, "LeftForeArm.Xrotation", sel, 2) == 1 && sel[0] == map[k]) {
+			fprintf(stderr, "%s: LeftForeArm.Xrotation twist share %.3f\n", rel, share[k]);
+			CHECK(share[k] > 0.9);
+		}
+		if (mo_select_channels(m, "LeftArm.Zrotation", sel, 2) == 1 && sel[0] == map[k])
+			CHECK(!isfinite(lo[k]) && !isfinite(hi[k])); /* shoulders left free */
+		if (mo_select_channels(m, "Hips.Xposition", sel, 2) == 1 && sel[0] == map[k])
+			CHECK(share[k] == 0 && !isfinite(lo[k]));
+	}
+	free(map);
+	free(lo);
+	free(hi);
+	free(share);
+	trk_body_destroy(tb);
+	mo_motion_destroy(m);
+	return nlim;
+}
+
+/* Channels: 0-2 Hips position, 3-5 LeftUpLeg Z X Y, 6 LeftLeg X. */
+static struct mo_motion *make_leg(void)
+{
+	struct mo_motion *m = mo_motion_create();
+	double o0[3] = { 0, 0, 0 }, hip[3] = { 1.0, -2.0, 0 }, thigh[3] = { 0, -8.0, 0 };
+	double shin[3] = { 0, -7.5, 0 };
+	int h = mo_motion_add_joint(m, "Hips", -1, o0, pos_xyz, 3, false);
+	int u = mo_motion_add_joint(m, "LeftUpLeg", h, hip, rot_zxy, 3, false);
+	int l = mo_motion_add_joint(m, "LeftLeg", u, thigh, rot_x, 1, false);
+
+	mo_motion_add_joint(m, "LeftFoot", l, shin, NULL, 0, true);
+	mo_motion_set_frames(m, FRAMES);
+	for (size_t f = 0; f < FRAMES; f++) {
+		double *v = mo_frame(m, f);
+
+		v[3] = 2.0;
+		v[4] = -10.0 - 2.5 * (double)f;
+		v[6] = 5.0 + 2.0 * (double)f;
+	}
+	return m;
+}
+
+static void camera(struct rnd_camera *rc, struct trk_camera *tc)
+{
+	double eye[3] = { 60, -8, 0 }, target[3] = { 0, -8, 0 }, up[3] = { 0, 1, 0 };
+
+	memset(rc, 0, sizeof(*rc));
+	rc->proj = RND_ORTHO;
+	rc->width = W;
+	rc->height = H;
+	rc->scale_px = 11;
+	rc->cx = W / 2.0;
+	rc->cy = H / 2.0 - 10;
+	CHECK(rnd_camera_look_at(rc, eye, target, up) == 0);
+	memcpy(tc->r, rc->r, sizeof(tc->r));
+	mo_mat_vec(rc->r, rc->pos, tc->t);
+	for (int i = 0; i < 3; i++)
+		tc->t[i] = -tc->t[i];
+	tc->scale = rc->scale_px;
+	tc->cx = rc->cx;
+	tc->cy = rc->cy;
+}
+
+static uint8_t frames[FRAMES][W * H];
+
+/* Tracks the clip; knee[f] and twist[f] get the estimates of the knee and the thigh's Y. */
+static void track(const struct mo_motion *m, const struct trk_capsule *caps, int n_caps,
+		  const struct trk_camera *tc, const struct trk_track_config *cfg, double *knee, double *twist)
+{
+	struct trk_body *tb;
+	struct trk_track *tt;
+	struct trk_camera est;
+	struct frame fr = { .width = W, .height = H, .stride = W, .luma = frames[0] };
+	double values[7];
+
+	CHECK(trk_body_create(m, &tb) == 0);
+	CHECK(trk_track_create(cfg, tb, caps, n_caps, &tt) == 0);
+	CHECK(trk_track_start(tt, &fr, mo_frame(m, 0), tc) == 0);
+	for (size_t f = 1; f < FRAMES; f++) {
+		struct trk_track_result res;
+
+		fr.luma = frames[f];
+		CHECK(trk_track_step(tt, &fr, values, &est, &res) == 0);
+		knee[f] = values[6];
+		twist[f] = values[5];
+	}
+	trk_track_destroy(tt);
+	trk_body_destroy(tb);
+}
+
+int main(void)
+{
+	struct mo_motion *m = make_leg();
+	struct rnd_body *rb;
+	struct rnd_look look;
+	struct rnd_renderer *rr;
+	struct rnd_camera rc;
+	struct trk_camera tc;
+	struct mo_xform world[4];
+	struct trk_capsule caps[8];
+	double lo[7], hi[7], anchor[7] = { 0 }, share[7], knee[3][FRAMES], twist[3][FRAMES];
+	int map[7] = { 0, 1, 2, 3, 4, 5, 6 }, n_caps;
+	struct trk_track_config cfg = { .width = W, .height = H, .prior = 1e-3 };
+
+	/* 16 named CMU joints with 3 rotations each. */
+	CHECK(check_take("bvh/cmu_07_01_walk.bvh") == 48);
+	CHECK(check_take("bvh/cmu_05_02_dance-expressive-arms-pirouette.bvh") == 48);
+
+	/* The leg: only the thigh's Y rotation is a twist (exactly along the thigh). */
+	trk_twist_share(m, map, 7, share);
+	for (int k = 0; k < 7; k++)
+		CHECK_NEAR(share[k], k == 5 ? 1.0 : 0.0, 1e-12); /* exact axes */
+	CHECK(trk_cmu_limits(m, map, 7, lo, hi) == 4); /* LeftUpLeg and LeftLeg's X */
+
+	CHECK(rnd_body_create(m, 0, NULL, &rb) == 0);
+	CHECK(rb->n_segments <= 8);
+	n_caps = rb->n_segments;
+	for (int i = 0; i < n_caps; i++) {
+		caps[i].joint = rb->seg[i].joint;
+		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
+		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
+		caps[i].radius = rb->seg[i].radius;
+	}
+	rnd_look_default(&look);
+	look.seed = 7;
+	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
+	camera(&rc, &tc);
+	for (size_t f = 0; f < FRAMES; f++) {
+		struct rnd_sample smp = { .world = world };
+		struct rnd_exposure ex = { .gain = 1, .frame_key = f };
+
+		mo_fk(m, mo_frame(m, f), world);
+		rnd_render_image(rr, &rc, &smp, 1, &ex, frames[f]);
+	}
+	/* Free, then the knee limited to KNEE_LIMIT, then the twist anchored. */
+	track(m, caps, n_caps, &tc, &cfg, knee[0], twist[0]);
+	for (int k = 0; k < 7; k++) {
+		lo[k] = -INFINITY;
+		hi[k] = k == 6 ? KNEE_LIMIT : INFINITY;
+	}
+	cfg.lo = lo;
+	cfg.hi = hi;
+	track(m, caps, n_caps, &tc, &cfg, knee[1], twist[1]);
+	cfg.lo = cfg.hi = NULL;
+	anchor[5] = 1e3;
+	cfg.anchor = anchor;
+	track(m, caps, n_caps, &tc, &cfg, knee[2], twist[2]);
+	double wander = 0;
+
+	for (size_t f = 1; f < FRAMES; f++) {
+		double truth = mo_frame(m, f)[6];
+
+		fprintf(stderr, "frame %zu: knee %.3f free %.3f limited %.3f | twist free %.3f anchored %.4f\n", f,
+			truth, knee[0][f], knee[1][f], twist[0][f], twist[2][f]);
+		/* Free: within 1.5 degrees (as in test_tracker_recover.c's clean render). */
+		CHECK(fabs(knee[0][f] - truth) < 1.5);
+		/* Limited: never beyond the limit (clamped exactly), at it once the truth is 3
+		 * degrees past it (the image pulls it there). */
+		CHECK(knee[1][f] <= KNEE_LIMIT);
+		if (truth > KNEE_LIMIT + 3)
+			CHECK_NEAR(knee[1][f], KNEE_LIMIT, 1e-9); /* clamped, so exact up to rounding */
+		/* Anchored at weight 1e3 of the mean diagonal: the twist cannot move measurably. */
+		CHECK(fabs(twist[2][f]) < 0.05);
+		CHECK(fabs(knee[2][f] - truth) < 1.5);
+		wander = fmax(wander, fabs(twist[0][f]));
+	}
+	/* Free, the twist wanders (measured 0.33 degree by frame 9), so the check above is one
+	 * the anchor must earn. */
+	CHECK(wander > 0.1);
+	rnd_renderer_destroy(rr);
+	rnd_body_destroy(rb);
+	mo_motion_destroy(m);
+	return 0;
+}
