@@ -10,7 +10,12 @@
  * silhouette, and tracking time per frame (thread CPU time, the machine is shared).
  * Diagnostics: --oracle starts every step from the true previous pose (the error of one step),
  * --guess-truth starts it at the true pose of the new frame (is the minimum there?), --ambient A
- * renders the clip again with another ambient share (1: no shading). The silhouette's
+ * renders the clip again with another ambient share (1: no shading), --plain with untextured
+ * clothing, --noise S with sensor noise of S grey levels (both at ambient 0.3, the renders'
+ * own, so --ambient 0.3 alone is their reference). Per-DOF priors: --twist-anchor G pulls each
+ * DOF towards the start pose with G times its twist share squared (trk_twist_share),
+ * --twist-prior G multiplies the prior towards frame t by 1 + G share^2, --limits clamps to
+ * trk_cmu_limits (CMU skeletons). The silhouette's
  * background is the renders' flat level (--bg-level, 90). */
 #include <errno.h>
 #include <math.h>
@@ -78,7 +83,7 @@ static double json_number(const char *path, const char *key, double def)
 /* Renders the truth's poses again with another ambient share (1: no shading, so brightness
  * constancy holds), the same camera, texture and seed, to a mono Y4M. */
 static int rerender(const struct clip *c, const struct mo_motion *m, const struct rnd_truth *truth,
-		    const char *truth_path, double ambient, const char *out)
+		    const char *truth_path, double ambient, int plain, double noise, const char *out)
 {
 	struct rnd_body *rb = NULL;
 	struct rnd_renderer *rr = NULL;
@@ -96,13 +101,15 @@ static int rerender(const struct clip *c, const struct mo_motion *m, const struc
 	look.seed = c->seed;
 	look.contrast = c->contrast;
 	look.ambient = ambient;
+	if (plain)
+		look.texture = RND_TEX_PLAIN;
 	look.texture_period = json_number(truth_path, "texture_period", 0);
 	if (rnd_renderer_create(rb, &look, cam->width, cam->height, &rr))
 		goto done;
 	fprintf(fp, "YUV4MPEG2 W%u H%u F30:1 Ip A1:1 Cmono\n", cam->width, cam->height);
 	for (size_t f = 0; f < truth->n_frames; f++) {
 		struct rnd_sample smp = { .world = world };
-		struct rnd_exposure ex = { .gain = 1, .frame_key = f };
+		struct rnd_exposure ex = { .gain = 1, .noise_sigma = noise, .frame_key = f };
 
 		trk_body_pose(tb, truth->channels + f * (size_t)truth->n_channels, world);
 		rnd_render_image(rr, cam, &smp, 1, &ex, luma);
@@ -130,7 +137,8 @@ done:
 struct opts {
 	double radius_scale, robust, prior, scale_prior, silhouette, coverage, fg_threshold, sil_cutoff, bg_level, ambient;
 	double twist_anchor, twist_prior; /* per-DOF priors: gain times trk_twist_share^2 */
-	int predict, iterations, verbose, oracle, guess_truth, limits;
+	double noise;                     /* --noise: sensor noise sigma of the new render */
+	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
 	const char *mocap, *tmp, *hold;
 };
 
@@ -166,7 +174,9 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		goto done;
 	if (rnd_body_create(m, 0, c->shape, &rb) || trk_body_create(m, &tb))
 		goto done;
-	if (o->ambient >= 0 && rerender(c, m, truth, truth_path, o->ambient, video)) {
+	/* --plain and --noise render again too, at the renders' ambient 0.3 unless told. */
+	if ((o->ambient >= 0 || o->plain || o->noise > 0) &&
+	    rerender(c, m, truth, truth_path, o->ambient >= 0 ? o->ambient : 0.3, o->plain, o->noise, video)) {
 		fprintf(stderr, "%s: cannot render again\n", c->name);
 		goto done;
 	}
@@ -425,6 +435,10 @@ int main(int argc, char **argv)
 			o.twist_anchor = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--twist-prior") && i + 1 < argc)
 			o.twist_prior = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--plain"))
+			o.plain = 1;
+		else if (!strcmp(argv[i], "--noise") && i + 1 < argc)
+			o.noise = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--limits"))
 			o.limits = 1;
 		else if (!strcmp(argv[i], "--oracle"))
@@ -436,7 +450,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--limits]"
+				" [--twist-anchor G] [--twist-prior G] [--limits] [--plain] [--noise SIGMA]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}
@@ -455,9 +469,9 @@ int main(int argc, char **argv)
 	int fails = 0;
 
 	printf("track_bench: radius scale %.2f, robust %.1f, iterations %d/level, predict %d, prior %g, scale prior %g,"
-	       " silhouette %g coverage %g (threshold %g, cut-off %g), twist anchor %g, twist prior %g, limits %d, hold %s%s%s\n",
+	       " silhouette %g coverage %g (threshold %g, cut-off %g), twist anchor %g, twist prior %g, limits %d, plain %d, noise %g, hold %s%s%s\n",
 	       o.radius_scale, o.robust, o.iterations, o.predict, o.prior, o.scale_prior, o.silhouette, o.coverage,
-	       o.fg_threshold, o.sil_cutoff, o.twist_anchor, o.twist_prior, o.limits, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
+	       o.fg_threshold, o.sil_cutoff, o.twist_anchor, o.twist_prior, o.limits, o.plain, o.noise, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
 	       o.guess_truth ? ", steps start at the true pose" : "");
 	for (size_t i = 0; i < sizeof(clips) / sizeof(clips[0]); i++)
 		if (only < 0 || (size_t)only == i)

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* trk_limits: a body with some channels held fixed (joint limits of zero range), built as the
- * skeleton without those channels, so the tracker never sees them.
+ * skeleton without those channels, so the tracker never sees them; and, for the rest, joint
+ * ranges from CMU joint names and each DOF's twist share (for per-DOF priors).
  *
  * Mocap skeletons carry channels a monocular tracker should not estimate: CMU's LHipJoint and
  * LeftShoulder have three rotations that are zero in every take and sit a few centimetres
@@ -73,7 +74,7 @@ done:
 	return rc < 0 ? rc : 0;
 }
 
-/* The skeleton joint and channel type of free DOF k. */
+/* The skeleton joint (or -1) and channel type of skeleton channel `channel`. */
 static int dof_channel(const struct mo_motion *skel, int channel, int *type)
 {
 	for (int j = 0; j < skel->n_joints; j++) {
@@ -116,7 +117,7 @@ void trk_twist_share(const struct mo_motion *skel, const int *map, int n_free, d
  * elbows are hinges in a tilted frame (in the takes their Z and Y follow X at about a quarter
  * of it), hence one-signed ranges on all three. Signs and sizes checked against every frame of
  * cmu_07_01_walk and cmu_05_02_dance (tests/unit/test_tracker_limits.c), with margins of
- * 10-20 degrees beyond them. */
+ * 5 degrees on the hinges' straight side and 10-30 elsewhere. */
 static const struct {
 	const char *name;
 	double z[2], y[2], x[2];

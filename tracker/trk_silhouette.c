@@ -431,13 +431,25 @@ int trk_nearest_site(struct trk_bg *bg, const uint8_t *sites, int32_t *nearest)
 	return 0;
 }
 
-/* Squared distance of every pixel to the nearest pixel whose mask equals `target`. */
-static void edt2(struct trk_bg *bg, const uint8_t *mask, uint8_t target)
+/* Squared distance of every pixel to the nearest pixel whose mask equals `target` (with
+ * inside_only, only in the rows that hold a mask pixel). */
+static void edt2(struct trk_bg *bg, const uint8_t *mask, uint8_t target, int inside_only)
 {
 	unsigned w = bg->w, h = bg->h;
 
 	column_pass(bg, mask, target, NULL);
 	for (unsigned y = 0; y < h; y++) {
+		/* inside_only: the caller reads g only where mask != 0; a row without such a pixel
+		 * (most of them, beside a body) needs no row pass. */
+		if (inside_only) {
+			const uint8_t *r = mask + (size_t)y * w;
+			unsigned x = 0;
+
+			while (x < w && !r[x])
+				x++;
+			if (x == w)
+				continue;
+		}
 		for (unsigned x = 0; x < w; x++)
 			bg->f[x] = bg->g[(size_t)y * w + x];
 		edt1(bg->f, bg->d, bg->v, bg->z, (int)w);
@@ -456,7 +468,7 @@ void trk_signed_distance(struct trk_bg *bg, const uint8_t *mask, struct trk_imag
 	 * (or full) mask finite. */
 	const float cap = (float)(w + h);
 
-	edt2(bg, mask, 1); /* to the nearest foreground pixel */
+	edt2(bg, mask, 1, 0); /* to the nearest foreground pixel */
 	for (unsigned y = 0; y < h; y++)
 		for (unsigned x = 0; x < w; x++) {
 			float g = bg->g[(size_t)y * w + x];
@@ -467,7 +479,7 @@ void trk_signed_distance(struct trk_bg *bg, const uint8_t *mask, struct trk_imag
 
 			out->data[(size_t)y * out->stride + x] = g > 0 ? (r < cap ? r : cap) - 0.5f : 0;
 		}
-	edt2(bg, mask, 0); /* to the nearest background pixel */
+	edt2(bg, mask, 0, 1); /* to the nearest background pixel, read inside only */
 	for (unsigned y = 0; y < h; y++)
 		for (unsigned x = 0; x < w; x++) {
 			float g = bg->g[(size_t)y * w + x];
