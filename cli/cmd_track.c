@@ -68,6 +68,10 @@ static const char usage_text[] =
     "      --prior W             weight of the pull towards the previous frame's pose (0.001)\n"
     "      --free-scale          let the camera scale change (default: held, as for a dancer\n"
     "                            at a constant distance from the camera)\n"
+    "      --twist-anchor G      pull of each limb's twist about its own axis (which the image\n"
+    "                            barely sees) towards the starting pose (0: none; 0.001\n"
+    "                            helped the rendered walks and hurt the dance)\n"
+    "      --no-limits           no anatomical joint limits (default: CMU joint names limited)\n"
     "      --log L.jsonl         per frame: status, iterations, residual, quality, IoU with the\n"
     "                            silhouette, lost/recovered, per-joint quality, 2D joints, channels\n"
     "  -q, --quiet               no progress line\n";
@@ -77,7 +81,8 @@ struct options {
 	long init_frame, iterations, calibrate;
 	double box[4];
 	int have_box;
-	double radius_scale, robust, prior, silhouette, coverage, fg_threshold;
+	double radius_scale, robust, prior, silhouette, coverage, fg_threshold, twist_anchor;
+	int no_limits;
 	int predict, quiet, free_scale;
 };
 
@@ -107,7 +112,8 @@ static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct
 static int parse(int argc, char **argv, struct options *o)
 {
 	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE,
-	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX, O_SKELETON };
+	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX, O_SKELETON,
+	       O_ANCHOR, O_NOLIM };
 	static const struct option opts[] = {
 		{ "output", required_argument, NULL, 'o' },     { "init", required_argument, NULL, O_INIT },
 		{ "init-frame", required_argument, NULL, O_INIT_FRAME },
@@ -122,6 +128,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "fg-threshold", required_argument, NULL, O_FGT }, { "hold", required_argument, NULL, O_HOLD },
 		{ "overlay", required_argument, NULL, O_OVERLAY }, { "init-box", required_argument, NULL, O_BOX },
 		{ "skeleton", required_argument, NULL, O_SKELETON },
+		{ "twist-anchor", required_argument, NULL, O_ANCHOR }, { "no-limits", no_argument, NULL, O_NOLIM },
 		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -130,6 +137,7 @@ static int parse(int argc, char **argv, struct options *o)
 	o->radius_scale = 1;
 	o->iterations = 8;
 	o->prior = 1e-3;
+	o->twist_anchor = 0;
 	o->silhouette = -1;
 	o->coverage = 0.3;
 	o->fg_threshold = 10;
@@ -166,6 +174,13 @@ static int parse(int argc, char **argv, struct options *o)
 			break;
 		case O_PREDICT: o->predict = 1; break;
 		case O_FREE: o->free_scale = 1; break;
+		case O_NOLIM: o->no_limits = 1; break;
+		case O_ANCHOR:
+			if (cli_parse_double("--twist-anchor", optarg, &o->twist_anchor))
+				return 2;
+			if (o->twist_anchor < 0)
+				return cli_usage_error("track", "--twist-anchor %s: expected G >= 0", optarg);
+			break;
 		case O_PRIOR:
 			if (cli_parse_double("--prior", optarg, &o->prior))
 				return 2;
@@ -411,8 +426,8 @@ static int run(const struct options *o)
 	struct atomic_file out = { 0 }, logf = { 0 }, ovf = { 0 };
 	struct mo_xform *world = NULL;
 	struct trk_camera cam;
-	double *values = NULL, *rv = NULL;
-	int *map = NULL, n_free = 0;
+	double *values = NULL, *rv = NULL, *anchor = NULL, *lo = NULL, *hi = NULL;
+	int *map = NULL, n_free = 0, n_limited = 0;
 	uint8_t *fg = NULL, *labels = NULL, *ovimg = NULL;
 	float *depth = NULL;
 	char *uri = NULL;
@@ -499,6 +514,18 @@ static int run(const struct options *o)
 	}
 	for (int k = 0; k < n_free; k++)
 		rv[k] = values[map[k]];
+	/* Per-DOF pulls and joint limits (bench/track_bench --twist-anchor, --limits;
+	 * docs/tracker.md). The limits are on by default: on the rendered CMU walk they lowered
+	 * the 2D error and on every CMU clip the angle error; the anchor is off, it cost the
+	 * dance 3 px. */
+	anchor = xcalloc((size_t)n_free + 1, sizeof(double));
+	lo = xcalloc((size_t)n_free + 1, sizeof(double));
+	hi = xcalloc((size_t)n_free + 1, sizeof(double));
+	trk_twist_share(m, map, n_free, anchor);
+	for (int k = 0; k < n_free; k++)
+		anchor[k] = o->twist_anchor * anchor[k] * anchor[k];
+	if (!o->no_limits)
+		n_limited = trk_cmu_limits(m, map, n_free, lo, hi);
 
 	size_t ulen = strlen(o->video) + 8;
 
@@ -547,7 +574,9 @@ static int run(const struct options *o)
 							.prior = o->prior,
 							.scale_prior = o->free_scale ? 0 : 1e6,
 							.silhouette = sil ? (o->silhouette < 0 ? 1 : o->silhouette) : 0,
-							.coverage = o->coverage, .fg_threshold = o->fg_threshold };
+							.coverage = o->coverage, .fg_threshold = o->fg_threshold,
+							.anchor = o->twist_anchor > 0 ? anchor : NULL,
+							.lo = n_limited ? lo : NULL, .hi = n_limited ? hi : NULL };
 
 			if (rc_cam && (f->width != rc_cam->width || f->height != rc_cam->height)) {
 				fprintf(stderr, "mocap track: %s: frames are %ux%u, the camera of %s is %ux%u\n",
@@ -679,6 +708,9 @@ done:
 	free(caps);
 	free(values);
 	free(rv);
+	free(anchor);
+	free(lo);
+	free(hi);
 	free(map);
 	free(world);
 	free(uri);

@@ -125,6 +125,8 @@ echo "$out" | grep -q "no dancer" || fail "no dancer message: $out"
 [ $? = 2 ] || fail "--calibrate with --truth: usage error"
 "$MOCAP" track "$t/walk.y4m" --init-box 1,2,3 --init "$walk" -o "$t/keep.bvh" 2>/dev/null
 [ $? = 2 ] || fail "bad --init-box: usage error"
+"$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" --twist-anchor -1 -o "$t/keep.bvh" 2>/dev/null
+[ $? = 2 ] || fail "negative --twist-anchor: usage error"
 out=$("$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" --background "$t/nobg.y4m" -o "$t/keep.bvh" 2>&1) \
 	&& fail "missing background accepted"
 echo "$out" | grep -q "nobg.y4m" || fail "missing background not named: $out"
