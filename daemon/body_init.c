@@ -3,12 +3,42 @@
 #include "daemon/body_init.h"
 
 #include <errno.h>
+#include <fnmatch.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "common/xalloc.h"
 #include "motion/rot.h"
+
+/* mocap track's default held channels (cli/cmd_track.c): joints named *HipJoint or
+ * *Shoulder with every channel zero, here in every start pose, since the tracker restarts
+ * from other truth frames after a gap and a held rotation can only be held at 0. */
+static void hold_rule(struct body_model *bm)
+{
+	size_t len = 0;
+
+	bm->held[0] = 0;
+	for (int j = 0; j < bm->skel->n_joints; j++) {
+		const struct mo_joint *jt = &bm->skel->joints[j];
+		size_t frames = bm->truth ? bm->truth->n_frames : 1;
+		bool zero = jt->n_channels > 0;
+
+		if (fnmatch("*HipJoint", jt->name, 0) && fnmatch("*Shoulder", jt->name, 0))
+			continue;
+		for (size_t f = 0; f < frames && zero; f++) {
+			const double *v = bm->truth
+				? bm->truth->channels + f * (size_t)bm->truth->n_channels
+				: mo_frame(bm->skel, bm->init_frame);
+
+			for (int c = 0; c < jt->n_channels; c++)
+				zero &= v[jt->first_channel + c] == 0;
+		}
+		if (zero && len + strlen(jt->name) + 2 < sizeof(bm->held))
+			len += (size_t)snprintf(bm->held + len, sizeof(bm->held) - len, "%s%s", len ? "," : "",
+						jt->name);
+	}
+}
 
 int body_model_load(const char *skel_path, const char *truth_path, const char *camera_path,
 		    double radius_scale, size_t init_frame, struct body_model *bm, char *why, size_t why_len)
@@ -68,8 +98,16 @@ int body_model_load(const char *skel_path, const char *truth_path, const char *c
 		bm->caps[bm->n_caps].radius = rb->seg[i].radius * radius_scale;
 	}
 	rnd_body_destroy(rb);
-	if ((err = trk_body_create(bm->skel, &bm->body))) {
-		snprintf(why, why_len, "%s: cannot build the kinematic chain", skel_path);
+	hold_rule(bm);
+	bm->map = xcalloc((size_t)bm->skel->n_channels + 1, sizeof(*bm->map));
+	double *pose = xcalloc((size_t)bm->skel->n_channels + 1, sizeof(double));
+
+	body_model_start_pose(bm, 0, pose);
+	err = trk_body_create_held(bm->skel, bm->held, pose, &bm->body, bm->map, &bm->n_free);
+	free(pose);
+	if (err) {
+		snprintf(why, why_len, "%s: cannot build the kinematic chain (held: %s)", skel_path,
+			 *bm->held ? bm->held : "none");
 		goto fail;
 	}
 	return 0;
@@ -85,6 +123,7 @@ void body_model_destroy(struct body_model *bm)
 	rnd_truth_destroy(bm->truth);
 	rnd_truth_destroy(bm->camfile);
 	free(bm->caps);
+	free(bm->map);
 	memset(bm, 0, sizeof(*bm));
 }
 

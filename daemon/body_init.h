@@ -16,7 +16,10 @@ struct body_model {
 	struct rnd_truth *truth;       /* optional: the clip's pose per frame and its camera */
 	struct rnd_truth *camfile;     /* optional: camera only */
 	const struct rnd_camera *camera;  /* of truth or camfile */
-	struct trk_body *body;
+	struct trk_body *body;         /* the free channels only (trk_body_create_held) */
+	int *map;                      /* body DOF k is skeleton channel map[k] */
+	int n_free;                    /* DOFs of body */
+	char held[512];                /* the held joints, comma-separated ("" none) */
 	struct trk_capsule *caps;
 	int n_caps;
 	size_t init_frame;             /* frame of skel to start from without a truth file */
@@ -24,7 +27,10 @@ struct body_model {
 };
 
 /* Reads the skeleton (and truth or camera; at least one of them), builds the chain and the
- * capsules (radius_scale multiplies every radius). Returns 0, or a negative errno with the
+ * capsules (radius_scale multiplies every radius). The chain holds `mocap track`'s default
+ * channels: the CMU hip-joint and clavicle bones (*HipJoint, *Shoulder) whose channels are
+ * zero in every pose the tracker may start from (all truth frames, or skel's init_frame),
+ * so a restart from any of them keeps them exact. Returns 0, or a negative errno with the
  * reason (file named) in why. */
 int body_model_load(const char *skel_path, const char *truth_path, const char *camera_path,
 		    double radius_scale, size_t init_frame, struct body_model *out, char *why, size_t why_len);

@@ -31,6 +31,7 @@ void config_defaults(struct mocapd_config *c)
 	c->preview_images = true;
 	c->global_motion = true;
 	snprintf(c->tracking, sizeof(c->tracking), "auto");
+	snprintf(c->body_background, sizeof(c->body_background), "auto");
 	c->max_width = 1280;
 	c->max_height = 720;
 	c->ring_frames = 8;
@@ -60,6 +61,25 @@ static int parse_uint(const char *v, unsigned lo, unsigned hi, unsigned *out)
 	return 0;
 }
 
+int body_background_parse(const char *v, double *level)
+{
+	char *end;
+	double l;
+
+	if (level)
+		*level = -1;
+	if (!strcmp(v, "auto") || !strcmp(v, "calibration") || !strcmp(v, "none"))
+		return 0;
+	if (strncmp(v, "flat:", 5))
+		return -EINVAL;
+	l = strtod(v + 5, &end);
+	if (end == v + 5 || *end || !(l >= 0 && l <= 255))
+		return -EINVAL;
+	if (level)
+		*level = l;
+	return 0;
+}
+
 #define STR(field) { #field, sizeof(((struct mocapd_config *)0)->field), offsetof(struct mocapd_config, field) }
 
 int config_set(struct mocapd_config *c, const char *key_in, const char *v, char *err, size_t err_len)
@@ -67,7 +87,7 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 	static const struct { const char *key; size_t size, off; } strs[] = {
 		STR(source), STR(takes), STR(control), STR(control_group), STR(sketch),
 		STR(match), STR(texture), STR(synthesize), STR(tracking), STR(body_init),
-		STR(body_truth), STR(body_camera),
+		STR(body_truth), STR(body_camera), STR(body_background),
 	};
 	char key[64];
 	unsigned u = 0;
@@ -87,6 +107,11 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 			    strcmp(v, "global-motion") && strcmp(v, "none")) {
 				snprintf(err, err_len, "tracking: bad value '%s' (auto, kinematic-chain, "
 					 "global-motion, none)", v);
+				return -EINVAL;
+			}
+			if (!strcmp(key, "body_background") && body_background_parse(v, NULL)) {
+				snprintf(err, err_len, "body_background: bad value '%s' (auto, calibration, "
+					 "flat:LEVEL with LEVEL 0..255, none)", v);
 				return -EINVAL;
 			}
 			memcpy((char *)c + strs[i].off, v, strlen(v) + 1);

@@ -60,6 +60,10 @@ static const char usage_text[] =
 	"  body_truth=T.json     render truth: camera, and the start pose of every clip frame\n"
 	"                        (a replay clip's X.truth.json beside it is used by itself)\n"
 	"  body_camera=C.json    camera only; the start pose is frame 0 of body_init\n"
+	"  body_background=auto|calibration|flat:LEVEL|none   the empty scene the body tracker\n"
+	"                        holds the model's outline to (drift control, lost frames);\n"
+	"                        auto: calibrate's model if stored, else flat:90 for the\n"
+	"                        bundled clip (its render's background), else none\n"
 	"  calibrate_frames=N    empty-scene frames in calibrate's background model (30)\n"
 	"  preview_images=yes|no preview-1..3.png in each textured take (yes)\n"
 	"  sketch=FILE.bvh       sketch to texture takes with (the shipped default sketch)\n"
@@ -312,8 +316,10 @@ static void status_json(struct daemon *d, char *buf, size_t len)
 		n += snprintf(buf + n, len - (size_t)n, "null");
 	if (t)
 		n += snprintf(buf + n, len - (size_t)n, ",\"take\":\"%s\",\"take_frames\":%" PRIu64
-			      ",\"take_recorded\":%" PRIu64 ",\"take_error\":%s%s%s", t->name,
+			      ",\"take_recorded\":%" PRIu64 ",\"take_lost\":%" PRIu64 ",\"take_recovered\":%" PRIu64
+			      ",\"take_error\":%s%s%s", t->name,
 			      (uint64_t)atomic_load(&t->frames_tracked), (uint64_t)atomic_load(&t->frames_written),
+			      (uint64_t)atomic_load(&t->lost), (uint64_t)atomic_load(&t->recovered),
 			      atomic_load(&t->error) ? "\"" : "", atomic_load(&t->error)
 			      ? strerror(-atomic_load(&t->error)) : "null", atomic_load(&t->error) ? "\"" : "");
 	else
@@ -321,7 +327,11 @@ static void status_json(struct daemon *d, char *buf, size_t len)
 	char body[700];
 	int64_t lat = atomic_load(&d->latency_us);
 
+	char bgn[420];
+
 	json_text(d->body_note, body, sizeof(body));
+	json_text(d->bg_note, bgn, sizeof(bgn));
+	n += snprintf(buf + n, len - (size_t)n, ",\"body_background\":\"%s\"", bgn);
 	n += snprintf(buf + n, len - (size_t)n, ",\"last_take\":\"%s\",\"jobs\":%d,\"note\":\"%s\","
 		      "\"job\":\"%s\",\"body_tracker\":%s,\"tracking_stage\":\"%s\",\"body_note\":\"%s\","
 		      "\"latency_ms\":", d->last_take, atomic_load(&d->jobs_pending), note, job,

@@ -33,6 +33,8 @@ struct mocapd_config {
 	char body_init[1024];     /* skeleton BVH of the body to track (its capsules, start pose) */
 	char body_truth[1024];    /* render truth file: camera, and the pose of every clip frame */
 	char body_camera[1024];   /* camera only (render truth format); pose = body_init's frame */
+	char body_background[64]; /* auto | calibration | flat:LEVEL | none: the body stage's
+				   * empty scene (silhouette drift control, loss detection) */
 	unsigned max_width, max_height;  /* largest frame the rings hold */
 	unsigned ring_frames;     /* frames between capture and tracking */
 	double watchdog_stale_s;  /* a stage silent this long stops the watchdog pings */
@@ -46,6 +48,9 @@ int config_set(struct mocapd_config *c, const char *key, const char *value, char
 /* Reads an INI file (keys at the top or under [mocapd]). Returns 0, -ENOENT, or -EINVAL
  * (logged with file and line). */
 int config_load(struct mocapd_config *c, const char *path);
+/* Checks a body_background value; for flat:LEVEL sets *level (else -1; level may be NULL).
+ * Returns 0 or -EINVAL. */
+int body_background_parse(const char *v, double *level);
 
 /* A take being recorded. Created by the main thread on `start`; the track and write threads
  * each open their file on their first frame and close it when `stopping` is set, then set
@@ -60,6 +65,7 @@ struct take {
 	atomic_bool stopping;
 	atomic_bool track_done, write_done;
 	atomic_uint_fast64_t frames_tracked, frames_written, dropped, gaps;
+	atomic_uint_fast64_t lost, recovered;   /* body frames the tracker lost / recovered */
 	atomic_int error;          /* first write error (-ENOSPC ...): recording stopped */
 	char error_what[64];       /* which file, set before error */
 	atomic_bool track_failed, frames_failed;  /* that file stopped; the other goes on */
@@ -101,6 +107,8 @@ struct daemon {
 	char body_note[300];       /* why there is (no) body tracking, for status and meta.json */
 	atomic_int_fast64_t arrival_ns[256];  /* when capture handed frame seq & 255 on */
 	atomic_int_fast64_t latency_us;       /* last frame: hand-off to pose available */
+	char bg_note[400];         /* under mu: the background the current/last take's body
+				    * stage uses, set by the tracking thread at a take's start */
 
 	/* texture worker */
 	pthread_mutex_t job_mu;

@@ -369,6 +369,47 @@ static int put_values(char *line, int n, size_t size, const double *v, int count
 	return n;
 }
 
+/* src without the characters a JSON string cannot hold as they are. */
+static void json_chars(const char *src, char *out, size_t len)
+{
+	size_t o = 0;
+
+	for (; *src && o + 1 < len; src++)
+		if (*src != '"' && *src != '\\' && (unsigned char)*src >= 0x20)
+			out[o++] = *src;
+	out[o] = 0;
+}
+
+/* The body stage's background for a take (body_background): calibrate's model when asked
+ * for, or under auto when one is stored; a flat level when given, or under auto for the
+ * bundled clip (rendered on a flat 90); else none. note says which, for the log. */
+static void stage_background(struct daemon *d, struct stage_config *sc, char *dir, size_t dir_len,
+			     char *note, size_t note_len)
+{
+	const char *v = d->cfg.body_background;
+	double level = -1;
+	char pgm[1200];
+
+	sc->bg_dir = NULL;
+	sc->bg_flat = -1;
+	sc->note = note, sc->note_len = note_len;
+	snprintf(note, note_len, "none");
+	snprintf(dir, dir_len, "%s/.calibration", d->cfg.takes);
+	snprintf(pgm, sizeof(pgm), "%s/background.pgm", dir);
+	body_background_parse(v, &level);
+	if (!strcmp(v, "calibration") || (!strcmp(v, "auto") && readable(pgm))) {
+		if (readable(pgm))
+			sc->bg_dir = dir;
+		else
+			snprintf(note, note_len, "none: body_background=calibration, but no calibration is stored "
+				 "(%s)", pgm);
+	} else if (level >= 0) {
+		sc->bg_flat = level;
+	} else if (!strcmp(v, "auto") && strstr(d->source_why, "bundled replay clip")) {
+		sc->bg_flat = 90;
+	}
+}
+
 static void track_line(struct daemon *d, struct track_file *tf, const struct frame *f,
 		       const struct stage_result *r, bool stage_ok, bool gap, char *line, int64_t lat_us,
 		       int n_channels)
@@ -387,12 +428,17 @@ static void track_line(struct daemon *d, struct track_file *tf, const struct fra
 			return;
 		}
 		tf->first_ts = f->timestamp_ns;
+		char bg[420];
+
+		pthread_mutex_lock(&d->mu);
+		json_chars(d->bg_note, bg, sizeof(bg));
+		pthread_mutex_unlock(&d->mu);
 		/* The header line says what the lines mean, so recovery needs nothing else. */
 		fprintf(tf->fp, "{\"header\":{\"version\":1,\"take\":\"%s\",\"source\":\"%s\","
 			"\"width\":%u,\"height\":%u,\"fps\":%.3f,\"stage\":\"%s\",\"body\":%s,"
-			"\"start_wall\":%" PRId64 "}}\n", t->name, d->source_uri, f->width, f->height,
-			atomic_load(&d->fps_milli) / 1000.0, d->stage->name, d->stage->body ? "true" : "false",
-			t->start_wall_s);
+			"\"start_wall\":%" PRId64 ",\"background\":\"%s\"}}\n", t->name, d->source_uri, f->width,
+			f->height, atomic_load(&d->fps_milli) / 1000.0, d->stage->name,
+			d->stage->body ? "true" : "false", t->start_wall_s, bg);
 	}
 	n = snprintf(line, size, "{\"t\":%.6f,\"ts_ns\":%" PRId64 ",\"seq\":%" PRIu64
 		     ",\"dropped\":%" PRIu32 "%s", (double)(f->timestamp_ns - tf->first_ts) * 1e-9,
@@ -407,7 +453,11 @@ static void track_line(struct daemon *d, struct track_file *tf, const struct fra
 			      "\"iter\":%u,\"rms\":%.3f,\"lat_us\":%" PRId64 ",\"ch\":[", r->pose_status,
 			      r->quality, r->iterations, r->pose_rms, lat_us);
 		n = put_values(line, n, size, r->pose, n_channels);
-		n += snprintf(line + n, size - (size_t)n, "]}");
+		n += snprintf(line + n, size - (size_t)n, "]");
+		if (r->have_iou)
+			n += snprintf(line + n, size - (size_t)n, ",\"iou\":%.3f,\"lost\":%s,\"recovered\":%s",
+				      r->iou, r->lost ? "true" : "false", r->recovered ? "true" : "false");
+		n += snprintf(line + n, size - (size_t)n, "}");
 	}
 	n += snprintf(line + n, size - (size_t)n, "}\n");
 	/* One write per line and a flush, so a crash loses at most the line being written. */
@@ -467,9 +517,11 @@ static void *track_main(void *arg)
 		if (follow_take(d, tf.take, &pick, offsetof(struct take, track_done)))
 			track_close(d, &tf);
 		if (pick) {
+			/* A new take gets a new stage: the background may have changed (a
+			 * calibration since the last take). Made here, once per take. */
 			tf.take = pick;
-			if (state)
-				d->stage->reset(state);
+			d->stage->destroy(state);
+			state = NULL;
 		}
 		err = cap_ring_pop(d->track_ring, 20, &f);
 		if (err == -EPIPE)
@@ -489,6 +541,9 @@ static void *track_main(void *arg)
 			if (!state || f->width != sw || f->height != sh) {
 				struct stage_config sc = { .width = f->width, .height = f->height,
 							   .model = d->have_model ? &d->model : NULL };
+				char bg_dir[1100], note[400];
+
+				stage_background(d, &sc, bg_dir, sizeof(bg_dir), note, sizeof(note));
 
 				d->stage->destroy(state);
 				state = NULL;
@@ -498,7 +553,12 @@ static void *track_main(void *arg)
 					state = NULL;
 					log_on_change(&create_err, err, "tracking stage %s on %ux%u frames: %s",
 						      d->stage->name, sw, sh, strerror(-err));
+				} else if (d->stage->body) {
+					log_info("take %s: body tracking background: %s", tf.take->name, note);
 				}
+				pthread_mutex_lock(&d->mu);
+				snprintf(d->bg_note, sizeof(d->bg_note), "%s", d->stage->body ? note : "");
+				pthread_mutex_unlock(&d->mu);
 			}
 			ok = state && d->stage->frame(state, f, &r) == 0;
 			int64_t lat_us = (now_ns() - atomic_load(&d->arrival_ns[f->sequence & 255])) / 1000;
@@ -515,7 +575,14 @@ static void *track_main(void *arg)
 			if (!atomic_load(&tf.take->track_failed))
 				track_line(d, &tf, f, &r, ok, gap, line, lat_us,
 					   ok && r.have_pose ? d->stage->skeleton(state)->n_channels : 0);
-			atomic_store(&d->quality_milli, ok && r.quality >= 0 ? (int)(r.quality * 1000) : -1);
+			/* With a background the overlap with the silhouette says more about the
+			 * fit than the share of well-matched pixels does. */
+			double q = ok && r.have_iou ? r.iou : r.quality;
+			atomic_store(&d->quality_milli, ok && q >= 0 ? (int)(q * 1000) : -1);
+			if (ok && r.lost)
+				atomic_fetch_add(&tf.take->lost, 1);
+			if (ok && r.recovered)
+				atomic_fetch_add(&tf.take->recovered, 1);
 		}
 		cap_ring_release(d->track_ring, f);
 	}

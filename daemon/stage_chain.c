@@ -1,10 +1,12 @@
 /* SPDX-License-Identifier: MIT */
 /* stage_chain: the body-tracking stage, tracker/'s kinematic-chain tracker on every frame the
- * tracking thread pops. Everything is made in create (per frame size); frame() only calls
- * trk_track_start/step, which do not allocate. */
+ * tracking thread pops, on the body's free channels, with the silhouette of a background
+ * (calibrate's model or a flat level) when there is one. Everything is made in create (per
+ * take); frame() only calls trk_track_start/step, which do not allocate. */
 #include "daemon/stages.h"
 
 #include <errno.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -15,21 +17,80 @@
 struct chain_state {
 	const struct body_model *bm;
 	struct trk_track *tt;
+	struct trk_bg *bg;        /* NULL: no silhouette rows */
 	struct trk_camera cam;
-	double *values;
+	double *values;           /* every skeleton channel; held ones keep the start pose's */
+	double *free_values;      /* the tracked body's DOFs (bm->map) */
 	struct mo_xform *world;
 	float (*uv)[2];           /* joints in frame pixels, for the window */
 	unsigned width, height;
 	bool started;
 };
 
+/* Reads a binary PGM of w x h (calibrate's files) into px. Returns 0 or a negative errno. */
+static int read_pgm(const char *path, unsigned w, unsigned h, uint8_t *px)
+{
+	FILE *fp = fopen(path, "rbe");
+	unsigned fw, fh, maxv;
+	int rc = 0;
+
+	if (!fp)
+		return -errno;
+	if (fscanf(fp, "P5 %u %u %u", &fw, &fh, &maxv) != 3 || maxv != 255 || fgetc(fp) == EOF)
+		rc = -EINVAL;
+	else if (fw != w || fh != h)
+		rc = -ERANGE;
+	else if (fread(px, 1, (size_t)w * h, fp) != (size_t)w * h)
+		rc = -EIO;
+	fclose(fp);
+	return rc;
+}
+
+/* calibrate's background model as a trk_bg: its files keep the mean (rounded) and the
+ * standard deviation x 4; two frames mean - sd and mean + sd have exactly that mean and
+ * (population) deviation, up to the 8-bit rounding of each frame (half a grey level). */
+static int load_calibration(const char *dir, unsigned w, unsigned h, struct trk_bg *bg)
+{
+	char path[1200];
+	size_t n = (size_t)w * h;
+	uint8_t *mean = xmalloc(n), *sd = xmalloc(n), *lo = xmalloc(n), *hi = xmalloc(n);
+	int err;
+
+	snprintf(path, sizeof(path), "%s/background.pgm", dir);
+	if (!(err = read_pgm(path, w, h, mean))) {
+		snprintf(path, sizeof(path), "%s/background-sd.pgm", dir);
+		err = read_pgm(path, w, h, sd);
+	}
+	if (!err) {
+		for (size_t i = 0; i < n; i++) {
+			int s = (sd[i] + 2) / 4;
+
+			lo[i] = (uint8_t)(mean[i] > s ? mean[i] - s : 0);
+			hi[i] = (uint8_t)(mean[i] + s < 255 ? mean[i] + s : 255);
+		}
+		struct frame f = { .width = w, .height = h, .stride = w, .luma = lo };
+
+		if (!(err = trk_bg_add(bg, &f))) {
+			f.luma = hi;
+			err = trk_bg_add(bg, &f);
+		}
+	}
+	free(mean);
+	free(sd);
+	free(lo);
+	free(hi);
+	return err;
+}
+
 static int chain_create(const struct stage_config *cfg, void **state)
 {
 	struct chain_state *s;
 	/* The settings `mocap track` defaults to: 8 iterations a level, a light pull towards the
-	 * previous pose, the camera scale held (a dancer at a constant distance). */
+	 * previous pose, the camera scale held (a dancer at a constant distance); with a
+	 * background its drift control: silhouette rows weight 1, coverage 0.3, foreground
+	 * 10 grey levels (the tracker's defaults for lost_iou 0.5 and good_iou 0.7). */
 	struct trk_track_config tc = { .width = cfg->width, .height = cfg->height, .iterations = 8,
-				       .prior = 1e-3, .scale_prior = 1e6 };
+				       .prior = 1e-3, .scale_prior = 1e6, .fg_threshold = 10 };
 	int err;
 
 	if (!cfg->model)
@@ -37,11 +98,37 @@ static int chain_create(const struct stage_config *cfg, void **state)
 	s = xcalloc(1, sizeof(*s));
 	s->bm = cfg->model;
 	s->width = cfg->width, s->height = cfg->height;
-	if ((err = trk_track_create(&tc, s->bm->body, s->bm->caps, s->bm->n_caps, &s->tt))) {
+	if ((cfg->bg_dir || cfg->bg_flat >= 0) && (err = trk_bg_create(cfg->width, cfg->height, &s->bg))) {
+		free(s);
+		return err;
+	}
+	if (cfg->bg_dir && (err = load_calibration(cfg->bg_dir, cfg->width, cfg->height, s->bg))) {
+		if (cfg->note)
+			snprintf(cfg->note, cfg->note_len, "none: the calibration in %s does not fit %ux%u "
+				 "frames (%s)", cfg->bg_dir, cfg->width, cfg->height, strerror(-err));
+		trk_bg_destroy(s->bg);
+		s->bg = NULL;
+	} else if (cfg->bg_dir) {
+		if (cfg->note)
+			snprintf(cfg->note, cfg->note_len, "calibration %s", cfg->bg_dir);
+	} else if (s->bg) {
+		trk_bg_set_flat(s->bg, cfg->bg_flat);
+		if (cfg->note)
+			snprintf(cfg->note, cfg->note_len, "flat:%g", cfg->bg_flat);
+	} else if (cfg->note) {
+		snprintf(cfg->note, cfg->note_len, "none");
+	}
+	if (s->bg)
+		tc.silhouette = 1, tc.coverage = 0.3;
+	if ((err = trk_track_create(&tc, s->bm->body, s->bm->caps, s->bm->n_caps, &s->tt)) ||
+	    (err = trk_track_set_background(s->tt, s->bg))) {
+		trk_track_destroy(s->tt);
+		trk_bg_destroy(s->bg);
 		free(s);
 		return err;
 	}
 	s->values = xcalloc((size_t)s->bm->skel->n_channels + 1, sizeof(double));
+	s->free_values = xcalloc((size_t)s->bm->skel->n_channels + 1, sizeof(double));
 	s->world = xcalloc((size_t)s->bm->skel->n_joints, sizeof(*s->world));
 	s->uv = xcalloc((size_t)s->bm->skel->n_joints, sizeof(*s->uv));
 	*state = s;
@@ -69,14 +156,25 @@ static int chain_frame(void *state, const struct frame *f, struct stage_result *
 		body_model_start_pose(s->bm, f->sequence, s->values);
 		mo_fk(s->bm->skel, s->values, s->world);
 		body_model_camera(s->bm, s->world[0].t, f->width, f->height, &s->cam);
-		if ((err = trk_track_start(s->tt, f, s->values, &s->cam)))
+		for (int k = 0; k < s->bm->n_free; k++)
+			s->free_values[k] = s->values[s->bm->map[k]];
+		if ((err = trk_track_start(s->tt, f, s->free_values, &s->cam)))
 			return err;
 		s->started = true;
 		res->pose_status = "start";
 		res->quality = 1;
 	} else {
-		if ((err = trk_track_step(s->tt, f, s->values, &s->cam, &tr)))
+		if ((err = trk_track_step(s->tt, f, s->free_values, &s->cam, &tr)))
 			return err;
+		/* Held channels keep the start pose's value (0 for the held rotations). */
+		for (int k = 0; k < s->bm->n_free; k++)
+			s->values[s->bm->map[k]] = s->free_values[k];
+		if (s->bg) {
+			res->have_iou = true;
+			res->iou = tr.iou;
+			res->lost = tr.lost;
+			res->recovered = tr.recovered;
+		}
 		res->pose_status = trk_status_name(tr.status);
 		res->quality = tr.quality;
 		res->iterations = tr.iterations;
@@ -108,7 +206,9 @@ static void chain_destroy(void *state)
 	if (!s)
 		return;
 	trk_track_destroy(s->tt);
+	trk_bg_destroy(s->bg);
 	free(s->values);
+	free(s->free_values);
 	free(s->world);
 	free(s->uv);
 	free(s);

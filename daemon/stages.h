@@ -21,6 +21,14 @@ struct stage_config {
 	double fps;              /* nominal, 0 if unknown */
 	const struct body_model *model;  /* body stages: skeleton, capsules, camera, start poses
 					  * (daemon/body_init.h), loaded once by the daemon */
+	/* Body stages: the empty scene the silhouette rows compare frames with (drift control
+	 * and loss detection, docs/tracker.md "third part"). bg_dir: a directory holding
+	 * calibrate's background.pgm and background-sd.pgm; else bg_flat >= 0: a flat level;
+	 * else none (the plain frame-to-frame track). */
+	const char *bg_dir;
+	double bg_flat;
+	char *note;              /* create writes what it used ("calibration 320x240 ...") */
+	size_t note_len;
 };
 
 /* What a stage knows about one frame. Fields a stage does not fill stay as reset. */
@@ -35,6 +43,9 @@ struct stage_result {
 	const char *pose_status; /* "start" (pose set, not tracked), or trk_status_name() */
 	unsigned iterations;     /* of the body fit */
 	double pose_rms;         /* It over the support pixels, gray levels */
+	bool have_iou;           /* a background: the three below are set */
+	double iou;              /* model support against the foreground, intersection over union */
+	bool lost, recovered;    /* iou under the tracker's lost_iou; reset to the last good pose */
 	const float (*joints_2d)[2];  /* with a pose: every joint of skeleton() in frame pixels,
 				       * borrowed until the next frame() (the window's overlay) */
 };

@@ -25,9 +25,10 @@ ctlcmd() { "$build/mocapctl" --control "$ctl" "$@"; }
 say() { printf 'run: %s\n' "$*"; }
 
 mkdir -p "$takes"
-# The clip played once from its first frame, so the take's frame numbers are the clip's.
+# The clip played once from its first frame, so the take's frame numbers are the clip's;
+# its render's background is flat grey 90, the body tracker's drift control uses it.
 "$build/mocapd" --headless --takes "$takes" --control "$ctl" --source "file:$root/$clip?realtime=1" \
-	--paths=3 >"$rt/mocapd.log" 2>&1 &
+	--body-background=flat:90 --paths=3 >"$rt/mocapd.log" 2>&1 &
 pid=$!
 trap 'kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; rm -rf "$rt"' EXIT
 for _ in $(seq 100); do

@@ -124,7 +124,7 @@ for x, y in ((0, 0), (319, 0), (0, 239), (319, 239)):
     assert mean[y * w + x] == 90 and sd[y * w + x] == 0, (x, y, mean[y * w + x], sd[y * w + x])
 assert max(sd) > 20, max(sd)
 c = json.load(open(d + "/calibration.json"))
-assert c["background"]["frames"] == 30 and c["background"]["used_by_tracker"] is False, c
+assert c["background"]["frames"] == 30 and c["background"]["used_by_tracker"] is True, c
 assert "not taken" in c["pose"], c
 EOF
 
@@ -206,7 +206,9 @@ if python3 -c "$mdwe_exec" /bin/true; then
 	wait_for "[ \$(grep -c '\"pose\"' $TAKES/.wx.partial/track.jsonl 2>/dev/null || echo 0) -ge 60 ]" 300 ||
 		fail "no poses under MDWE"
 	ctl stop | grep -q '^ok' || fail "stop wx"
-	wait_for "grep -q '\"preview\"' $TAKES/wx/meta.json 2>/dev/null" 300 || fail "no preview record under MDWE"
+	# The texture record (written after the process step's own "preview" line) says it.
+	wait_for "grep -q '\"preview\": {\"skipped' $TAKES/wx/meta.json 2>/dev/null" 300 ||
+		fail "no preview record under MDWE"
 	grep -q '"preview": {"skipped": "memory that is written and executed is forbidden' "$TAKES/wx/meta.json" ||
 		fail "preview under MDWE: $(grep texture "$TAKES/wx/meta.json")"
 	ls "$TAKES/wx" | grep -q preview && fail "preview images under MDWE"
