@@ -39,6 +39,17 @@ int main(void)
 	CHECK(config_set(&c, "headless", "maybe", err, sizeof(err)) == -EINVAL && !c.headless);
 	CHECK(config_set(&c, "max_size", "640x480x3", err, sizeof(err)) == -EINVAL && c.max_width == 640);
 	CHECK(config_set(&c, "colour", "red", err, sizeof(err)) == -EINVAL && strstr(err, "unknown key"));
+	/* body_background: auto by default; flat levels within 0..255, else refused unchanged. */
+	double level;
+	CHECK(!strcmp(c.body_background, "auto"));
+	CHECK(config_set(&c, "body-background", "flat:90", err, sizeof(err)) == 0 &&
+	      body_background_parse(c.body_background, &level) == 0 && level == 90);
+	CHECK(config_set(&c, "body_background", "flat:256", err, sizeof(err)) == -EINVAL &&
+	      !strcmp(c.body_background, "flat:90"));
+	CHECK(config_set(&c, "body_background", "flat:", err, sizeof(err)) == -EINVAL);
+	CHECK(config_set(&c, "body_background", "grey", err, sizeof(err)) == -EINVAL && strstr(err, "calibration"));
+	CHECK(config_set(&c, "body_background", "calibration", err, sizeof(err)) == 0 &&
+	      body_background_parse(c.body_background, &level) == 0 && level == -1);
 	char longv[2000];
 	memset(longv, 'a', sizeof(longv) - 1);
 	longv[sizeof(longv) - 1] = 0;
