@@ -21,6 +21,7 @@ struct chain_state {
 	struct trk_camera cam;
 	double *values;           /* every skeleton channel; held ones keep the start pose's */
 	double *free_values;      /* the tracked body's DOFs (bm->map) */
+	double *lo, *hi;          /* joint limits per DOF (trk_cmu_limits), borrowed by tt */
 	struct mo_xform *world;
 	float (*uv)[2];           /* joints in frame pixels, for the window */
 	unsigned width, height;
@@ -88,7 +89,8 @@ static int chain_create(const struct stage_config *cfg, void **state)
 	/* The settings `mocap track` defaults to: 8 iterations a level, a light pull towards the
 	 * previous pose, the camera scale held (a dancer at a constant distance); with a
 	 * background its drift control: silhouette rows weight 1, coverage 0.3, foreground
-	 * 10 grey levels (the tracker's defaults for lost_iou 0.5 and good_iou 0.7). */
+	 * 10 grey levels (the tracker's defaults for lost_iou 0.5 and good_iou 0.7); CMU joint
+	 * limits. */
 	struct trk_track_config tc = { .width = cfg->width, .height = cfg->height, .iterations = 8,
 				       .prior = 1e-3, .scale_prior = 1e6, .fg_threshold = 10 };
 	int err;
@@ -120,10 +122,17 @@ static int chain_create(const struct stage_config *cfg, void **state)
 	}
 	if (s->bg)
 		tc.silhouette = 1, tc.coverage = 0.3;
+	/* Anatomical limits of CMU joint names, as mocap track uses by default. */
+	s->lo = xcalloc((size_t)s->bm->n_free + 1, sizeof(double));
+	s->hi = xcalloc((size_t)s->bm->n_free + 1, sizeof(double));
+	if (trk_cmu_limits(s->bm->skel, s->bm->map, s->bm->n_free, s->lo, s->hi) > 0)
+		tc.lo = s->lo, tc.hi = s->hi;
 	if ((err = trk_track_create(&tc, s->bm->body, s->bm->caps, s->bm->n_caps, &s->tt)) ||
 	    (err = trk_track_set_background(s->tt, s->bg))) {
 		trk_track_destroy(s->tt);
 		trk_bg_destroy(s->bg);
+		free(s->lo);
+		free(s->hi);
 		free(s);
 		return err;
 	}
@@ -209,6 +218,8 @@ static void chain_destroy(void *state)
 	trk_bg_destroy(s->bg);
 	free(s->values);
 	free(s->free_values);
+	free(s->lo);
+	free(s->hi);
 	free(s->world);
 	free(s->uv);
 	free(s);
