@@ -17,28 +17,18 @@
 
 #include "render/render.h"
 #include "tests/check.h"
+#include "tests/lib/leglib.h"
 
 #define W 320
 #define H 240
 #define FRAMES 10
 #define JUMP 6
 
-static const uint8_t pos_xyz[3] = { MO_XPOS, MO_YPOS, MO_ZPOS };
-static const uint8_t rot_zxy[3] = { MO_ZROT, MO_XROT, MO_YROT };
-static const uint8_t rot_x[1] = { MO_XROT };
-
 /* Channels: 0-2 Hips position, 3-5 LeftUpLeg Z X Y, 6 LeftLeg X. */
 static struct mo_motion *make_leg(void)
 {
-	struct mo_motion *m = mo_motion_create();
-	double o0[3] = { 0, 0, 0 }, hip[3] = { 1.0, -2.0, 0 }, thigh[3] = { 0, -8.0, 0 };
-	double shin[3] = { 0, -7.5, 0 };
-	int h = mo_motion_add_joint(m, "Hips", -1, o0, pos_xyz, 3, false);
-	int u = mo_motion_add_joint(m, "LeftUpLeg", h, hip, rot_zxy, 3, false);
-	int l = mo_motion_add_joint(m, "LeftLeg", u, thigh, rot_x, 1, false);
+	struct mo_motion *m = test_leg_skeleton(true, FRAMES);
 
-	mo_motion_add_joint(m, "LeftFoot", l, shin, NULL, 0, true);
-	mo_motion_set_frames(m, FRAMES);
 	for (size_t f = 0; f < FRAMES; f++) {
 		double *v = mo_frame(m, f);
 
@@ -48,27 +38,6 @@ static struct mo_motion *make_leg(void)
 		v[6] = 5.0 + 2.0 * (double)f;
 	}
 	return m;
-}
-
-static void camera(struct rnd_camera *rc, struct trk_camera *tc)
-{
-	double eye[3] = { 60, -8, 0 }, target[3] = { 0, -8, 0 }, up[3] = { 0, 1, 0 };
-
-	memset(rc, 0, sizeof(*rc));
-	rc->proj = RND_ORTHO;
-	rc->width = W;
-	rc->height = H;
-	rc->scale_px = 11;
-	rc->cx = W / 2.0;
-	rc->cy = H / 2.0 - 10;
-	CHECK(rnd_camera_look_at(rc, eye, target, up) == 0);
-	memcpy(tc->r, rc->r, sizeof(tc->r));
-	mo_mat_vec(rc->r, rc->pos, tc->t);
-	for (int i = 0; i < 3; i++)
-		tc->t[i] = -tc->t[i];
-	tc->scale = rc->scale_px;
-	tc->cx = rc->cx;
-	tc->cy = rc->cy;
 }
 
 static uint8_t frames[FRAMES][W * H];
@@ -103,7 +72,7 @@ int main(void)
 	rnd_look_default(&look);
 	look.seed = 7;
 	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
-	camera(&rc, &tc);
+	test_leg_camera(W, H, &rc, &tc);
 	for (size_t f = 0; f < FRAMES; f++) {
 		struct rnd_sample smp = { .world = world };
 		struct rnd_exposure ex = { .gain = 1, .frame_key = f };
