@@ -206,11 +206,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	}
 	for (int k = 0; k < nc; k++)
 		major[k] = trk_body_dof_rotation(tb, k) && owns[trk_body_dof_joint(tb, k)];
-	memcpy(cam.r, rcam->r, sizeof(cam.r));
-	mo_mat_vec(rcam->r, rcam->pos, cam.t);
-	for (int i = 0; i < 3; i++)
-		cam.t[i] = -cam.t[i];
-	cam.scale = rcam->scale_px;
+	rnd_camera_scaled_ortho(rcam, rcam->pos, cam.r, cam.t, &cam.scale); /* ortho only, below */
 	cam.cx = rcam->cx;
 	cam.cy = rcam->cy;
 	cam0 = cam;

@@ -124,20 +124,9 @@ static int parse(int argc, char **argv, struct options *o)
 
 static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct trk_camera *tc)
 {
-	memcpy(tc->r, rc->r, sizeof(tc->r));
-	mo_mat_vec(rc->r, rc->pos, tc->t);
-	for (int i = 0; i < 3; i++)
-		tc->t[i] = -tc->t[i];
+	rnd_camera_scaled_ortho(rc, x, tc->r, tc->t, &tc->scale);
 	tc->cx = rc->cx;
 	tc->cy = rc->cy;
-	if (rc->proj == RND_ORTHO) {
-		tc->scale = rc->scale_px;
-	} else { /* the scaled orthographic camera that matches it at the body's depth */
-		double q[3];
-		mo_mat_vec(rc->r, x, q);
-		double z = q[2] + tc->t[2];
-		tc->scale = rc->focal_px / (z > 1e-9 ? z : 1e-9);
-	}
 }
 
 static void write_vec(FILE *fp, const double *v, int n)

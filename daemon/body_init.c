@@ -143,20 +143,7 @@ void body_model_camera(const struct body_model *bm, const double x[3], unsigned 
 	double k = rc->width ? (double)width / rc->width : 1;
 
 	(void)height;
-	memcpy(tc->r, rc->r, sizeof(tc->r));
-	mo_mat_vec(rc->r, rc->pos, tc->t);
-	for (int i = 0; i < 3; i++)
-		tc->t[i] = -tc->t[i];
-	if (rc->proj == RND_ORTHO) {
-		tc->scale = rc->scale_px;
-	} else {
-		double q[3];
-
-		mo_mat_vec(rc->r, x, q);
-		double z = q[2] + tc->t[2];
-
-		tc->scale = rc->focal_px / (z > 1e-9 ? z : 1e-9);
-	}
+	rnd_camera_scaled_ortho(rc, x, tc->r, tc->t, &tc->scale);
 	/* Pixel centres: x' + 0.5 = k (x + 0.5) when the image is resized by k. */
 	tc->scale *= k;
 	tc->cx = k * (rc->cx + 0.5) - 0.5;

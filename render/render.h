@@ -46,6 +46,12 @@ int rnd_camera_look_at(struct rnd_camera *cam, const double eye[3], const double
 bool rnd_project(const struct rnd_camera *cam, const double x[3], double uv[2], double *depth);
 /* The viewing ray of pixel position (u, v): origin o and unit direction d (world). */
 void rnd_pixel_ray(const struct rnd_camera *cam, double u, double v, double o[3], double d[3]);
+/* The camera as a scaled orthographic one (the tracker's model, thesis eq 2.14): a world
+ * point X goes to Q = r X + t and to the pixel (scale Q_x + cx, scale Q_y + cy). A
+ * perspective camera is matched at the depth of world point x (the body); an orthographic
+ * one is exact and ignores x. Thread: any. */
+void rnd_camera_scaled_ortho(const struct rnd_camera *cam, const double x[3], double r[9], double t[3],
+			     double *scale);
 /* "scaled_orthographic" or "perspective". */
 const char *rnd_projection_name(enum rnd_projection p);
 

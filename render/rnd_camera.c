@@ -4,7 +4,9 @@
 
 #include <errno.h>
 #include <math.h>
+#include <string.h>
 
+#include "motion/rot.h"
 #include "render/rnd_private.h"
 
 const char *rnd_projection_name(enum rnd_projection p)
@@ -155,4 +157,23 @@ void rnd_camera_frame_box(struct rnd_camera *cam, double az_deg, double el_deg, 
 			eye[i] = centre[i] + back[i] * dist;
 		rnd_camera_look_at(cam, eye, centre, up);
 	}
+}
+
+void rnd_camera_scaled_ortho(const struct rnd_camera *cam, const double x[3], double r[9], double t[3],
+			     double *scale)
+{
+	double q[3];
+
+	memcpy(r, cam->r, 9 * sizeof(double));
+	mo_mat_vec(cam->r, cam->pos, t);
+	for (int i = 0; i < 3; i++)
+		t[i] = -t[i];
+	if (cam->proj == RND_ORTHO) {
+		*scale = cam->scale_px;
+		return;
+	}
+	mo_mat_vec(cam->r, x, q);
+	double z = q[2] + t[2];
+
+	*scale = cam->focal_px / (z > 1e-9 ? z : 1e-9);
 }

@@ -4,7 +4,6 @@
 
 #include <string.h>
 
-#include "motion/rot.h"
 #include "tests/check.h"
 
 struct mo_motion *test_leg_skeleton(bool hips_position, size_t n_frames)
@@ -37,12 +36,7 @@ void test_leg_camera(unsigned width, unsigned height, struct rnd_camera *rc, str
 	rc->cx = width / 2.0;
 	rc->cy = height / 2.0 - 10;
 	CHECK(rnd_camera_look_at(rc, eye, target, up) == 0);
-	/* render: x_cam = R (X - pos), u = cx + s x_cam.x; tracker: Q = r X + t, u = cx + s Q_x */
-	memcpy(tc->r, rc->r, sizeof(tc->r));
-	mo_mat_vec(rc->r, rc->pos, tc->t);
-	for (int i = 0; i < 3; i++)
-		tc->t[i] = -tc->t[i];
-	tc->scale = rc->scale_px;
+	rnd_camera_scaled_ortho(rc, target, tc->r, tc->t, &tc->scale);
 	tc->cx = rc->cx;
 	tc->cy = rc->cy;
 }

@@ -23,11 +23,7 @@ static uint8_t *img[N];
 
 static void to_trk_camera(const struct rnd_camera *rc, struct trk_camera *tc)
 {
-	memcpy(tc->r, rc->r, sizeof(tc->r));
-	mo_mat_vec(rc->r, rc->pos, tc->t);
-	for (int i = 0; i < 3; i++)
-		tc->t[i] = -tc->t[i];
-	tc->scale = rc->scale_px;
+	rnd_camera_scaled_ortho(rc, rc->pos, tc->r, tc->t, &tc->scale); /* orthographic: exact */
 	tc->cx = rc->cx;
 	tc->cy = rc->cy;
 }
