@@ -7,7 +7,8 @@
 #   2. CPU and memory (RSS) of the daemon over a long take (SOAK_S, default 600 s), sampled
 #      every 10 s: memory must not grow;
 #   3. time from `stop` of a 30 s take to its textured results and preview images.
-# Usage: bench/daemon_soak.sh [BUILD_DIR]   (env: SOAK_S, TAKE_S, KEEP=1 keeps the work dir)
+# Usage: bench/daemon_soak.sh [BUILD_DIR]   (env: SOAK_S, TAKE_S, KEEP=1 keeps the work dir,
+#   BODY_BACKGROUND=flat:90 for the drift control the bundled clip gets; the renders' level is 90)
 # Run it alone: it measures CPU, so the test suite in parallel would spoil the figures.
 set -euo pipefail
 build=${1:-build}
@@ -33,7 +34,7 @@ frames=$(python3 -c 'import json, sys; print(len(json.load(open(sys.argv[1]))["f
 echo "clip: $bvh rendered at 640x480, 30 fps, $frames frames, looped (each loop restarts the tracker from the truth)"
 
 "$build/mocapd" --headless --takes "$work/takes" --control "$work/control" --config=/dev/null \
-	--source "file:$work/walk640.y4m?realtime=1&loop=1" --max-size 640x480 >"$work/mocapd.log" 2>&1 &
+	--source "file:$work/walk640.y4m?realtime=1&loop=1" --max-size 640x480 ${BODY_BACKGROUND:+--body-background=$BODY_BACKGROUND} >"$work/mocapd.log" 2>&1 &
 pid=$!
 wait_for "ctl status >/dev/null 2>&1" || { cat "$work/mocapd.log"; exit 1; }
 ctl status | grep -q '"tracking_stage":"kinematic-chain"' || { echo "body tracker not running: $(ctl status)"; exit 1; }
@@ -85,7 +86,9 @@ ts=$(date +%s%N)
 ctl stop >/dev/null
 wait_for "[ -d $work/takes/short ]" 6000
 tp=$(date +%s%N)
-wait_for "[ -e $work/takes/short/textured-3.bvh ]" 6000
+# The texture step is done when meta.json records it (P results, fewer when the take
+# offers fewer distinct paths).
+wait_for "python3 -c 'import json, sys; json.load(open(sys.argv[1]))[\"texture\"][\"ms\"]' $work/takes/short/meta.json 2>/dev/null" 6000
 tt=$(date +%s%N)
 wait_for "grep -q '\"preview\": {\"ms\"' $work/takes/short/meta.json" 6000 || { echo "no preview"; cat "$work/takes/short/meta.json"; exit 1; }
 tv=$(date +%s%N)
