@@ -344,6 +344,266 @@ static void header(const struct scene *s, size_t first)
 	free(pw);
 }
 
+/* ---- --3d: the 3D image side on real motion (CMU walk and dance) ------------------------ */
+
+/* Bones whose length the 3D solve recovers (both ends are solved joints): named by the joint
+ * at their far end (its OFFSET is the bone), and the hinges whose axes are compared. */
+static const char *const bones3d[] = { "LeftLeg", "LeftFoot", "RightLeg", "RightFoot",
+				       "LeftForeArm", "LeftHand", "RightForeArm", "RightHand" };
+#define N_BONES3D (int)(sizeof(bones3d) / sizeof(bones3d[0]))
+static const char *const hinges3d[] = { "LeftLeg", "RightLeg", "LeftForeArm", "RightForeArm" };
+#define N_HINGES3D (int)(sizeof(hinges3d) / sizeof(hinges3d[0]))
+
+static double norm3(const double v[3])
+{
+	return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+/* The truth's hinge axis of joint k (world, frame `first`): the rank-1 fit of the true
+ * relative rotations M_p,j^-1 M_k,j over the frames the solve sees (a real knee is not an
+ * exact hinge; *conf gets how close to one it is). */
+static int true_axis(const struct mo_motion *m, int k, double first, double step, int n, double axis[3],
+		     double *conf)
+{
+	int nj = m->n_joints, p = m->joints[k].parent, t = n - 1;
+	struct mo_xform *w0 = calloc((size_t)nj, sizeof(*w0)), *wj = calloc((size_t)nj, sizeof(*wj));
+	struct mo_xform *scratch = calloc((size_t)nj, sizeof(*scratch));
+	double *a = calloc((size_t)5 * (size_t)t, sizeof(double));
+	struct skel_hinge h;
+
+	rnd_pose_at(m, first, w0, scratch);
+	for (int j = 1; j < n; j++) {
+		double rp[9], rk[9], rel[9], tmp[9], rv[3];
+		rnd_pose_at(m, first + step * j, wj, scratch);
+		/* segment motions in world: W_j W_0^-1; relative: R_p0 R_pj^T R_kj R_k0^T */
+		mo_mat_transpose(wj[p].r, tmp);
+		mo_mat_mul(w0[p].r, tmp, rp);
+		mo_mat_transpose(w0[k].r, tmp);
+		mo_mat_mul(wj[k].r, tmp, rk);
+		mo_mat_mul(rp, rk, rel);
+		mo_mat_to_rotvec(rel, rv);
+		for (int i = 0; i < 3; i++)
+			a[i * t + j - 1] = rv[i];
+	}
+	int r = skel_factor_hinge(a, 5, t, NULL, NULL, &h, NULL);
+	memcpy(axis, h.omega, sizeof(h.omega));
+	*conf = h.confidence;
+	free(w0);
+	free(wj);
+	free(scratch);
+	free(a);
+	return r;
+}
+
+struct scene3d {
+	struct mo_motion *m, *prior;
+	struct rnd_body *rb, *pb;
+	struct rnd_renderer *rr;
+	struct rnd_camera cam;
+	struct trk_camera tcam;
+	struct rnd_look look; /* the renderer borrows it */
+	struct trk_capsule *caps;
+	int n_caps;
+	unsigned w, h;
+	uint8_t *img[MAX_FRAMES];
+	struct frame fr[MAX_FRAMES];
+	const struct frame *fp[MAX_FRAMES];
+};
+
+static int scene3d_create(struct scene3d *s, const char *bvh, unsigned w, unsigned h, double first,
+			  double last, double az)
+{
+	double lo[3], hi[3];
+
+	memset(s, 0, sizeof(*s));
+	if (mo_bvh_read(bvh, NULL, &s->m))
+		return -1;
+	s->w = w;
+	s->h = h;
+	if (rnd_body_create(s->m, (size_t)first, NULL, &s->rb))
+		return -1;
+	/* the prior: every bone alternately 20 % long and short */
+	s->prior = mo_motion_clone(s->m);
+	for (int k = 1, n = 0; k < s->m->n_joints; k++) {
+		double f = (n++ & 1) ? 0.8 : 1.2;
+		for (int i = 0; i < 3; i++)
+			s->prior->joints[k].offset[i] *= f;
+	}
+	if (rnd_body_create(s->prior, (size_t)first, NULL, &s->pb))
+		return -1;
+	s->n_caps = s->pb->n_segments < 254 ? s->pb->n_segments : 254;
+	s->caps = calloc((size_t)s->n_caps, sizeof(*s->caps));
+	for (int i = 0; i < s->n_caps; i++) {
+		s->caps[i].joint = s->pb->seg[i].joint;
+		memcpy(s->caps[i].a, s->pb->seg[i].a, sizeof(s->caps->a));
+		memcpy(s->caps[i].b, s->pb->seg[i].b, sizeof(s->caps->b));
+		s->caps[i].radius = s->pb->seg[i].radius;
+	}
+	s->cam = (struct rnd_camera){ .proj = RND_ORTHO, .width = w, .height = h };
+	rnd_body_bounds(s->rb, s->m, (size_t)first, (size_t)last + 1, 4, lo, hi);
+	rnd_camera_frame_box(&s->cam, az, 10, lo, hi, 0.05);
+	rnd_camera_scaled_ortho(&s->cam, s->cam.pos, s->tcam.r, s->tcam.t, &s->tcam.scale);
+	s->tcam.cx = s->cam.cx;
+	s->tcam.cy = s->cam.cy;
+	rnd_look_default(&s->look);
+	s->look.texture = RND_TEX_NOISE;
+	s->look.contrast = 0.6;
+	s->look.seed = 5;
+	if (rnd_renderer_create(s->rb, &s->look, w, h, &s->rr))
+		return -1;
+	for (int f = 0; f < MAX_FRAMES; f++)
+		s->img[f] = malloc((size_t)w * h);
+	return 0;
+}
+
+static void scene3d_destroy(struct scene3d *s)
+{
+	for (int f = 0; f < MAX_FRAMES; f++)
+		free(s->img[f]);
+	free(s->caps);
+	rnd_renderer_destroy(s->rr);
+	rnd_body_destroy(s->pb);
+	rnd_body_destroy(s->rb);
+	mo_motion_destroy(s->prior);
+	mo_motion_destroy(s->m);
+}
+
+static void scene3d_render(struct scene3d *s, int n, double first, double step)
+{
+	struct mo_xform *world = calloc((size_t)s->m->n_joints, sizeof(*world));
+	struct mo_xform *scratch = calloc((size_t)s->m->n_joints, sizeof(*scratch));
+
+	for (int f = 0; f < n; f++) {
+		struct rnd_sample smp = { .world = world };
+		struct rnd_exposure ex = { .gain = 1, .frame_key = (uint64_t)f + 1 };
+		rnd_pose_at(s->m, first + step * f, world, scratch);
+		rnd_render_image(s->rr, &s->cam, &smp, 1, &ex, s->img[f]);
+		s->fr[f] = (struct frame){ .luma = s->img[f], .width = s->w, .height = s->h, .stride = s->w };
+		s->fp[f] = &s->fr[f];
+	}
+	free(world);
+	free(scratch);
+}
+
+/* One row: bone length errors (%, solved; the prior is +-20 %), hinge axis errors (degrees),
+ * joints solved, CPU ms. */
+static void solve3d_row(struct scene3d *s, const char *label, int n, double first, double step)
+{
+	struct skel_solve3d_config cfg = { .width = s->w, .height = s->h };
+	struct skel_solve3d *sv;
+	int nj = s->m->n_joints, solved = 0;
+	struct skel_joint3d *fits = calloc((size_t)nj, sizeof(*fits));
+	struct mo_motion *out = NULL;
+	/* values0: the pose at the first frame (integral source frames) */
+	const double *values0 = mo_frame(s->m, (size_t)first);
+
+	if (skel_solve3d_create(&cfg, &sv)) {
+		free(fits);
+		return;
+	}
+	double t0 = now_cpu();
+	int r = skel_solve3d_solve(sv, s->fp, n, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, &out);
+	double ms = 1e3 * (now_cpu() - t0);
+	for (int k = 0; k < nj; k++)
+		solved += fits[k].status == SKEL_SOLVED;
+	printf("| %-6s | %3d |", label, n);
+	double worst = 0;
+	for (int i = 0; i < N_BONES3D; i++) {
+		int k = mo_find_joint(s->m, bones3d[i]), p = k >= 0 ? s->m->joints[k].parent : -1;
+		if (k < 0 || r || fits[k].status != SKEL_SOLVED || fits[p].status != SKEL_SOLVED) {
+			printf("   -   |");
+			continue;
+		}
+		double e = 100 * (norm3(out->joints[k].offset) / norm3(s->m->joints[k].offset) - 1);
+		worst = fmax(worst, fabs(e));
+		printf(" %+5.1f |", e);
+	}
+	printf(" %4.1f |", worst);
+	for (int i = 0; i < N_HINGES3D; i++) {
+		int k = mo_find_joint(s->m, hinges3d[i]);
+		double ax[3], conf;
+		if (k < 0 || r || fits[k].status != SKEL_SOLVED || fits[k].ball ||
+		    true_axis(s->m, k, first, step, n, ax, &conf)) {
+			printf("   -   |");
+			continue;
+		}
+		double c = fabs(ax[0] * fits[k].axis[0] + ax[1] * fits[k].axis[1] + ax[2] * fits[k].axis[2]);
+		printf(" %5.1f |", acos(fmin(1, c)) * 180 / M_PI);
+	}
+	printf(" %2d | %7.1f |\n", solved, ms);
+	if (getenv("SOLVE_BENCH_DEBUG")) {
+		struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
+		mo_fk(s->m, values0, world);
+		for (int k = 0; k < nj; k++) {
+			double d[3], dp[3];
+			for (int i = 0; i < 3; i++) {
+				d[i] = (fits[k].pos[i] - world[k].t[i]) * s->tcam.scale;
+				dp[i] = (fits[k].prior_pos[i] - world[k].t[i]) * s->tcam.scale;
+			}
+			fprintf(stderr, "%-14s %-12s %s par %2d conf %.3f px %4zu rms %5.2f err %6.2f px (prior %6.2f) rot %.1f\n",
+				s->m->joints[k].name, skel_status_name(fits[k].status), fits[k].ball ? "ball " : "hinge",
+				fits[k].parent_segment, fits[k].hinge.confidence, fits[k].pixels, fits[k].rms_residual,
+				norm3(d), norm3(dp), fits[k].hinge.max_rotation_rad * 180 / M_PI);
+		}
+		free(world);
+	}
+	mo_motion_destroy(out);
+	skel_solve3d_destroy(sv);
+	free(fits);
+}
+
+static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int n_ns)
+{
+	static const struct {
+		const char *label, *file;
+		double first, step, az;
+	} clips[] = {
+		{ "walk", "bvh/cmu_07_01_walk.bvh", 1, 2, 60 }, /* frame 0 is a T-pose */
+		{ "dance", "bvh/cmu_05_02_dance-expressive-arms-pirouette.bvh", 200, 4, 30 },
+	};
+
+	printf("### 3D image side, %ux%u, prior bones +-20 %%\n\n", w, h);
+	printf("bone length error of the solved skeleton (%%, the prior's is +-20), hinge axis error against\n"
+	       "the truth's rank-1 axis (degrees), joints solved, solve CPU ms (one thread)\n\n");
+	printf("| clip | N |");
+	for (int i = 0; i < N_BONES3D; i++)
+		printf(" %-5.5s |", bones3d[i]);
+	printf(" worst %% |");
+	for (int i = 0; i < N_HINGES3D; i++)
+		printf(" ax %-5.5s |", hinges3d[i]);
+	printf(" solved | CPU ms |\n|---|---|");
+	for (int i = 0; i < N_BONES3D + 1 + N_HINGES3D + 2; i++)
+		printf("---|");
+	printf("\n");
+	for (size_t c = 0; c < sizeof(clips) / sizeof(clips[0]); c++) {
+		char path[1024];
+		struct scene3d s;
+		int most = 0;
+		for (int i = 0; i < n_ns; i++)
+			most = ns[i] > most ? ns[i] : most;
+		snprintf(path, sizeof(path), "%s/%s", data, clips[c].file);
+		if (scene3d_create(&s, path, w, h, clips[c].first, clips[c].first + clips[c].step * (most - 1),
+				   clips[c].az)) {
+			fprintf(stderr, "solve_bench: cannot set up %s\n", path);
+			return 1;
+		}
+		scene3d_render(&s, most, clips[c].first, getenv("SOLVE_BENCH_STEP") ? atof(getenv("SOLVE_BENCH_STEP")) : clips[c].step);
+		if (getenv("SOLVE_BENCH_PGM")) {
+			FILE *fp = fopen(getenv("SOLVE_BENCH_PGM"), "wb");
+			if (fp) {
+				fprintf(fp, "P5\n%u %u\n255\n", w, h);
+				fwrite(s.img[0], 1, (size_t)w * h, fp);
+				fclose(fp);
+			}
+		}
+		for (int i = 0; i < n_ns; i++)
+			solve3d_row(&s, clips[c].label, ns[i], clips[c].first, clips[c].step);
+		scene3d_destroy(&s);
+	}
+	printf("\n");
+	return 0;
+}
+
 int main(int argc, char **argv)
 {
 	/* --tracker: only the tracker figure (solved against perturbed skeleton) */
@@ -357,6 +617,21 @@ int main(int argc, char **argv)
 	static const double noises[] = { 0, 2, 5 };
 	struct scene s;
 
+	if (argc > 1 && !strcmp(argv[1], "--3d")) {
+		/* --3d [N ...]: the 3D image side on the CMU walk and dance at 640x480 */
+		const char *data = getenv("MOCAP_DATA") ? getenv("MOCAP_DATA") : "../shared/data";
+		int ns[8], n_ns = 0;
+		for (int i = 2; i < argc && n_ns < 8; i++)
+			if (atoi(argv[i]) >= 2 && atoi(argv[i]) <= MAX_FRAMES)
+				ns[n_ns++] = atoi(argv[i]);
+		if (!n_ns) {
+			static const int def[] = { 10, 30, 60, 100 };
+			memcpy(ns, def, sizeof(def));
+			n_ns = 4;
+		}
+		unsigned w = getenv("SOLVE_BENCH_W") ? (unsigned)atoi(getenv("SOLVE_BENCH_W")) : 640;
+		return bench3d(data, w, w * 3 / 4, ns, n_ns);
+	}
 	printf("solve_bench: planar hop figure, prior bones +-20 %%, from source frame 20; error = image\n"
 	       "distance at the first frame from the true joint (px); unsolved joints show their status\n\n");
 	for (unsigned scale = 2; scale >= 1; scale--) {

@@ -3,6 +3,7 @@
  * followed by a rigid image motion, each joint's motion taken relative to its parent's, and
  * the 3 x t matrix of every joint factored by skel_factor_hinge. */
 #include "skeleton_solve/skeleton_solve.h"
+#include "skeleton_solve/skel_private.h"
 
 #include <errno.h>
 #include <math.h>
@@ -113,100 +114,8 @@ void skel_planar_destroy(struct skel_planar *sp)
 	free(sp);
 }
 
-/* Chamfer (3-4) distance of every pixel to the nearest pixel of another segment (the
- * background and the image border count): how far inside its own segment a pixel is. */
-static void distance_map(const uint8_t *seg, unsigned w, unsigned h, float *d)
-{
-	const float big = 1e9f;
 
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++) {
-			size_t i = (size_t)y * w + x;
-			d[i] = seg[i] ? big : 0;
-		}
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++) {
-			size_t i = (size_t)y * w + x;
-			if (!d[i])
-				continue;
-			float v = d[i];
-			uint8_t s = seg[i];
-			/* a neighbour of another label (or outside) is at distance 3 (one pixel) */
-			float l = x ? (seg[i - 1] == s ? d[i - 1] + 3 : 3) : 3;
-			float u = y ? (seg[i - w] == s ? d[i - w] + 3 : 3) : 3;
-			float ul = x && y ? (seg[i - w - 1] == s ? d[i - w - 1] + 4 : 4) : 4;
-			float ur = y && x + 1 < w ? (seg[i - w + 1] == s ? d[i - w + 1] + 4 : 4) : 4;
-			v = fminf(fminf(v, l), fminf(u, fminf(ul, ur)));
-			d[i] = v;
-		}
-	for (unsigned y = h; y-- > 0;)
-		for (unsigned x = w; x-- > 0;) {
-			size_t i = (size_t)y * w + x;
-			if (!d[i])
-				continue;
-			float v = d[i];
-			uint8_t s = seg[i];
-			float r = x + 1 < w ? (seg[i + 1] == s ? d[i + 1] + 3 : 3) : 3;
-			float dn = y + 1 < h ? (seg[i + w] == s ? d[i + w] + 3 : 3) : 3;
-			float dr = x + 1 < w && y + 1 < h ? (seg[i + w + 1] == s ? d[i + w + 1] + 4 : 4) : 4;
-			float dl = x && y + 1 < h ? (seg[i + w - 1] == s ? d[i + w - 1] + 4 : 4) : 4;
-			v = fminf(fminf(v, r), fminf(dn, fminf(dr, dl)));
-			d[i] = v;
-		}
-	for (size_t i = 0; i < (size_t)w * h; i++)
-		d[i] /= 3;
-}
 
-static inline int sample(const struct trk_image *im, double x, double y, double *v)
-{
-	if (!(x >= 0 && y >= 0 && x <= im->width - 1 && y <= im->height - 1))
-		return 0;
-	int x0 = (int)x, y0 = (int)y;
-	if (x0 > (int)im->width - 2)
-		x0 = (int)im->width - 2;
-	if (y0 > (int)im->height - 2)
-		y0 = (int)im->height - 2;
-	double fx = x - x0, fy = y - y0;
-	const float *r0 = im->data + (size_t)y0 * im->stride + x0, *r1 = r0 + im->stride;
-	*v = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
-	return 1;
-}
-
-/* Solves the n x n system a x = b in place (Gaussian elimination, partial pivoting).
- * Returns 0 or -1 if singular. */
-static int solve_small(double *a, double *b, int n)
-{
-	for (int c = 0; c < n; c++) {
-		int p = c;
-		for (int r = c + 1; r < n; r++)
-			if (fabs(a[r * n + c]) > fabs(a[p * n + c]))
-				p = r;
-		if (!(fabs(a[p * n + c]) > 1e-12 * (fabs(a[0]) + 1e-30)))
-			return -1;
-		if (p != c) {
-			for (int k = 0; k < n; k++) {
-				double tmp = a[c * n + k];
-				a[c * n + k] = a[p * n + k];
-				a[p * n + k] = tmp;
-			}
-			double tmp = b[c];
-			b[c] = b[p];
-			b[p] = tmp;
-		}
-		for (int r = c + 1; r < n; r++) {
-			double f = a[r * n + c] / a[c * n + c];
-			for (int k = c; k < n; k++)
-				a[r * n + k] -= f * a[c * n + k];
-			b[r] -= f * b[c];
-		}
-	}
-	for (int c = n - 1; c >= 0; c--) {
-		for (int k = c + 1; k < n; k++)
-			b[c] -= a[c * n + k] * b[k];
-		b[c] /= a[c * n + c];
-	}
-	return 0;
-}
 
 /* Support pixels a level needs: the configured count at level 0, fewer at coarse levels
  * (a quarter per level, at least 12), which carry large motion to the fine ones. */
@@ -279,7 +188,7 @@ static HOT double track_segment(const struct skel_planar *sp, const struct seg_p
 					double wx = co * p->x - si * p->y + ml.d[0];
 					double wy = si * p->x + co * p->y + ml.d[1];
 					double v;
-					if (!sample(im, wx, wy, &v))
+					if (!skel_sample(im, wx, wy, &v))
 						continue;
 					double r = v - (p->t + br[0] + br[1] * row[4] + br[2] * row[5]);
 					double w = 1;
@@ -337,7 +246,7 @@ static HOT double track_segment(const struct skel_planar *sp, const struct seg_p
 			}
 			if (inside < level_min(sp, l) / 2 + 6)
 				break;
-			if (solve_small(h, b, 6))
+			if (skel_solve_small(h, b, 6))
 				break;
 			/* m <- m o W(dp)^-1, W(dp)(x) = R(dth) (x - c) + c + dt */
 			struct skel_rigid2 wd = { b[0], { 0, 0 } }, wi;
@@ -381,7 +290,7 @@ static HOT double segment_cost(const struct skel_planar *sp, const struct seg_px
 	for (size_t i = 0; i < s->n[l] && i < sp->cfg.max_pixels * 8; i++) {
 		const struct px *p = &s->p[l][i];
 		double v;
-		if (!sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
+		if (!skel_sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
 			continue;
 		res[n] = v - p->t;
 		mean += res[n];
@@ -410,7 +319,7 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 		int lab = sp->labels[i];
 		seg[i] = lab ? (uint8_t)(caps[lab - 1].joint % 255 + 1) : 0;
 	}
-	distance_map(seg, w, h, sp->dist);
+	skel_distance_map(seg, w, h, sp->dist);
 	/* around each joint the prior's labels are least sure (a bone 20 % off moves the border
 	 * between parent and child): no segment uses pixels there */
 	for (int k = 0; excl && k < n_joints; k++) {
@@ -492,27 +401,6 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 	free(seg);
 }
 
-/* The image and trk_gradient's central differences at (x, y), bilinear: the differences of
- * bilinear samples one pixel apart are the bilinear samples of the differences (exactly,
- * away from the border, where the differences turn one-sided). Computed here at the
- * segments' pixels only, instead of gradient images of every level of every frame. */
-static inline int sample_with_gradient(const struct trk_image *im, double x, double y, double *v, double *gx,
-				       double *gy)
-{
-	double a = 0, b = 0;
-	double xl = x - 1 >= 0 ? x - 1 : 0, xr = x + 1 <= im->width - 1 ? x + 1 : im->width - 1;
-	double yu = y - 1 >= 0 ? y - 1 : 0, yd = y + 1 <= im->height - 1 ? y + 1 : im->height - 1;
-
-	if (!sample(im, x, y, v) || !(xr > xl) || !(yd > yu))
-		return 0;
-	sample(im, xr, y, &a);
-	sample(im, xl, y, &b);
-	*gx = (a - b) / (xr - xl);
-	sample(im, x, yd, &a);
-	sample(im, x, yu, &b);
-	*gy = (a - b) / (yd - yu);
-	return 1;
-}
 
 /* The segment's frame-0 pixels carried into frame j-1 (sp->p0 and its gradients) by m, the
  * segment's motion from frame 0 to frame j-1: the template of the pair (j-1, j), sampled
@@ -530,7 +418,7 @@ static HOT void carry_pixels(const struct skel_planar *sp, const struct seg_px *
 		for (size_t i = 0; i < base->n[l]; i++) {
 			const struct px *b = &base->p[l][i];
 			double x = co * b->x - si * b->y + dx, y = si * b->x + co * b->y + dy, v, gx, gy;
-			if (!sample_with_gradient(im, x, y, &v, &gx, &gy))
+			if (!skel_sample_grad(im, x, y, &v, &gx, &gy))
 				continue;
 			out->p[l][n++] = (struct px){ (float)x, (float)y, (float)v, (float)gx, (float)gy };
 		}

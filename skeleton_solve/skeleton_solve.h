@@ -214,6 +214,81 @@ int skel_solve_take(struct skel_planar *sp, const struct frame *const *frames, i
 		    const struct trk_capsule *caps, int n_caps, const char *hold, struct skel_take *out);
 void skel_take_release(struct skel_take *take);
 
+/* ---- the 3D image side (eq 2.27-2.40 under scaled orthography) ------------------------ */
+
+/* Every segment (its support pixels at frame 0's prior pose, with the depth of the prior's
+ * capsules there, trk_support_render) is followed frame pair by frame pair (j-1, j) by a
+ * rigid motion of space seen through the scaled orthographic camera: the 5 observable
+ * unknowns of eq 2.27 (omega dtheta, v1 dtheta, v2 dtheta), fitted to the rows J~ of eq
+ * 2.29, [-Iy z, Ix z, Iy x - Ix y, Ix, Iy] (x, y, z the pixel's surface point relative to the
+ * segment's centroid), with brightness offset and ramp and Tukey weights as the planar side;
+ * iterated with warping, coarse to fine, inverse compositional. The steps compose into the
+ * motion M_j from frame 0 to frame j (v3, the motion along the viewing axis, is unseen and is
+ * fixed per joint so that the joint keeps one depth on both sides). A joint's motion is its
+ * segment's seen from its parent's, M_parent^-1 M_joint: a rotation about the joint's fixed
+ * place whatever the parent does. Its twists (omega theta_j; v1 theta_j; v2 theta_j) for
+ * j = 1..t form the 5 x t matrix A: skel_factor_hinge when it is rank 1 (knees, elbows: the
+ * confidence passes), else skel_ball_center (hips, shoulders: three rotation channels). The
+ * joint's depth correction and the fit are iterated (the v3 fix uses the joint's place). */
+enum skel_joint_kind {
+	SKEL_KIND_AUTO = 0, /* a hinge if A is rank 1 (confidence >= min_confidence), else a ball */
+	SKEL_KIND_HINGE,    /* only a hinge fit; a low confidence: SKEL_IMPLAUSIBLE */
+	SKEL_KIND_BALL,     /* only the ball centre */
+};
+
+struct skel_solve3d_config {
+	unsigned width, height;  /* frame size */
+	unsigned levels;         /* pyramid levels, 0: automatic (trk_pyramid_create) */
+	unsigned iterations;     /* per level at most, 0: 20 */
+	double robust_k;         /* Tukey cut-off, grey levels; 0: 20, < 0: least squares */
+	double erode_px;         /* pixels nearer a segment's outline than this are not used, 0: 1.5 */
+	double min_rotation_deg; /* a joint that turns less is reported as not moving, 0: 3 */
+	size_t min_pixels;       /* fewer support pixels: the segment is not followed, 0: 60 */
+	size_t max_pixels;       /* per segment and level at most (an even spread), 0: 600 */
+	double joint_margin;     /* share of a bone (in the image) around each joint no segment
+				  * uses (the prior's border between parent and child is unsure
+				  * there), 0: 0.25, < 0: none */
+	double min_confidence;   /* a hinge fit needs 1 - s2/s1 above this, 0: 0.8 */
+	double max_move;         /* a joint further from the prior than this share of the prior
+				  * bone to its parent (+ 3 px) is rejected, 0: 0.5 */
+	unsigned refine;         /* rounds of the v3 fix and the fit, 0: 3 */
+	const enum skel_joint_kind *kinds; /* per joint of the skeleton (borrowed: it must
+					    * outlive the solver), NULL: all AUTO */
+};
+
+struct skel_joint3d {
+	int joint;               /* index in the skeleton */
+	int parent_segment;      /* the joint whose segment the motion is measured against, -1 */
+	enum skel_status status; /* SKEL_SOLVED or why not */
+	int ball;                /* 1: solved as a ball joint (skel_ball_center), 0: a hinge */
+	double pos[3];           /* solved world position at frame 0 (the prior's if unsolved) */
+	double prior_pos[3];     /* where the prior skeleton put it */
+	double axis[3];          /* hinges: the unit axis in world coordinates at frame 0 */
+	struct skel_hinge hinge; /* the hinge fit (omega in camera coordinates, q relative to the
+				  * prior, image pixels and image-scaled depth) */
+	struct skel_ball ball_fit; /* the ball fit (same frame), when tried */
+	size_t pixels;           /* support pixels of the joint's segment at level 0 */
+	double rms_residual;     /* of the segment's fits over the frames, grey levels */
+};
+
+struct skel_solve3d;
+
+int skel_solve3d_create(const struct skel_solve3d_config *cfg, struct skel_solve3d **out);
+void skel_solve3d_destroy(struct skel_solve3d *s); /* NULL is fine */
+/* Solves the joint locations from frames[0..n_frames) (pairs (0, j), j = 1..n_frames-1), as
+ * skel_planar_solve takes them: skel the prior, values0 its channel values at frame 0, cam the
+ * camera, caps its capsules. fits gets skel->n_joints entries (a joint with no rotation
+ * channel, an End Site, the root: SKEL_NO_MOTION). *out (may be NULL) gets a copy of skel with
+ * every solved joint's OFFSET moved to its solved 3D place at frame 0 (unsolved joints and
+ * End Sites ride on their parents). Allocates its per-solve buffers once per call (none per
+ * frame). Returns 0 (some joints may be unsolved: see fits), -EINVAL (logged: sizes, fewer
+ * than 2 frames) or -ENODATA (no joint solved; with 2 frames every joint is
+ * SKEL_TOO_FEW_FRAMES, one pair cannot show a rank). */
+int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames, int n_frames,
+		       const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+		       const struct trk_capsule *caps, int n_caps, struct skel_joint3d *fits,
+		       struct mo_motion **out);
+
 #ifdef __cplusplus
 }
 #endif
