@@ -424,8 +424,9 @@ static int scene3d_create(struct scene3d *s, const char *bvh, unsigned w, unsign
 		return -1;
 	/* the prior: every bone alternately 20 % long and short */
 	s->prior = mo_motion_clone(s->m);
+	double pert = getenv("SOLVE_BENCH_PERTURB") ? atof(getenv("SOLVE_BENCH_PERTURB")) : 0.2;
 	for (int k = 1, n = 0; k < s->m->n_joints; k++) {
-		double f = (n++ & 1) ? 0.8 : 1.2;
+		double f = (n++ & 1) ? 1 - pert : 1 + pert;
 		for (int i = 0; i < 3; i++)
 			s->prior->joints[k].offset[i] *= f;
 	}
@@ -449,6 +450,8 @@ static int scene3d_create(struct scene3d *s, const char *bvh, unsigned w, unsign
 	s->look.texture = RND_TEX_NOISE;
 	s->look.contrast = 0.6;
 	s->look.seed = 5;
+	/* a finer pattern than the default 4 % of stature: the segments' fits need texture */
+	s->look.texture_period = getenv("SOLVE_BENCH_TEX") ? atof(getenv("SOLVE_BENCH_TEX")) * s->rb->stature : 0;
 	if (rnd_renderer_create(s->rb, &s->look, w, h, &s->rr))
 		return -1;
 	for (int f = 0; f < MAX_FRAMES; f++)
@@ -489,9 +492,20 @@ static void scene3d_render(struct scene3d *s, int n, double first, double step)
  * joints solved, CPU ms. */
 static void solve3d_row(struct scene3d *s, const char *label, int n, double first, double step)
 {
-	struct skel_solve3d_config cfg = { .width = s->w, .height = s->h };
-	struct skel_solve3d *sv;
 	int nj = s->m->n_joints, solved = 0;
+	/* the kinds: knees and elbows hinges, hips and shoulders balls, the rest AUTO */
+	enum skel_joint_kind *kinds = calloc((size_t)nj, sizeof(*kinds));
+	for (int k = 0; k < nj; k++) {
+		const char *nm = s->m->joints[k].name;
+		if (!strcmp(nm, "LeftLeg") || !strcmp(nm, "RightLeg") || !strcmp(nm, "LeftForeArm") ||
+		    !strcmp(nm, "RightForeArm"))
+			kinds[k] = SKEL_KIND_HINGE;
+		else if (!strcmp(nm, "LeftUpLeg") || !strcmp(nm, "RightUpLeg") || !strcmp(nm, "LeftArm") ||
+			 !strcmp(nm, "RightArm"))
+			kinds[k] = SKEL_KIND_BALL;
+	}
+	struct skel_solve3d_config cfg = { .width = s->w, .height = s->h, .kinds = kinds };
+	struct skel_solve3d *sv;
 	struct skel_joint3d *fits = calloc((size_t)nj, sizeof(*fits));
 	struct mo_motion *out = NULL;
 	/* values0: the pose at the first frame (integral source frames) */
@@ -499,6 +513,7 @@ static void solve3d_row(struct scene3d *s, const char *label, int n, double firs
 
 	if (skel_solve3d_create(&cfg, &sv)) {
 		free(fits);
+		free(kinds);
 		return;
 	}
 	double t0 = now_cpu();
@@ -550,6 +565,7 @@ static void solve3d_row(struct scene3d *s, const char *label, int n, double firs
 	mo_motion_destroy(out);
 	skel_solve3d_destroy(sv);
 	free(fits);
+	free(kinds);
 }
 
 static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int n_ns)
@@ -558,7 +574,7 @@ static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int 
 		const char *label, *file;
 		double first, step, az;
 	} clips[] = {
-		{ "walk", "bvh/cmu_07_01_walk.bvh", 1, 2, 60 }, /* frame 0 is a T-pose */
+		{ "walk", "bvh/cmu_07_01_walk.bvh", 1, 2, 80 }, /* frame 0 is a T-pose; from the side */
 		{ "dance", "bvh/cmu_05_02_dance-expressive-arms-pirouette.bvh", 200, 4, 30 },
 	};
 
@@ -583,7 +599,7 @@ static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int 
 			most = ns[i] > most ? ns[i] : most;
 		snprintf(path, sizeof(path), "%s/%s", data, clips[c].file);
 		if (scene3d_create(&s, path, w, h, clips[c].first, clips[c].first + clips[c].step * (most - 1),
-				   clips[c].az)) {
+				   getenv("SOLVE_BENCH_AZ") ? atof(getenv("SOLVE_BENCH_AZ")) : clips[c].az)) {
 			fprintf(stderr, "solve_bench: cannot set up %s\n", path);
 			return 1;
 		}

@@ -36,7 +36,7 @@ struct seg3 {
 
 struct skel_solve3d {
 	struct skel_solve3d_config cfg;
-	struct trk_pyramid *p0, *p1;
+	struct trk_pyramid *p0, *p1, *pf; /* frames j-1, j, and 0 */
 	unsigned levels;
 	uint8_t *labels, *seg;
 	float *depth, *dist;
@@ -77,8 +77,11 @@ int skel_solve3d_create(const struct skel_solve3d_config *cfg, struct skel_solve
 		s->cfg.max_move = 0.5;
 	if (!s->cfg.refine)
 		s->cfg.refine = 3;
+	if (s->cfg.min_conditioning <= 0)
+		s->cfg.min_conditioning = 0.02;
 	if (trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &s->p0) ||
-	    trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &s->p1)) {
+	    trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &s->p1) ||
+	    trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &s->pf)) {
 		skel_solve3d_destroy(s);
 		return -EINVAL;
 	}
@@ -102,6 +105,7 @@ void skel_solve3d_destroy(struct skel_solve3d *s)
 		return;
 	trk_pyramid_destroy(s->p0);
 	trk_pyramid_destroy(s->p1);
+	trk_pyramid_destroy(s->pf);
 	for (unsigned l = 0; l < TRK_MAX_LEVELS; l++)
 		free(s->carried.p[l]);
 	free(s->labels);
@@ -261,11 +265,13 @@ static void free_segs(struct seg3 *segs, int nj)
 }
 
 /* The segment's frame-0 surface points carried by m (frame 0 to frame j-1) into frame j-1
- * (s->p0): the template of the pair (j-1, j) with its values and gradients there. */
-static void carry(struct skel_solve3d *s, const struct seg3 *base, const struct rigid3 *m)
+ * (pyr): the template of the pair (j-1, j) with its values and gradients there (m the
+ * identity and pyr frame 0's: the template of the pair (0, j)). */
+static void carry(struct skel_solve3d *s, const struct trk_pyramid *pyr, const struct seg3 *base,
+		  const struct rigid3 *m)
 {
 	for (unsigned l = 0; l < s->levels; l++) {
-		const struct trk_image *im = trk_pyramid_level(s->p0, l);
+		const struct trk_image *im = trk_pyramid_level(pyr, l);
 		double sc = 1.0 / (double)(1u << l), t[3] = { m->t[0] * sc, m->t[1] * sc, m->t[2] * sc };
 		size_t n = 0;
 		for (size_t i = 0; i < base->n[l]; i++) {
@@ -287,14 +293,15 @@ static void carry(struct skel_solve3d *s, const struct seg3 *base, const struct 
  * Unknowns: the twist (omega, v1, v2) about the pixels' centroid and the brightness b0 + b1 ex
  * + b2 ey; rows [-Iy z, Ix z, Iy x - Ix y, Ix, Iy, 1, ex, ey] (eq 2.29 with the brightness
  * columns the planar side needs for shading). Returns the rms residual at the finest level
- * used, or -1 if no level had pixels enough. */
-static double track_step(struct skel_solve3d *s, struct rigid3 *d)
+ * used, or -1 if no level had pixels enough. top >= 0: from that level down only (a polish
+ * from a close start). */
+static double track_step(struct skel_solve3d *s, struct rigid3 *d, int top)
 {
 	const struct seg3 *g = &s->carried;
 	double br[3] = { 0, 0, 0 }, rms = -1;
 	double k2 = s->cfg.robust_k * s->cfg.robust_k;
 
-	for (int l = (int)s->levels - 1; l >= 0; l--) {
+	for (int l = top < 0 ? (int)s->levels - 1 : top; l >= 0; l--) {
 		size_t np = g->n[l];
 		if (np < level_min(s, l))
 			continue;
@@ -573,6 +580,7 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
 		world_to_p(cam, world[k].t, pp[k]);
 	}
 	trk_pyramid_build(s->p0, frames[0]->luma, frames[0]->stride, 1);
+	trk_pyramid_build(s->pf, frames[0]->luma, frames[0]->stride, 1);
 	trk_support_render(caps, n_caps, world, cam, s->cfg.width, s->cfg.height, s->labels, s->depth);
 	for (int k = 0; k < nj; k++) {
 		int p = skel->joints[k].parent;
@@ -616,7 +624,7 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
 			}
 			r3_invert(&mk[j - 1], &inv);
 			r3_compose(&pred, &inv, &d);
-			carry(s, &segs[k], &mk[j - 1]);
+			carry(s, s->p0, &segs[k], &mk[j - 1]);
 			if (p >= 0) {
 				/* the joint's prior place carried into frame j-1 */
 				double jq[3];
@@ -625,10 +633,21 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
 			} else {
 				search_start(s, &d, NULL);
 			}
-			double r = track_step(s, &d);
+			double r = track_step(s, &d, -1);
 			/* a pair the fit could not follow (too few pixels inside, no texture there) keeps
 			 * the prediction; a segment that loses more than a quarter of them is dropped */
 			r3_compose(&d, &mk[j - 1], &mk[j]);
+			if (r >= 0 && s->cfg.pair0 > 0) {
+				/* then the pair (0, j) itself from there: the composed steps drift (a
+				 * fraction of a pixel a pair, a limb turned by tens of degrees over
+				 * 100 frames), frame 0's template does not */
+				struct rigid3 id, d0 = mk[j];
+				r3_identity(&id);
+				carry(s, s->pf, &segs[k], &id);
+				double r0 = track_step(s, &d0, 0);
+				if (r0 >= 0 && r0 < 2 * r + 2)
+					mk[j] = d0;
+			}
 			if (r < 0) {
 				if (++lost[k] * 4 > t)
 					ok[k] = 0;
@@ -674,12 +693,17 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
 				}
 			}
 			if (!hinge_ok && kind != SKEL_KIND_HINGE && (st == SKEL_IMPLAUSIBLE || kind == SKEL_KIND_BALL)) {
-				if (skel_ball_center(a, t, qrel, &f->ball_fit) == 0) {
+				/* an AUTO joint falls back on the ball centre only where the pairs turned
+				 * about axes far enough apart to fix it (measured on the CMU renders: the
+				 * knees' badly followed pairs gave centres 20-60 px off through the ball
+				 * fit at conditioning under 0.02) */
+				if (skel_ball_center(a, t, qrel, &f->ball_fit) == 0 &&
+				    (kind == SKEL_KIND_BALL || f->ball_fit.conditioning >= s->cfg.min_conditioning)) {
 					memcpy(qrel, f->ball_fit.q, sizeof(qrel));
 					f->ball = 1;
 					st = SKEL_SOLVED;
 				} else {
-					st = f->ball_fit.status;
+					st = f->ball_fit.status == SKEL_SOLVED ? SKEL_IMPLAUSIBLE : f->ball_fit.status;
 				}
 			} else if (hinge_ok) {
 				st = SKEL_SOLVED;

@@ -252,6 +252,13 @@ struct skel_solve3d_config {
 	double max_move;         /* a joint further from the prior than this share of the prior
 				  * bone to its parent (+ 3 px) is rejected, 0: 0.5 */
 	unsigned refine;         /* rounds of the v3 fix and the fit, 0: 3 */
+	double min_conditioning; /* an AUTO joint whose hinge fit fails is taken as a ball only if
+				  * skel_ball_center's conditioning is at least this, 0: 0.02 */
+	int pair0;               /* > 0: every pair's composed motion is polished (finest level)
+				  * against frame 0, the pair (0, j) itself, which does not drift;
+				  * 0: composed steps only. Measured worse: the leg test's knee 2.3
+				  * -> 7.9 px (frame 0's template against a limb turned tens of
+				  * degrees, with the prior capsules' depths) */
 	const enum skel_joint_kind *kinds; /* per joint of the skeleton (borrowed: it must
 					    * outlive the solver), NULL: all AUTO */
 };
