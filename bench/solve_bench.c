@@ -545,7 +545,27 @@ static void solve3d_row(struct scene3d *s, const char *label, int n, double firs
 		double c = fabs(ax[0] * fits[k].axis[0] + ax[1] * fits[k].axis[1] + ax[2] * fits[k].axis[2]);
 		printf(" %5.1f |", acos(fmin(1, c)) * 180 / M_PI);
 	}
-	printf(" %2d | %7.1f |\n", solved, ms);
+	{
+		/* every solved joint's image distance at frame 0 from the truth, against the prior's */
+		struct mo_xform *wt = calloc((size_t)nj, sizeof(*wt));
+		double se = 0, sp = 0;
+		mo_fk(s->m, values0, wt);
+		for (int k = 0; k < nj; k++) {
+			double a[2], b[2], c[2];
+			if (fits[k].status != SKEL_SOLVED)
+				continue;
+			trk_camera_project(&s->tcam, fits[k].pos, a, NULL);
+			trk_camera_project(&s->tcam, fits[k].prior_pos, b, NULL);
+			trk_camera_project(&s->tcam, wt[k].t, c, NULL);
+			se += hypot(a[0] - c[0], a[1] - c[1]);
+			sp += hypot(b[0] - c[0], b[1] - c[1]);
+		}
+		free(wt);
+		if (solved)
+			printf(" %2d | %5.1f (%5.1f) | %7.1f |\n", solved, se / solved, sp / solved, ms);
+		else
+			printf(" %2d |   -   | %7.1f |\n", solved, ms);
+	}
 	if (getenv("SOLVE_BENCH_DEBUG")) {
 		struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
 		mo_fk(s->m, values0, world);
@@ -579,16 +599,17 @@ static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int 
 	};
 
 	printf("### 3D image side, %ux%u, prior bones +-20 %%\n\n", w, h);
-	printf("bone length error of the solved skeleton (%%, the prior's is +-20), hinge axis error against\n"
-	       "the truth's rank-1 axis (degrees), joints solved, solve CPU ms (one thread)\n\n");
+	printf("bone length error of the solved skeleton (%%, the prior's is +-20; '-': an end unsolved),\n"
+	       "hinge axis error against the truth's rank-1 axis (degrees), joints solved and their mean\n"
+	       "image distance at frame 0 from the truth (the prior's in brackets), solve CPU ms (one thread)\n\n");
 	printf("| clip | N |");
 	for (int i = 0; i < N_BONES3D; i++)
 		printf(" %-5.5s |", bones3d[i]);
 	printf(" worst %% |");
 	for (int i = 0; i < N_HINGES3D; i++)
 		printf(" ax %-5.5s |", hinges3d[i]);
-	printf(" solved | CPU ms |\n|---|---|");
-	for (int i = 0; i < N_BONES3D + 1 + N_HINGES3D + 2; i++)
+	printf(" solved | their image error px (prior's) | CPU ms |\n|---|---|");
+	for (int i = 0; i < N_BONES3D + 1 + N_HINGES3D + 3; i++)
 		printf("---|");
 	printf("\n");
 	for (size_t c = 0; c < sizeof(clips) / sizeof(clips[0]); c++) {
@@ -598,7 +619,8 @@ static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int 
 		for (int i = 0; i < n_ns; i++)
 			most = ns[i] > most ? ns[i] : most;
 		snprintf(path, sizeof(path), "%s/%s", data, clips[c].file);
-		if (scene3d_create(&s, path, w, h, clips[c].first, clips[c].first + clips[c].step * (most - 1),
+		/* framed on the longest case's range so every row sees the same image scale */
+		if (scene3d_create(&s, path, w, h, clips[c].first, clips[c].first + clips[c].step * (MAX_FRAMES - 1),
 				   getenv("SOLVE_BENCH_AZ") ? atof(getenv("SOLVE_BENCH_AZ")) : clips[c].az)) {
 			fprintf(stderr, "solve_bench: cannot set up %s\n", path);
 			return 1;
