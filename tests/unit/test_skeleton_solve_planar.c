@@ -13,97 +13,35 @@
 #include "motion/rot.h"
 #include "render/render.h"
 #include "tests/check.h"
+#include "tests/lib/solvelib.h"
 
 #define N 10
 
-static int W = 320, H = 240;
-static uint8_t *img[N];
-
-static void to_trk_camera(const struct rnd_camera *rc, struct trk_camera *tc)
-{
-	rnd_camera_scaled_ortho(rc, rc->pos, tc->r, tc->t, &tc->scale); /* orthographic: exact */
-	tc->cx = rc->cx;
-	tc->cy = rc->cy;
-}
-
 int main(void)
 {
-	const char *root = getenv("MOCAP_ROOT");
-	char bvh[1024], shape[1024], truth_path[1024];
-	struct mo_motion *m, *prior, *solved = NULL;
-	struct rnd_truth *truth;
-	struct rnd_body *rb, *prior_body;
-	struct rnd_renderer *rr;
-	struct rnd_look look;
-
-	snprintf(bvh, sizeof(bvh), "%s/tests/fixtures/planar_hop.bvh", root ? root : ".");
-	snprintf(shape, sizeof(shape), "%s/tests/fixtures/planar_hop.shape", root ? root : ".");
-	snprintf(truth_path, sizeof(truth_path), "%s/tests/fixtures/planar_hop_320x240.truth.json",
-		 root ? root : ".");
-	CHECK(mo_bvh_read(bvh, NULL, &m) == 0);
-	CHECK(rnd_truth_read(truth_path, &truth) == 0);
-	CHECK(truth->camera.width == 320 && truth->camera.height == 240);
-	if (getenv("SKEL_SCALE")) { /* a look at other sizes by hand; the test itself is 320x240 */
-		int k = atoi(getenv("SKEL_SCALE"));
-		W *= k;
-		H *= k;
-		truth->camera.width = (unsigned)W;
-		truth->camera.height = (unsigned)H;
-		truth->camera.scale_px *= k;
-		truth->camera.cx = (truth->camera.cx + 0.5) * k - 0.5;
-		truth->camera.cy = (truth->camera.cy + 0.5) * k - 0.5;
-	}
-	for (int f = 0; f < N; f++)
-		img[f] = calloc((size_t)W * H, 1);
-	CHECK(rnd_body_create(m, 0, shape, &rb) == 0);
-	rnd_look_default(&look);
-	look.texture = RND_TEX_NOISE;
-	look.contrast = 0.6;
-	look.seed = 3;
-	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
-
-	int nj = m->n_joints;
-	struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
-	const struct frame *fp[N];
-	struct frame fr[N];
+	struct test_hop hop;
+	struct mo_motion *solved = NULL;
 	size_t first = 20; /* mid-hop: every leg joint turns */
-	for (int f = 0; f < N; f++) {
-		struct rnd_sample smp = { .world = world };
-		struct rnd_exposure ex = { .gain = 1, .frame_key = (uint64_t)f };
-		mo_fk(m, mo_frame(m, first + (size_t)f), world);
-		rnd_render_image(rr, &truth->camera, &smp, 1, &ex, img[f]);
-		fr[f] = (struct frame){ .luma = img[f], .width = W, .height = H, .stride = W };
-		fp[f] = &fr[f];
-	}
-	/* the prior: bones alternately 20 % long and short */
-	prior = mo_motion_clone(m);
-	for (int k = 1, s = 0; k < nj; k++) {
-		if (prior->joints[k].end_site)
-			continue;
-		double f = (s++ & 1) ? 0.8 : 1.2;
-		for (int i = 0; i < 3; i++)
-			prior->joints[k].offset[i] *= f;
-	}
-	CHECK(rnd_body_create(prior, first, shape, &prior_body) == 0);
-	struct trk_capsule *caps = calloc((size_t)prior_body->n_segments, sizeof(*caps));
-	for (int i = 0; i < prior_body->n_segments; i++) {
-		caps[i].joint = prior_body->seg[i].joint;
-		memcpy(caps[i].a, prior_body->seg[i].a, sizeof(caps->a));
-		memcpy(caps[i].b, prior_body->seg[i].b, sizeof(caps->b));
-		caps[i].radius = prior_body->seg[i].radius;
-	}
-	struct trk_camera cam;
-	to_trk_camera(&truth->camera, &cam);
+	/* SKEL_SCALE: a look at other sizes by hand; the test itself is 320x240 */
+	unsigned scale = getenv("SKEL_SCALE") ? (unsigned)atoi(getenv("SKEL_SCALE")) : 1;
+
+	test_hop_create(&hop, N, first, scale ? scale : 1);
+	struct mo_motion *m = hop.m, *prior = hop.prior;
+	int nj = m->n_joints, W = (int)hop.w, H = (int)hop.h, n_caps = hop.n_caps;
+	const struct frame *const *fp = hop.fp;
+	struct trk_capsule *caps = hop.caps;
+	struct trk_camera cam = hop.cam;
+	struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
 
 	struct skel_planar *sp;
 	struct skel_planar_config cfg = { .width = W, .height = H };
 	struct skel_joint_fit *fits = calloc((size_t)nj, sizeof(*fits));
 	CHECK(skel_planar_create(&cfg, &sp) == 0);
 	/* too few frames: refused */
-	CHECK(skel_planar_solve(sp, fp, 2, prior, mo_frame(m, first), &cam, caps, prior_body->n_segments,
+	CHECK(skel_planar_solve(sp, fp, 2, prior, mo_frame(m, first), &cam, caps, n_caps,
 				fits, NULL) == -EINVAL);
 	int rc = skel_planar_solve(sp, fp, N, prior, mo_frame(m, first), &cam, caps,
-				   prior_body->n_segments, fits, &solved);
+				   n_caps, fits, &solved);
 	CHECK(rc == 0);
 
 	/* truth: the true skeleton at the same pose */
@@ -163,15 +101,7 @@ int main(void)
 	skel_planar_destroy(sp);
 	mo_motion_destroy(solved);
 	free(fits);
-	free(caps);
 	free(world);
-	rnd_body_destroy(prior_body);
-	rnd_renderer_destroy(rr);
-	rnd_body_destroy(rb);
-	rnd_truth_destroy(truth);
-	for (int f = 0; f < N; f++)
-		free(img[f]);
-	mo_motion_destroy(prior);
-	mo_motion_destroy(m);
+	test_hop_destroy(&hop);
 	return 0;
 }

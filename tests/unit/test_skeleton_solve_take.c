@@ -14,19 +14,11 @@
 #include "motion/rot.h"
 #include "render/render.h"
 #include "tests/check.h"
+#include "tests/lib/solvelib.h"
 
 #define N 10
 #define W 320
 #define H 240
-
-static uint8_t *img[N];
-
-static void to_trk_camera(const struct rnd_camera *rc, struct trk_camera *tc)
-{
-	rnd_camera_scaled_ortho(rc, rc->pos, tc->r, tc->t, &tc->scale); /* orthographic: exact */
-	tc->cx = rc->cx;
-	tc->cy = rc->cy;
-}
 
 static void check_offsets_by_name(const struct mo_motion *m, const struct mo_motion *prior)
 {
@@ -54,65 +46,19 @@ static void check_offsets_by_name(const struct mo_motion *m, const struct mo_mot
 
 int main(void)
 {
-	const char *root = getenv("MOCAP_ROOT");
-	char bvh[1024], shape[1024], truth_path[1024];
-	struct mo_motion *m, *prior;
-	struct rnd_truth *truth;
-	struct rnd_body *rb, *prior_body;
-	struct rnd_renderer *rr;
-	struct rnd_look look;
 	static const char hold[] = "Pelvis.Xrotation,Pelvis.Yrotation";
-
-	snprintf(bvh, sizeof(bvh), "%s/tests/fixtures/planar_hop.bvh", root ? root : ".");
-	snprintf(shape, sizeof(shape), "%s/tests/fixtures/planar_hop.shape", root ? root : ".");
-	snprintf(truth_path, sizeof(truth_path), "%s/tests/fixtures/planar_hop_320x240.truth.json",
-		 root ? root : ".");
-	CHECK(mo_bvh_read(bvh, NULL, &m) == 0);
-	CHECK(rnd_truth_read(truth_path, &truth) == 0);
-	CHECK(truth->camera.width == W && truth->camera.height == H);
-	for (int f = 0; f < N; f++)
-		img[f] = calloc((size_t)W * H, 1);
-	CHECK(rnd_body_create(m, 0, shape, &rb) == 0);
-	rnd_look_default(&look);
-	look.texture = RND_TEX_NOISE;
-	look.contrast = 0.6;
-	look.seed = 3;
-	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
-
-	int nj = m->n_joints, nc = m->n_channels;
-	struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
-	const struct frame *fp[N];
-	struct frame fr[N];
+	struct test_hop hop;
 	size_t first = 20; /* mid-hop: every leg joint turns */
-	for (int f = 0; f < N; f++) {
-		struct rnd_sample smp = { .world = world };
-		struct rnd_exposure ex = { .gain = 1, .frame_key = (uint64_t)f };
-		mo_fk(m, mo_frame(m, first + (size_t)f), world);
-		rnd_render_image(rr, &truth->camera, &smp, 1, &ex, img[f]);
-		fr[f] = (struct frame){ .luma = img[f], .width = W, .height = H, .stride = W };
-		fp[f] = &fr[f];
-	}
-	prior = mo_motion_clone(m);
-	for (int k = 1, s = 0; k < nj; k++) {
-		if (prior->joints[k].end_site)
-			continue;
-		double f = (s++ & 1) ? 0.8 : 1.2;
-		for (int i = 0; i < 3; i++)
-			prior->joints[k].offset[i] *= f;
-	}
+
+	test_hop_create(&hop, N, first, 1);
+	CHECK(hop.w == W && hop.h == H);
+	struct mo_motion *m = hop.m, *prior = hop.prior;
+	int nj = m->n_joints, nc = m->n_channels, n_caps = hop.n_caps;
+	const struct frame *const *fp = hop.fp;
+	const struct trk_capsule *caps = hop.caps;
+	struct trk_camera cam = hop.cam;
 	check_offsets_by_name(m, prior);
 
-	CHECK(rnd_body_create(prior, first, shape, &prior_body) == 0);
-	int n_caps = prior_body->n_segments;
-	struct trk_capsule *caps = calloc((size_t)n_caps, sizeof(*caps));
-	for (int i = 0; i < n_caps; i++) {
-		caps[i].joint = prior_body->seg[i].joint;
-		memcpy(caps[i].a, prior_body->seg[i].a, sizeof(caps->a));
-		memcpy(caps[i].b, prior_body->seg[i].b, sizeof(caps->b));
-		caps[i].radius = prior_body->seg[i].radius;
-	}
-	struct trk_camera cam;
-	to_trk_camera(&truth->camera, &cam);
 	struct skel_planar *sp;
 	struct skel_planar_config cfg = { .width = W, .height = H };
 	CHECK(skel_planar_create(&cfg, &sp) == 0);
@@ -205,15 +151,6 @@ int main(void)
 	CHECK(skel_solve_take(sp, fp, 2, prior, values0, &cam, caps, n_caps, NULL, &take) == -EINVAL);
 
 	skel_planar_destroy(sp);
-	free(caps);
-	free(world);
-	rnd_body_destroy(prior_body);
-	rnd_renderer_destroy(rr);
-	rnd_body_destroy(rb);
-	rnd_truth_destroy(truth);
-	for (int f = 0; f < N; f++)
-		free(img[f]);
-	mo_motion_destroy(prior);
-	mo_motion_destroy(m);
+	test_hop_destroy(&hop);
 	return 0;
 }
