@@ -504,7 +504,8 @@ static void solve3d_row(struct scene3d *s, const char *label, int n, double firs
 			 !strcmp(nm, "RightArm"))
 			kinds[k] = SKEL_KIND_BALL;
 	}
-	struct skel_solve3d_config cfg = { .width = s->w, .height = s->h, .kinds = kinds };
+	struct skel_solve3d_config cfg = { .width = s->w, .height = s->h, .kinds = kinds,
+					    .window = getenv("SOLVE_BENCH_WINDOW") ? (unsigned)atoi(getenv("SOLVE_BENCH_WINDOW")) : 0 };
 	struct skel_solve3d *sv;
 	struct skel_joint3d *fits = calloc((size_t)nj, sizeof(*fits));
 	struct mo_motion *out = NULL;

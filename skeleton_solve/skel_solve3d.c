@@ -79,6 +79,8 @@ int skel_solve3d_create(const struct skel_solve3d_config *cfg, struct skel_solve
 		s->cfg.refine = 3;
 	if (s->cfg.min_conditioning <= 0)
 		s->cfg.min_conditioning = 0.02;
+	if (s->cfg.window == 1 || s->cfg.window == 2)
+		s->cfg.window = 3;
 	if (trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &s->p0) ||
 	    trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &s->p1) ||
 	    trk_pyramid_create(cfg->width, cfg->height, cfg->levels, &s->pf)) {
@@ -510,33 +512,78 @@ static int has_rotation(const struct mo_joint *jt)
 	return 0;
 }
 
-/* The 5 x t twists of joint k against segment p, seen from o (P): column j-1 is the log of
- * M_p,j^-1 M_k,j with M_k,j's unseen depth shift set so that q (P, the joint's current
- * estimate) has one depth on both segments. */
-static void joint_columns(const struct rigid3 *mp, const struct rigid3 *mk, int n_frames, const double o[3],
-			  const double q[3], double *a)
+/* The twists of joint k against segment p over the window of frames [s0, s1]: column j-s0-1
+ * is the log of D_p,j^-1 D_k,j, D_j = M_j M_s0^-1 the motions from frame s0 (which have drifted
+ * little within a window), seen from o_s = M_p,s0 o (o: the prior joint, P at frame 0), with
+ * D_k,j's unseen depth shift set so that the joint's current estimate (q at frame 0, carried
+ * to s0 by the parent) has one depth on both segments. a is 5 x (s1 - s0), row-major. */
+static void joint_columns(const struct rigid3 *mp, const struct rigid3 *mk, int s0, int s1, const double o[3],
+			  const double q[3], double *a, double os[3])
 {
-	int t = n_frames - 1;
+	int t = s1 - s0;
+	struct rigid3 ips, iks;
+	double qs[3];
 
-	for (int j = 1; j < n_frames; j++) {
-		struct rigid3 k = mk[j], ip, rel;
+	r3_invert(&mp[s0], &ips);
+	r3_invert(&mk[s0], &iks);
+	r3_apply(&mp[s0], o, os);
+	r3_apply(&mp[s0], q, qs);
+	for (int j = s0 + 1; j <= s1; j++) {
+		struct rigid3 dp, dk, ip, rel;
 		double qp[3], qk[3], xi[6], ro[3];
-		r3_apply(&mp[j], q, qp);
-		r3_apply(&k, q, qk);
-		k.t[2] += qp[2] - qk[2];
-		r3_invert(&mp[j], &ip);
-		r3_compose(&ip, &k, &rel);
-		/* seen from o: Y -> rel(Y + o) - o */
-		mo_mat_vec(rel.r, o, ro);
+		r3_compose(&mp[j], &ips, &dp);
+		r3_compose(&mk[j], &iks, &dk);
+		r3_apply(&dp, qs, qp);
+		r3_apply(&dk, qs, qk);
+		dk.t[2] += qp[2] - qk[2];
+		r3_invert(&dp, &ip);
+		r3_compose(&ip, &dk, &rel);
+		/* seen from os: Y -> rel(Y + os) - os */
+		mo_mat_vec(rel.r, os, ro);
 		for (int i = 0; i < 3; i++)
-			rel.t[i] += ro[i] - o[i];
+			rel.t[i] += ro[i] - os[i];
 		mo_twist_log(rel.r, rel.t, xi);
-		a[0 * t + j - 1] = xi[3];
-		a[1 * t + j - 1] = xi[4];
-		a[2 * t + j - 1] = xi[5];
-		a[3 * t + j - 1] = xi[0];
-		a[4 * t + j - 1] = xi[1];
+		int c = j - s0 - 1;
+		a[0 * t + c] = xi[3];
+		a[1 * t + c] = xi[4];
+		a[2 * t + c] = xi[5];
+		a[3 * t + c] = xi[0];
+		a[4 * t + c] = xi[1];
 	}
+}
+
+/* One window's fit: the hinge (skel_factor_hinge) or the ball centre (skel_ball_center) as
+ * the joint's kind asks; qrel (in: the current estimate, out: the fit) relative to the
+ * window's o_s. Returns the status; *ball says which fit. */
+static enum skel_status fit_window(const struct skel_solve3d *s, enum skel_joint_kind kind, const double *a, int t,
+				   const struct skel_factor_config *fcfg, double qrel[3], struct skel_hinge *hinge,
+				   struct skel_ball *ball_fit, int *ball)
+{
+	enum skel_status st = SKEL_NO_MOTION;
+
+	*ball = 0;
+	if (kind != SKEL_KIND_BALL) {
+		int r = skel_factor_hinge(a, 5, t, qrel, fcfg, hinge, NULL);
+		st = hinge->status;
+		if (!r && hinge->confidence >= s->cfg.min_confidence) {
+			memcpy(qrel, hinge->q, sizeof(double) * 3);
+			return SKEL_SOLVED;
+		}
+		if (!r)
+			st = SKEL_IMPLAUSIBLE;
+	}
+	if (kind == SKEL_KIND_HINGE || (kind == SKEL_KIND_AUTO && st != SKEL_IMPLAUSIBLE))
+		return st;
+	/* an AUTO joint falls back on the ball centre only where the pairs turned about axes far
+	 * enough apart to fix it (measured on the CMU renders: the knees' badly followed pairs
+	 * gave centres 20-60 px off through the ball fit at conditioning under 0.02) */
+	if (skel_ball_center(a, t, qrel, ball_fit) == 0 &&
+	    (kind == SKEL_KIND_BALL || ball_fit->conditioning >= s->cfg.min_conditioning)) {
+		memcpy(qrel, ball_fit->q, sizeof(double) * 3);
+		*ball = 1;
+		return SKEL_SOLVED;
+	}
+	return ball_fit->status == SKEL_SOLVED ? SKEL_IMPLAUSIBLE : ball_fit->status;
 }
 
 int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames, int n_frames,
@@ -677,42 +724,70 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
 		const struct rigid3 *mp = &mot[(size_t)p * n_frames], *mk = &mot[(size_t)k * n_frames];
 		double q[3], qrel[3] = { 0, 0, 0 };
 		enum skel_status st = SKEL_NO_MOTION;
+		int win = s->cfg.window ? (int)s->cfg.window : n_frames;
 		memcpy(q, pp[k], sizeof(q));
 		for (unsigned round = 0; round < s->cfg.refine; round++) {
-			joint_columns(mp, mk, n_frames, pp[k], q, a);
-			int hinge_ok = 0;
-			f->ball = 0;
-			if (kind != SKEL_KIND_BALL) {
-				int r = skel_factor_hinge(a, 5, t, qrel, &fcfg, &f->hinge, NULL);
-				st = f->hinge.status;
-				if (!r && f->hinge.confidence >= s->cfg.min_confidence) {
-					memcpy(qrel, f->hinge.q, sizeof(qrel));
-					hinge_ok = 1;
-				} else if (!r) {
-					st = SKEL_IMPLAUSIBLE;
+			/* windows of `window` frames sharing their end frames; each window's fit taken
+			 * back to frame 0 through the parent's motion, the windows that pass averaged,
+			 * weighted by s1 (how far they turned) */
+			double acc[3] = { 0, 0, 0 }, wsum = 0, best_w = -1;
+			int n_win = 0, n_fail = 0;
+			enum skel_status last = SKEL_NO_MOTION;
+			for (int s0 = 0; s0 + 1 < n_frames; s0 += win - 1) {
+				int s1 = s0 + win - 1 < n_frames - 1 ? s0 + win - 1 : n_frames - 1;
+				if (s0 > 0 && s1 - s0 < 2)
+					break; /* a tail too short to check a rank */
+				int tw = s1 - s0, ball;
+				double os[3], qw[3], rt[9], d[3];
+				struct skel_hinge hw;
+				struct skel_ball bw;
+				joint_columns(mp, mk, s0, s1, pp[k], q, a, os);
+				/* the current estimate in the window's frame: R_p,s0 (q - o) */
+				for (int i = 0; i < 3; i++)
+					d[i] = q[i] - pp[k][i];
+				mo_mat_vec(mp[s0].r, d, qw);
+				memset(&bw, 0, sizeof(bw));
+				enum skel_status ws = fit_window(s, kind, a, tw, &fcfg, qw, &hw, &bw, &ball);
+				if (ws != SKEL_SOLVED) {
+					if (ws == SKEL_IMPLAUSIBLE)
+						n_fail++;
+					last = ws;
+					continue;
 				}
-			}
-			if (!hinge_ok && kind != SKEL_KIND_HINGE && (st == SKEL_IMPLAUSIBLE || kind == SKEL_KIND_BALL)) {
-				/* an AUTO joint falls back on the ball centre only where the pairs turned
-				 * about axes far enough apart to fix it (measured on the CMU renders: the
-				 * knees' badly followed pairs gave centres 20-60 px off through the ball
-				 * fit at conditioning under 0.02) */
-				if (skel_ball_center(a, t, qrel, &f->ball_fit) == 0 &&
-				    (kind == SKEL_KIND_BALL || f->ball_fit.conditioning >= s->cfg.min_conditioning)) {
-					memcpy(qrel, f->ball_fit.q, sizeof(qrel));
-					f->ball = 1;
-					st = SKEL_SOLVED;
-				} else {
-					st = f->ball_fit.status == SKEL_SOLVED ? SKEL_IMPLAUSIBLE : f->ball_fit.status;
+				/* back to frame 0: o + R_p,s0^T qw (the segments' unseen depths cancel) */
+				mo_mat_transpose(mp[s0].r, rt);
+				mo_mat_vec(rt, qw, d);
+				/* weight: s1 for a hinge; a ball's total turn in the window */
+				double w = hw.sigma[0];
+				if (ball) {
+					w = 0;
+					for (int c = 0; c < tw; c++)
+						w += sqrt(a[c] * a[c] + a[tw + c] * a[tw + c] + a[2 * tw + c] * a[2 * tw + c]);
 				}
-			} else if (hinge_ok) {
-				st = SKEL_SOLVED;
+				for (int i = 0; i < 3; i++)
+					acc[i] += w * d[i];
+				wsum += w;
+				if (w > best_w) {
+					best_w = w;
+					f->ball = ball;
+					f->hinge = hw;
+					f->ball_fit = bw;
+					/* the hinge's axis in frame 0's camera coordinates */
+					mo_mat_vec(rt, hw.omega, f->hinge.omega);
+				}
+				n_win++;
 			}
-			if (st != SKEL_SOLVED)
+			if (!n_win) {
+				st = n_fail ? SKEL_IMPLAUSIBLE : last;
 				break;
-			for (int i = 0; i < 3; i++)
+			}
+			st = SKEL_SOLVED;
+			for (int i = 0; i < 3; i++) {
+				qrel[i] = acc[i] / wsum;
 				q[i] = pp[k][i] + qrel[i];
+			}
 		}
+		memcpy(f->hinge.q, qrel, sizeof(qrel));
 		if (st == SKEL_SOLVED) {
 			double bone = sqrt((pp[k][0] - pp[jt->parent][0]) * (pp[k][0] - pp[jt->parent][0]) +
 					   (pp[k][1] - pp[jt->parent][1]) * (pp[k][1] - pp[jt->parent][1]) +

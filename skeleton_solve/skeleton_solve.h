@@ -252,6 +252,11 @@ struct skel_solve3d_config {
 	double max_move;         /* a joint further from the prior than this share of the prior
 				  * bone to its parent (+ 3 px) is rejected, 0: 0.5 */
 	unsigned refine;         /* rounds of the v3 fix and the fit, 0: 3 */
+	unsigned window;         /* frames per factorization window (longer takes are solved in
+				  * windows sharing their end frames, each taken back to frame 0
+				  * through the parent's motion, and averaged), 0: all frames in one.
+				  * 10 measured no better on the CMU renders (the segments' own
+				  * tracking, not the factorization, loses them) */
 	double min_conditioning; /* an AUTO joint whose hinge fit fails is taken as a ball only if
 				  * skel_ball_center's conditioning is at least this, 0: 0.02 */
 	int pair0;               /* > 0: every pair's composed motion is polished (finest level)
