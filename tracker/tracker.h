@@ -382,6 +382,9 @@ void trk_signed_distance(struct trk_bg *bg, const uint8_t *mask, struct trk_imag
  * Euclidean; ties either way), in nearest (width * height). Returns 0, or -ENODATA (no site:
  * every entry -1). Uses bg's scratch (bg of the same size); does not allocate. */
 int trk_nearest_site(struct trk_bg *bg, const uint8_t *sites, int32_t *nearest);
+/* trk_nearest_site at the pixels with where[] != 0 only (where NULL: every pixel; the same
+ * sites as trk_nearest_site gives there); nearest is left as it was elsewhere. */
+int trk_nearest_site_in(struct trk_bg *bg, const uint8_t *sites, const uint8_t *where, int32_t *nearest);
 
 /* The background the silhouette rows use (borrowed; its size must be the frames'). NULL: none.
  * Returns 0 or -EINVAL (logged). */

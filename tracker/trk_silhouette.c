@@ -139,44 +139,118 @@ void trk_bg_size(const struct trk_bg *bg, unsigned *width, unsigned *height)
 	*height = bg->h;
 }
 
-/* 3x3 max (dilate != 0) or min of a 0/1 mask, edges replicated; src and dst may not alias.
- * Separable (the 3x3 square is a row of 3 then a column of 3, both with replicated edges):
- * the rows into row (w bytes of scratch per row, rows y-1..y+1 kept), then the columns, with no
- * clamping inside; the same result as the 9-tap loop it replaced at a fraction of its cost
- * (it was 9 % of the 640x480 frame). */
-static void morph3(const uint8_t *src, uint8_t *dst, uint8_t *rows, unsigned w, unsigned h, int dilate)
+/* A rectangle of pixels, corners included; the work of a frame is confined to the box around
+ * its foreground (a body covers a tenth of a 640x480 frame, its box a fifth). */
+struct box {
+	unsigned x0, y0, x1, y1;
+};
+
+/* First / last index in [a, b] with p[i] != 0, 8 bytes at a time; b + 1 / a - 1 if none (as
+ * unsigned: callers check against the bounds). */
+static unsigned first_set(const uint8_t *p, unsigned a, unsigned b)
 {
+	while (a + 8 <= b + 1) {
+		uint64_t v;
+
+		memcpy(&v, p + a, 8);
+		if (v)
+			break;
+		a += 8;
+	}
+	while (a <= b && !p[a])
+		a++;
+	return a;
+}
+
+static unsigned last_set(const uint8_t *p, unsigned a, unsigned b)
+{
+	while (b + 1 >= a + 8) {
+		uint64_t v;
+
+		memcpy(&v, p + b - 7, 8);
+		if (v)
+			break;
+		if (b < 8)
+			return a - 1;
+		b -= 8;
+	}
+	while (b + 1 > a && !p[b])
+		b--;
+	return b + 1 > a ? b : a - 1;
+}
+
+/* The box of the pixels with m != 0 (w x h, stride w); 0 if there is none. */
+static int mask_box(const uint8_t *m, unsigned w, unsigned h, struct box *b)
+{
+	int any = 0;
+
 	for (unsigned y = 0; y < h; y++) {
+		const uint8_t *r = m + (size_t)y * w;
+		unsigned a = first_set(r, 0, w - 1);
+
+		if (a >= w)
+			continue;
+		unsigned e = last_set(r, a, w - 1);
+
+		if (!any) {
+			*b = (struct box){ a, y, e, y };
+			any = 1;
+		}
+		b->x0 = a < b->x0 ? a : b->x0;
+		b->x1 = e > b->x1 ? e : b->x1;
+		b->y1 = y;
+	}
+	return any;
+}
+
+/* b grown by g pixels on every side, within the w x h image. */
+static struct box grow(const struct box *b, unsigned g, unsigned w, unsigned h)
+{
+	return (struct box){ b->x0 > g ? b->x0 - g : 0, b->y0 > g ? b->y0 - g : 0,
+			     b->x1 + g < w ? b->x1 + g : w - 1, b->y1 + g < h ? b->y1 + g : h - 1 };
+}
+
+/* 3x3 max (dilate != 0) or min of a 0/1 mask inside box b (stride w), its edges replicated;
+ * src and dst may not alias. Separable (the 3x3 square is a row of 3 then a column of 3, both
+ * with replicated edges): the rows into `rows`, then the columns. trk_bg_foreground gives it
+ * the mask's box grown by 2, whose edge rows and columns are background unless they are the
+ * image's: so replicating the box's edges is replicating the image's, and the result is the
+ * whole-image closing's. */
+static void morph3(const uint8_t *src, uint8_t *dst, uint8_t *rows, unsigned w, const struct box *b, int dilate)
+{
+	unsigned x0 = b->x0, x1 = b->x1;
+
+	for (unsigned y = b->y0; y <= b->y1; y++) {
 		const uint8_t *s = src + (size_t)y * w;
 		uint8_t *r = rows + (size_t)y * w;
 
-		if (w == 1) {
-			r[0] = s[0];
+		if (x0 == x1) {
+			r[x0] = s[x0];
 			continue;
 		}
 		if (dilate) {
-			r[0] = s[0] | s[1];
-			for (unsigned x = 1; x + 1 < w; x++)
+			r[x0] = s[x0] | s[x0 + 1];
+			for (unsigned x = x0 + 1; x < x1; x++)
 				r[x] = s[x - 1] | s[x] | s[x + 1];
-			r[w - 1] = s[w - 2] | s[w - 1];
+			r[x1] = s[x1 - 1] | s[x1];
 		} else {
-			r[0] = s[0] & s[1];
-			for (unsigned x = 1; x + 1 < w; x++)
+			r[x0] = s[x0] & s[x0 + 1];
+			for (unsigned x = x0 + 1; x < x1; x++)
 				r[x] = s[x - 1] & s[x] & s[x + 1];
-			r[w - 1] = s[w - 2] & s[w - 1];
+			r[x1] = s[x1 - 1] & s[x1];
 		}
 	}
-	for (unsigned y = 0; y < h; y++) {
-		const uint8_t *a = rows + (size_t)(y ? y - 1 : 0) * w, *b = rows + (size_t)y * w;
-		const uint8_t *c = rows + (size_t)(y + 1 < h ? y + 1 : y) * w;
+	for (unsigned y = b->y0; y <= b->y1; y++) {
+		const uint8_t *a = rows + (size_t)(y > b->y0 ? y - 1 : y) * w, *m = rows + (size_t)y * w;
+		const uint8_t *c = rows + (size_t)(y < b->y1 ? y + 1 : y) * w;
 		uint8_t *d = dst + (size_t)y * w;
 
 		if (dilate)
-			for (unsigned x = 0; x < w; x++)
-				d[x] = a[x] | b[x] | c[x];
+			for (unsigned x = x0; x <= x1; x++)
+				d[x] = a[x] | m[x] | c[x];
 		else
-			for (unsigned x = 0; x < w; x++)
-				d[x] = a[x] & b[x] & c[x];
+			for (unsigned x = x0; x <= x1; x++)
+				d[x] = a[x] & m[x] & c[x];
 	}
 }
 
@@ -205,46 +279,54 @@ static void join(uint32_t *par, uint32_t a, uint32_t b)
 
 /* Labels the 4-connected background components in two raster passes (union-find in
  * bg->stack) rather than a flood fill from the border: the same set, but sequential memory
- * access and no division per pixel (the flood fill was most of trk_bg_foreground). */
-static void fill_holes(struct trk_bg *bg, const uint8_t *src, uint8_t *dst)
+ * access and no division per pixel. Only inside box b, whose edges stand for the border: the
+ * caller's box holds the foreground with a margin of background, and that margin is connected
+ * to the image border around the outside of the box. dst is written inside b only. */
+static void fill_holes(struct trk_bg *bg, const uint8_t *src, uint8_t *dst, const struct box *b)
 {
-	unsigned w = bg->w, h = bg->h;
-	size_t n = (size_t)w * h;
+	unsigned w = bg->w;
 	uint32_t *par = bg->stack;
 
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++) {
+	for (unsigned y = b->y0; y <= b->y1; y++)
+		for (unsigned x = b->x0; x <= b->x1; x++) {
 			uint32_t k = (uint32_t)((size_t)y * w + x);
 
 			if (src[k])
 				continue;
-			int left = x > 0 && !src[k - 1];
+			int left = x > b->x0 && !src[k - 1];
 
 			/* With the left pixel: its root directly (k is new). With the one above: unless
 			 * the upper-left one is background too, which already joins left and up. */
 			par[k] = left ? find_root(par, k - 1) : k;
-			if (y > 0 && !src[k - w] && !(left && !src[k - w - 1]))
+			if (y > b->y0 && !src[k - w] && !(left && !src[k - w - 1]))
 				join(par, k, k - w);
 		}
 	/* dst at a root: 0 if its component reaches the border. A root is its component's first
 	 * pixel, so the last pass reads dst[root] after it is final. */
-	memset(dst, 1, n);
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++) {
+	for (unsigned y = b->y0; y <= b->y1; y++)
+		memset(dst + (size_t)y * w + b->x0, 1, b->x1 - b->x0 + 1);
+	for (unsigned y = b->y0; y <= b->y1; y++)
+		for (unsigned x = b->x0; x <= b->x1; x++) {
 			uint32_t k = (uint32_t)((size_t)y * w + x);
 
-			if ((x == 0 || y == 0 || x == w - 1 || y == h - 1) && !src[k])
+			if ((x == b->x0 || y == b->y0 || x == b->x1 || y == b->y1) && !src[k])
 				dst[find_root(par, k)] = 0;
 		}
-	for (uint32_t k = 0; k < (uint32_t)n; k++)
-		if (!src[k])
-			dst[k] = dst[find_root(par, k)];
+	for (unsigned y = b->y0; y <= b->y1; y++)
+		for (unsigned x = b->x0; x <= b->x1; x++) {
+			uint32_t k = (uint32_t)((size_t)y * w + x);
+
+			if (!src[k])
+				dst[k] = dst[find_root(par, k)];
+		}
 }
 
 int trk_bg_foreground(struct trk_bg *bg, const struct frame *f, double threshold, uint8_t *mask)
 {
 	int rc = check_size(bg, f);
+	unsigned w = bg->w, h = bg->h;
 	size_t count = 0;
+	struct box b;
 
 	if (rc)
 		return rc;
@@ -252,34 +334,50 @@ int trk_bg_foreground(struct trk_bg *bg, const struct frame *f, double threshold
 		log_error("the background model has no frame");
 		return -ENODATA;
 	}
-	for (unsigned y = 0; y < bg->h; y++)
-		for (unsigned x = 0; x < bg->w; x++) {
-			size_t k = (size_t)y * bg->w + x;
-			float d = fabsf((float)f->luma[(size_t)y * f->stride + x] - bg->mean[k]);
+	for (unsigned y = 0; y < h; y++) {
+		const uint8_t *restrict l = f->luma + (size_t)y * f->stride;
+		const float *restrict mean = bg->mean + (size_t)y * w, *restrict sd = bg->sd + (size_t)y * w;
+		uint8_t *restrict t = bg->tmp + (size_t)y * w;
+
+		for (unsigned x = 0; x < w; x++) {
+			float d = fabsf((float)l[x] - mean[x]);
 
 			/* 3 sigma of the pixel's own spread on top: sensor noise and flicker. */
-			bg->tmp[k] = d > (float)threshold + 3 * bg->sd[k];
+			t[x] = d > (float)threshold + 3 * sd[x];
 		}
-	/* Close: a textured body has pixels that match the background by chance. */
-	morph3(bg->tmp, mask, bg->rows, bg->w, bg->h, 1);
-	morph3(mask, bg->tmp, bg->rows, bg->w, bg->h, 0);
-	fill_holes(bg, bg->tmp, mask);
-	for (size_t k = 0; k < (size_t)bg->w * bg->h; k++)
-		count += mask[k];
+	}
+	memset(mask, 0, (size_t)w * h);
+	if (!mask_box(bg->tmp, w, h, &b))
+		return 0;
+	/* Close: a textured body has pixels that match the background by chance. Outside the
+	 * box grown by 2 both steps give 0 (the dilation reaches 1 pixel out, the erosion keeps
+	 * within it), and on its edges the input and the dilation are background. */
+	b = grow(&b, 2, w, h);
+	morph3(bg->tmp, mask, bg->rows, w, &b, 1);
+	morph3(mask, bg->tmp, bg->rows, w, &b, 0);
+	fill_holes(bg, bg->tmp, mask, &b);
+	for (unsigned y = b.y0; y <= b.y1; y++)
+		for (unsigned x = b.x0; x <= b.x1; x++)
+			count += mask[(size_t)y * w + x];
 	return (int)(count > (size_t)INT32_MAX ? INT32_MAX : count);
 }
 
-/* Felzenszwalb-Huttenlocher: d[p] = min_q (p - q)^2 + f[q] over n samples. An empty sample
- * is FAR (finite, so no inf - inf arises); any real sample dominates it. */
+/* Felzenszwalb-Huttenlocher: the lower envelope of the parabolas (q - p)^2 + f[p] over the
+ * samples p in [lo, hi], at q in [a, b]: d[q] and, with arg, the p it comes from. Indices are
+ * the row's own (f, d, arg are whole rows), so the arithmetic is that of the whole-row
+ * transform whatever the range. An empty sample is FAR (finite, so no inf - inf arises): it
+ * never gives the minimum at a pixel while a real sample is in range, so a range that leaves
+ * out only FAR samples, or samples that cannot be nearer than one in range, changes nothing. */
 #define FAR 1e20
-static void edt1(const double *f, double *d, int *v, double *z, int n)
+static void edt1(const double *f, unsigned lo, unsigned hi, unsigned a, unsigned b, double *d, int *arg,
+		 int *v, double *z)
 {
 	int k = 0;
 
-	v[0] = 0;
+	v[0] = (int)lo;
 	z[0] = -HUGE_VAL;
 	z[1] = HUGE_VAL;
-	for (int q = 1; q < n; q++) {
+	for (int q = (int)lo + 1; q <= (int)hi; q++) {
 		double s;
 
 		for (;;) {
@@ -298,91 +396,55 @@ static void edt1(const double *f, double *d, int *v, double *z, int n)
 		z[k + 1] = HUGE_VAL;
 	}
 	k = 0;
-	for (int q = 0; q < n; q++) {
+	for (int q = (int)a; q <= (int)b; q++) {
 		while (z[k + 1] < q)
 			k++;
 		double dq = q - v[k];
 
 		d[q] = dq * dq + f[v[k]];
+		if (arg)
+			arg[q] = v[k];
 	}
 }
 
-/* edt1 that also gives the sample each minimum comes from. */
-static void edt1_arg(const double *f, double *d, int *arg, int *v, double *z, int n)
+/* The column pass of the squared EDT for a 0/1 input (sites where (sel[] != 0) == target),
+ * over the columns and rows of box c: for every pixel the squared distance to the nearest
+ * site of its column within c's rows into bg->g (FAR for a column without one) and, if
+ * row != NULL, that site's row (the upper one on a tie, as edt1's arg gives; -1 without one).
+ * With only 0 or FAR samples the lower envelope of edt1 is exactly the nearest site's
+ * parabola, so this is the same result, from two sweeps over rows (contiguous, all columns at
+ * once) instead of strided edt1 calls. */
+static void column_pass(struct trk_bg *bg, const uint8_t *sel, int target, const struct box *c, int32_t *row)
 {
-	int k = 0;
-
-	v[0] = 0;
-	z[0] = -HUGE_VAL;
-	z[1] = HUGE_VAL;
-	for (int q = 1; q < n; q++) {
-		double s;
-
-		for (;;) {
-			int p = v[k];
-
-			s = ((f[q] + (double)q * q) - (f[p] + (double)p * p)) / (2.0 * (q - p));
-			if (s <= z[k] && k > 0) {
-				k--;
-				continue;
-			}
-			break;
-		}
-		k++;
-		v[k] = q;
-		z[k] = s;
-		z[k + 1] = HUGE_VAL;
-	}
-	k = 0;
-	for (int q = 0; q < n; q++) {
-		while (z[k + 1] < q)
-			k++;
-		double dq = q - v[k];
-
-		d[q] = dq * dq + f[v[k]];
-		arg[q] = v[k];
-	}
-}
-
-/* The column pass of the squared EDT for a 0/1 input (sites where sel[] == target): for every
- * pixel the squared distance to the nearest site in its column into bg->g (FAR for a column
- * without one) and, if row != NULL, that site's row (the upper one on a tie, as edt1_arg
- * gives; -1 without one). With only 0 or FAR samples the lower envelope of edt1 is exactly
- * the nearest site's parabola, so this is the same result, from two sweeps over whole rows
- * (contiguous, all columns at once) instead of w strided edt1 calls: those were most of the
- * silhouette's cost per frame. */
-static void column_pass(struct trk_bg *bg, const uint8_t *sel, uint8_t target, int32_t *row)
-{
-	unsigned w = bg->w, h = bg->h;
+	unsigned w = bg->w;
 	int32_t *up = bg->up, *dn = bg->dn;
 	const int32_t none = -(1 << 30);
 
-	for (unsigned x = 0; x < w; x++)
+	for (unsigned x = c->x0; x <= c->x1; x++)
 		up[x] = none;
-	/* Down: the last site at or above; stored as its row in row[] or, without row[], the
-	 * distance in g for now. */
-	for (unsigned y = 0; y < h; y++) {
+	/* Down: the last site at or above; stored as its row in g for now. */
+	for (unsigned y = c->y0; y <= c->y1; y++) {
 		const uint8_t *s = sel + (size_t)y * w;
 		float *g = bg->g + (size_t)y * w;
 
-		for (unsigned x = 0; x < w; x++) {
-			if ((s[x] != 0) == (target != 0))
+		for (unsigned x = c->x0; x <= c->x1; x++) {
+			if ((s[x] != 0) == target)
 				up[x] = (int32_t)y;
 			g[x] = (float)up[x]; /* the site row above, or `none` */
 		}
 	}
-	for (unsigned x = 0; x < w; x++)
+	for (unsigned x = c->x0; x <= c->x1; x++)
 		dn[x] = none;
-	for (unsigned y = h; y-- > 0;) {
+	for (unsigned y = c->y1 + 1; y-- > c->y0;) {
 		const uint8_t *s = sel + (size_t)y * w;
 		float *g = bg->g + (size_t)y * w;
 		int32_t *r = row ? row + (size_t)y * w : NULL;
 
-		for (unsigned x = 0; x < w; x++) {
+		for (unsigned x = c->x0; x <= c->x1; x++) {
 			int32_t a = (int32_t)g[x], best;
 			int64_t da, db;
 
-			if ((s[x] != 0) == (target != 0))
+			if ((s[x] != 0) == target)
 				dn[x] = (int32_t)y;
 			da = a == none ? INT64_MAX : (int64_t)y - a;
 			db = dn[x] == none ? INT64_MAX : (int64_t)dn[x] - (int64_t)y;
@@ -401,62 +463,105 @@ static void column_pass(struct trk_bg *bg, const uint8_t *sel, uint8_t target, i
 	}
 }
 
-int trk_nearest_site(struct trk_bg *bg, const uint8_t *sites, int32_t *nearest)
+/* One row's samples [lo, hi] of bg->g into bg->f, as edt1 reads them. */
+static void load_row(struct trk_bg *bg, unsigned y, unsigned lo, unsigned hi)
+{
+	const float *g = bg->g + (size_t)y * bg->w;
+
+	for (unsigned x = lo; x <= hi; x++)
+		bg->f[x] = g[x];
+}
+
+int trk_nearest_site_in(struct trk_bg *bg, const uint8_t *sites, const uint8_t *where, int32_t *nearest)
 {
 	unsigned w = bg->w, h = bg->h;
-	int m = (int)(w > h ? w : h);
-	int *arg = (int *)bg->stack; /* max(w, h) ints */
-	int32_t *row = (int32_t *)bg->stack + m;
-	int any = 0;
+	size_t n = (size_t)w * h;
+	int32_t *row = (int32_t *)bg->stack; /* the column pass's site rows, w * h */
+	int *arg = (int *)bg->stack + n;     /* max(w, h) */
+	struct box b, wb = { 0, 0, w - 1, h - 1 };
 
-	/* Columns: nearest site row of every pixel. */
-	for (size_t k = 0; k < (size_t)w * h && !any; k++)
-		any |= sites[k] != 0;
-	if (any)
-		column_pass(bg, sites, 1, nearest);
-	if (!any) {
-		for (size_t k = 0; k < (size_t)w * h; k++)
-			nearest[k] = -1;
+	if (where && !mask_box(where, w, h, &wb))
+		return mask_box(sites, w, h, &b) ? 0 : -ENODATA;
+	if (!mask_box(sites, w, h, &b)) {
+		for (size_t k = 0; k < n; k++)
+			if (!where || where[k])
+				nearest[k] = -1;
 		return -ENODATA;
 	}
-	for (unsigned y = 0; y < h; y++) {
-		for (unsigned x = 0; x < w; x++) {
-			bg->f[x] = bg->g[(size_t)y * w + x];
-			row[x] = nearest[(size_t)y * w + x];
+	/* Columns: the nearest site row of every pixel, in the columns that have sites (the
+	 * others are FAR, never nearest), over the rows from the first site or wanted pixel to
+	 * the last. */
+	struct box c = { b.x0, b.y0 < wb.y0 ? b.y0 : wb.y0, b.x1, b.y1 > wb.y1 ? b.y1 : wb.y1 };
+
+	column_pass(bg, sites, 1, &c, row);
+	for (unsigned y = wb.y0; y <= wb.y1; y++) {
+		const uint8_t *wr = where ? where + (size_t)y * w : NULL;
+		const int32_t *rr = row + (size_t)y * w;
+		int32_t *o = nearest + (size_t)y * w;
+		unsigned a = 0, e = w - 1;
+
+		if (wr) {
+			a = first_set(wr, wb.x0, wb.x1);
+			if (a > wb.x1)
+				continue;
+			e = last_set(wr, a, wb.x1);
 		}
-		edt1_arg(bg->f, bg->d, arg, bg->v, bg->z, (int)w);
-		for (unsigned x = 0; x < w; x++)
-			nearest[(size_t)y * w + x] = row[arg[x]] * (int32_t)w + arg[x];
+		load_row(bg, y, b.x0, b.x1);
+		edt1(bg->f, b.x0, b.x1, a, e, bg->d, arg, bg->v, bg->z);
+		for (unsigned x = a; x <= e; x++)
+			if (!wr || wr[x])
+				o[x] = rr[arg[x]] * (int32_t)w + arg[x];
 	}
 	return 0;
 }
 
-/* Squared distance of every pixel to the nearest pixel whose mask equals `target` (with
- * inside_only, only in the rows that hold a mask pixel). */
-static void edt2(struct trk_bg *bg, const uint8_t *mask, uint8_t target, int inside_only)
+int trk_nearest_site(struct trk_bg *bg, const uint8_t *sites, int32_t *nearest)
+{
+	return trk_nearest_site_in(bg, sites, NULL, nearest);
+}
+
+/* One half of the signed distance map: for target 1 the distance to the nearest foreground
+ * pixel, written at every pixel (0 at the foreground's own, which target 0 overwrites); for
+ * target 0 the distance to the nearest background pixel, negative, written inside only. Box
+ * b holds the foreground. Target 1 needs only b's columns (the others have no site), target
+ * 0 only b's rows with a margin of one and, in a row, the samples from one before its first
+ * foreground pixel to one after its last (those background pixels are at distance 0, nearer
+ * to the row's inside than anything beyond them). */
+static void signed_half(struct trk_bg *bg, const uint8_t *mask, int target, const struct box *b, struct trk_image *out)
 {
 	unsigned w = bg->w, h = bg->h;
+	/* Pixels more than this far from any outline all look the same: the cap keeps an empty
+	 * (or full) mask finite. */
+	const float cap = (float)(w + h);
+	struct box c = target ? (struct box){ b->x0, 0, b->x1, h - 1 } : grow(b, 1, w, h);
 
-	column_pass(bg, mask, target, NULL);
-	for (unsigned y = 0; y < h; y++) {
-		/* inside_only: the caller reads g only where mask != 0; a row without such a pixel
-		 * (most of them, beside a body) needs no row pass. */
-		if (inside_only) {
-			const uint8_t *r = mask + (size_t)y * w;
-			unsigned x = 0;
+	column_pass(bg, mask, target, &c, NULL);
+	for (unsigned y = target ? 0 : b->y0; y <= (target ? h - 1 : b->y1); y++) {
+		const uint8_t *mr = mask + (size_t)y * w;
+		unsigned lo = b->x0, hi = b->x1, a = 0, e = w - 1;
+		float *o = out->data + (size_t)y * out->stride;
 
-			while (x < w && !r[x])
-				x++;
-			if (x == w)
+		if (!target) {
+			a = first_set(mr, b->x0, b->x1);
+			if (a > b->x1)
 				continue;
+			e = last_set(mr, a, b->x1);
+			lo = a ? a - 1 : 0;
+			hi = e + 1 < w ? e + 1 : e;
 		}
-		for (unsigned x = 0; x < w; x++)
-			bg->f[x] = bg->g[(size_t)y * w + x];
-		edt1(bg->f, bg->d, bg->v, bg->z, (int)w);
-		for (unsigned x = 0; x < w; x++) {
+		load_row(bg, y, lo, hi);
+		edt1(bg->f, lo, hi, a, e, bg->d, NULL, bg->v, bg->z);
+		for (unsigned x = a; x <= e; x++) {
 			double d = bg->d[x];
+			float g = (float)(d < FAR ? d : FAR), r = sqrtf(g);
+			/* Half-pixel convention: the outline lies between the last foreground and the
+			 * first background pixel centre, -0.5 and +0.5, so the map has slope 1 across. */
+			float v = g > 0 ? (r < cap ? r : cap) - 0.5f : 0;
 
-			bg->g[(size_t)y * w + x] = (float)(d < FAR ? d : FAR); /* fmin, not a libm call */
+			if (target)
+				o[x] = v;
+			else if (mr[x])
+				o[x] = -v;
 		}
 	}
 }
@@ -464,29 +569,17 @@ static void edt2(struct trk_bg *bg, const uint8_t *mask, uint8_t target, int ins
 void trk_signed_distance(struct trk_bg *bg, const uint8_t *mask, struct trk_image *out)
 {
 	unsigned w = bg->w, h = bg->h;
-	/* Pixels more than this far from any outline all look the same: the cap keeps an empty
-	 * (or full) mask finite. */
-	const float cap = (float)(w + h);
+	struct box b;
 
-	edt2(bg, mask, 1, 0); /* to the nearest foreground pixel */
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++) {
-			float g = bg->g[(size_t)y * w + x];
+	if (!mask_box(mask, w, h, &b)) {
+		/* No foreground: every pixel at the cap, as a transform without sites gives. */
+		const float v = (float)(w + h) - 0.5f;
 
-			/* Half-pixel convention: the outline lies between the last foreground and the
-			 * first background pixel centre, -0.5 and +0.5, so the map has slope 1 across. */
-			float r = sqrtf(g);
-
-			out->data[(size_t)y * out->stride + x] = g > 0 ? (r < cap ? r : cap) - 0.5f : 0;
-		}
-	edt2(bg, mask, 0, 1); /* to the nearest background pixel, read inside only */
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++) {
-			float g = bg->g[(size_t)y * w + x];
-
-			float r = sqrtf(g);
-
-			if (mask[(size_t)y * w + x])
-				out->data[(size_t)y * out->stride + x] = -((r < cap ? r : cap) - 0.5f);
-		}
+		for (unsigned y = 0; y < h; y++)
+			for (unsigned x = 0; x < w; x++)
+				out->data[(size_t)y * out->stride + x] = v;
+		return;
+	}
+	signed_half(bg, mask, 1, &b, out);
+	signed_half(bg, mask, 0, &b, out);
 }

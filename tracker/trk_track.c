@@ -509,7 +509,8 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 		trk_signed_distance(t->bg, t->fg, &t->sd);
 		trk_gradient(&t->sd, &t->sdx, &t->sdy);
 		t->ncov = 0;
-		if (t->cfg.coverage > 0 && trk_nearest_site(t->bg, t->osite, t->near) == 0) {
+		/* Only where the loop below reads it (foreground): a third of the full transform. */
+		if (t->cfg.coverage > 0 && trk_nearest_site_in(t->bg, t->osite, t->fg, t->near) == 0) {
 			const struct level_support *s0 = &t->sup[0];
 			unsigned w = s0->w;
 

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* trk_silhouette, trk_limits: the background model, foreground masks, the signed distance map
- * against brute force, and a body with held channels against the full one. */
+ * and nearest sites against brute force, and a body with held channels against the full one. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -25,53 +25,70 @@ static unsigned next_rand(void)
 	return (unsigned)(rng >> 32);
 }
 
-/* The definition, by brute force: distance between pixel centres to the nearest pixel of the
- * other class, minus half a pixel, negative inside. */
-static double brute_sd(const uint8_t *mask, int x, int y)
+/* The definition, by brute force: the exact squared distance between pixel centres to the
+ * nearest pixel of the other class (-1: none), then the map's value as trk_signed_distance
+ * documents it, in the same float steps (square root, cap at w + h, minus half a pixel,
+ * negative inside), so the comparison can be exact. */
+static float brute_sd(const uint8_t *mask, int x, int y)
 {
-	double best = INFINITY;
+	long best = -1;
 	uint8_t me = mask[y * W + x];
+	const float cap = (float)(W + H);
 
 	for (int yy = 0; yy < H; yy++)
 		for (int xx = 0; xx < W; xx++)
-			if (mask[yy * W + xx] != me)
-				best = fmin(best, hypot(xx - x, yy - y));
-	if (best == INFINITY)
-		return NAN;
-	return me ? -(best - 0.5) : best - 0.5;
+			if (mask[yy * W + xx] != me) {
+				long d = (long)(xx - x) * (xx - x) + (long)(yy - y) * (yy - y);
+
+				if (best < 0 || d < best)
+					best = d;
+			}
+	float r = best < 0 ? cap : sqrtf((float)best), v = (r < cap ? r : cap) - 0.5f;
+
+	return me ? -v : v;
+}
+
+/* Random blobs inside a random box (which may touch the border or not), so the transform's
+ * work confined to the foreground's box is checked at every placement. */
+static void random_blobs(uint8_t *mask, int n_blobs)
+{
+	int bx0 = (int)(next_rand() % W), by0 = (int)(next_rand() % H);
+	int bx1 = bx0 + (int)(next_rand() % (unsigned)(W - bx0)), by1 = by0 + (int)(next_rand() % (unsigned)(H - by0));
+
+	memset(mask, 0, W * H);
+	for (int b = 0; b < n_blobs; b++) {
+		int cx = bx0 + (int)(next_rand() % (unsigned)(bx1 - bx0 + 1)), cy = by0 + (int)(next_rand() % (unsigned)(by1 - by0 + 1));
+		int r = (int)(next_rand() % 7);
+
+		for (int y = by0; y <= by1; y++)
+			for (int x = bx0; x <= bx1; x++)
+				if ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= r * r)
+					mask[y * W + x] = (uint8_t)(b != 2); /* blob 2 cuts a hole */
+	}
 }
 
 static void test_signed_distance(struct trk_bg *bg)
 {
 	static uint8_t mask[W * H];
 	struct trk_image sd;
+	int bad = 0;
 
 	CHECK(trk_image_create(&sd, W, H) == 0);
-	/* Random blobs: several disjoint regions, holes, pixels at the border. */
-	for (int trial = 0; trial < 4; trial++) {
-		double worst = 0;
-
-		memset(mask, 0, sizeof(mask));
-		for (int b = 0; b < 3 + trial; b++) {
-			int cx = (int)(next_rand() % W), cy = (int)(next_rand() % H), r = 2 + (int)(next_rand() % 7);
-
-			for (int y = 0; y < H; y++)
-				for (int x = 0; x < W; x++)
-					if ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= r * r)
-						mask[y * W + x] = (uint8_t)(b != 2); /* blob 2 cuts a hole */
-		}
+	/* Random masks: several disjoint regions, holes, pixels at the border; the last ones
+	 * empty (every pixel at the cap) and full. */
+	for (int trial = 0; trial < 202; trial++) {
+		if (trial < 200)
+			random_blobs(mask, 1 + trial % 6);
+		else
+			memset(mask, trial == 201, sizeof(mask));
 		trk_signed_distance(bg, mask, &sd);
+		/* Exact: squared distances are integers below 2^24, exact in float. */
 		for (int y = 0; y < H; y++)
-			for (int x = 0; x < W; x++) {
-				double want = brute_sd(mask, x, y);
-
-				if (!isnan(want))
-					worst = fmax(worst, fabs(sd.data[y * sd.stride + x] - want));
-			}
-		fprintf(stderr, "signed distance, trial %d: largest gap to brute force %.2g px\n", trial, worst);
-		/* Exact squared distances (integers below 2^24) through a float square root. */
-		CHECK(worst < 1e-4);
+			for (int x = 0; x < W; x++)
+				bad += memcmp(&sd.data[y * sd.stride + x], &(float){ brute_sd(mask, x, y) }, sizeof(float)) != 0;
 	}
+	fprintf(stderr, "signed distance: %d of %d pixels differ from brute force\n", bad, 202 * W * H);
+	CHECK(bad == 0);
 	/* On the outline the map is -0.5 inside and +0.5 outside, slope 1 across. */
 	memset(mask, 0, sizeof(mask));
 	for (int y = 5; y < 20; y++)
@@ -155,6 +172,46 @@ static void test_nearest_site(struct trk_bg *bg)
 		CHECK(near[k] == -1);
 }
 
+/* trk_nearest_site_in: the same sites as trk_nearest_site where asked, nothing written
+ * elsewhere; sites and wanted pixels in random boxes (apart, overlapping, at the border). */
+static void test_nearest_site_in(struct trk_bg *bg)
+{
+	static uint8_t sites[W * H], where[W * H];
+	static int32_t full[W * H], near[W * H];
+	int bad = 0, untouched = 0;
+
+	for (int trial = 0; trial < 100; trial++) {
+		random_blobs(sites, 1 + trial % 3);
+		for (int k = 0; k < W * H; k++)
+			sites[k] = (uint8_t)(sites[k] && next_rand() % 4 == 0); /* sparse, like outlines */
+		sites[(next_rand() % H) * W + next_rand() % W] = 1; /* at least one */
+		random_blobs(where, 1 + trial % 5);
+		CHECK(trk_nearest_site(bg, sites, full) == 0);
+		for (int k = 0; k < W * H; k++)
+			near[k] = -7;
+		CHECK(trk_nearest_site_in(bg, sites, where, near) == 0);
+		for (int k = 0; k < W * H; k++) {
+			bad += where[k] ? near[k] != full[k] : near[k] != -7;
+			untouched += !where[k];
+		}
+	}
+	fprintf(stderr, "nearest site at chosen pixels: %d differences (%d pixels not chosen)\n", bad, untouched);
+	CHECK(bad == 0);
+	CHECK(untouched > 0);
+	/* No site: -1 at the chosen pixels only. */
+	memset(sites, 0, sizeof(sites));
+	for (int k = 0; k < W * H; k++)
+		near[k] = -7;
+	CHECK(trk_nearest_site_in(bg, sites, where, near) == -ENODATA);
+	for (int k = 0; k < W * H; k++)
+		CHECK(near[k] == (where[k] ? -1 : -7));
+	/* No pixel chosen: nothing written. */
+	sites[5] = 1;
+	memset(where, 0, sizeof(where));
+	CHECK(trk_nearest_site_in(bg, sites, where, near) == 0);
+	CHECK(near[5] == -7);
+}
+
 /* The foreground's closing and hole filling against a plain reference on random frames over a
  * flat background: threshold, 3x3 dilation then erosion with replicated edges, then every
  * background pixel not 4-connected to the border (flood fill here) made foreground. */
@@ -165,11 +222,16 @@ static void test_foreground_random(struct trk_bg *bg)
 	struct frame f = { .luma = luma, .width = W, .height = H, .stride = W };
 
 	trk_bg_set_flat(bg, 90);
-	for (int trial = 0; trial < 6; trial++) {
-		int per_mille = 150 + 100 * trial, top = 0, count = 0;
+	for (int trial = 0; trial < 60; trial++) {
+		int per_mille = 150 + 100 * (trial % 6), top = 0, count = 0;
 
+		/* Noise over the whole frame, or (odd trials) only inside a random box, so the
+		 * closing and filling confined to the foreground's box meet every placement. */
+		random_blobs(out, trial & 1 ? 4 : 0);
 		for (int k = 0; k < W * H; k++)
-			luma[k] = (uint8_t)(next_rand() % 1000 < (unsigned)per_mille ? 150 : 90);
+			out[k] = (uint8_t)(trial & 1 ? out[k] : 1);
+		for (int k = 0; k < W * H; k++)
+			luma[k] = (uint8_t)(out[k] && next_rand() % 1000 < (unsigned)per_mille ? 150 : 90);
 		for (int k = 0; k < W * H; k++)
 			a[k] = luma[k] > 100;
 		for (int pass = 0; pass < 2; pass++) {
@@ -285,6 +347,7 @@ int main(void)
 	test_signed_distance(bg);
 	test_foreground(bg);
 	test_nearest_site(bg);
+	test_nearest_site_in(bg);
 	test_foreground_random(bg);
 	trk_bg_destroy(bg);
 	test_held();
