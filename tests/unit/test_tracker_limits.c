@@ -89,46 +89,43 @@ static struct mo_motion *make_leg(void)
 	return m;
 }
 
-static uint8_t frames[FRAMES][W * H];
+struct limits_ctx {
+	double *knee, *twist;
+};
+
+/* Keeps the estimates of the knee and the thigh's Y. */
+static void keep(void *ctx, struct trk_track *tt, size_t f, const struct trk_track_result *res,
+		 const double *values, const struct trk_camera *est)
+{
+	struct limits_ctx *c = ctx;
+
+	(void)tt;
+	(void)est;
+	if (!res)
+		return;
+	c->knee[f] = values[6];
+	c->twist[f] = values[5];
+}
 
 /* Tracks the clip; knee[f] and twist[f] get the estimates of the knee and the thigh's Y. */
-static void track(const struct mo_motion *m, const struct trk_capsule *caps, int n_caps,
-		  const struct trk_camera *tc, const struct trk_track_config *cfg, double *knee, double *twist)
+static void track(const struct mo_motion *m, const struct test_leg_clip *clip, const struct trk_track_config *cfg,
+		  double *knee, double *twist)
 {
-	struct trk_body *tb;
-	struct trk_track *tt;
-	struct trk_camera est;
-	struct frame fr = { .width = W, .height = H, .stride = W, .luma = frames[0] };
-	double values[7];
+	struct limits_ctx c = { knee, twist };
 
-	CHECK(trk_body_create(m, &tb) == 0);
-	CHECK(trk_track_create(cfg, tb, caps, n_caps, &tt) == 0);
-	CHECK(trk_track_start(tt, &fr, mo_frame(m, 0), tc) == 0);
-	for (size_t f = 1; f < FRAMES; f++) {
-		struct trk_track_result res;
+	for (size_t f = 0; f < FRAMES; f++)
+		knee[f] = twist[f] = NAN; /* a frame the loop skipped fails the checks */
 
-		fr.luma = frames[f];
-		CHECK(trk_track_step(tt, &fr, values, &est, &res) == 0);
-		knee[f] = values[6];
-		twist[f] = values[5];
-	}
-	trk_track_destroy(tt);
-	trk_body_destroy(tb);
+	test_leg_track(m, clip, cfg, keep, &c);
 }
 
 int main(void)
 {
 	struct mo_motion *m = make_leg();
-	struct rnd_body *rb;
-	struct rnd_look look;
-	struct rnd_renderer *rr;
-	struct rnd_camera rc;
-	struct trk_camera tc;
-	struct mo_xform world[4];
-	struct trk_capsule caps[8];
+	struct test_leg_clip clip;
 	double lo[7], hi[7], anchor[7] = { 0 }, share[7], knee[3][FRAMES], twist[3][FRAMES];
-	int map[7] = { 0, 1, 2, 3, 4, 5, 6 }, n_caps;
-	struct trk_track_config cfg = { .width = W, .height = H, .prior = 1e-3 };
+	int map[7] = { 0, 1, 2, 3, 4, 5, 6 };
+	struct trk_track_config cfg = { .prior = 1e-3 };
 
 	/* 16 named CMU joints with 3 rotations each. */
 	CHECK(check_take("bvh/cmu_07_01_walk.bvh") == 48);
@@ -140,39 +137,20 @@ int main(void)
 		CHECK_NEAR(share[k], k == 5 ? 1.0 : 0.0, 1e-12); /* exact axes */
 	CHECK(trk_cmu_limits(m, map, 7, lo, hi) == 4); /* LeftUpLeg and LeftLeg's X */
 
-	CHECK(rnd_body_create(m, 0, NULL, &rb) == 0);
-	CHECK(rb->n_segments <= 8);
-	n_caps = rb->n_segments;
-	for (int i = 0; i < n_caps; i++) {
-		caps[i].joint = rb->seg[i].joint;
-		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
-		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
-		caps[i].radius = rb->seg[i].radius;
-	}
-	rnd_look_default(&look);
-	look.seed = 7;
-	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
-	test_leg_camera(W, H, &rc, &tc);
-	for (size_t f = 0; f < FRAMES; f++) {
-		struct rnd_sample smp = { .world = world };
-		struct rnd_exposure ex = { .gain = 1, .frame_key = f };
-
-		mo_fk(m, mo_frame(m, f), world);
-		rnd_render_image(rr, &rc, &smp, 1, &ex, frames[f]);
-	}
+	test_leg_clip_render(m, W, H, -1, &clip);
 	/* Free, then the knee limited to KNEE_LIMIT, then the twist anchored. */
-	track(m, caps, n_caps, &tc, &cfg, knee[0], twist[0]);
+	track(m, &clip, &cfg, knee[0], twist[0]);
 	for (int k = 0; k < 7; k++) {
 		lo[k] = -INFINITY;
 		hi[k] = k == 6 ? KNEE_LIMIT : INFINITY;
 	}
 	cfg.lo = lo;
 	cfg.hi = hi;
-	track(m, caps, n_caps, &tc, &cfg, knee[1], twist[1]);
+	track(m, &clip, &cfg, knee[1], twist[1]);
 	cfg.lo = cfg.hi = NULL;
 	anchor[5] = 1e3;
 	cfg.anchor = anchor;
-	track(m, caps, n_caps, &tc, &cfg, knee[2], twist[2]);
+	track(m, &clip, &cfg, knee[2], twist[2]);
 	double wander = 0;
 
 	for (size_t f = 1; f < FRAMES; f++) {
@@ -195,8 +173,7 @@ int main(void)
 	/* Free, the twist wanders (measured 0.33 degree by frame 9), so the check above is one
 	 * the anchor must earn. */
 	CHECK(wander > 0.1);
-	rnd_renderer_destroy(rr);
-	rnd_body_destroy(rb);
+	test_leg_clip_free(&clip);
 	mo_motion_destroy(m);
 	return 0;
 }

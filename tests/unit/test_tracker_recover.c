@@ -40,95 +40,70 @@ static struct mo_motion *make_leg(void)
 	return m;
 }
 
-static uint8_t frames[FRAMES][W * H];
+struct recover_ctx {
+	const struct mo_motion *m;
+	int lost_at;
+};
+
+static void check_step(void *ctx, struct trk_track *tt, size_t f, const struct trk_track_result *res,
+		       const double *values, const struct trk_camera *est)
+{
+	struct recover_ctx *c = ctx;
+	const double *truth = f < FRAMES ? mo_frame(c->m, f) : NULL;
+
+	(void)est;
+	if (!res && f == 0) {
+		struct trk_bg *empty;
+
+		CHECK(trk_bg_create(W, H, &empty) == 0);
+		CHECK(trk_track_set_background(tt, empty) == -EINVAL); /* no frame in the model yet */
+		trk_bg_destroy(empty);
+		return;
+	}
+	if (!res) {
+		CHECK(trk_track_segment_quality(tt, 99) == -1);
+		return;
+	}
+	fprintf(stderr, "frame %zu: %-14s iou %.2f lost %d recovered %d  z %.3f (%.3f) hip x %.3f (%.3f) "
+		"knee %.3f (%.3f) thigh quality %.2f\n", f, trk_status_name(res->status), res->iou, res->lost,
+		res->recovered, values[2], truth[2], values[4], truth[4], values[6], truth[6],
+		trk_track_segment_quality(tt, 1));
+	CHECK(res->foreground > 1000);
+	if (f < JUMP) {
+		/* Measured 0.9-0.95 and joint angles within 0.5 degree: the silhouette rows
+		 * agree with the texture on a clean render. */
+		CHECK(res->iou > 0.85 && !res->lost && !res->recovered);
+		CHECK(fabs(values[4] - truth[4]) < 1.5);
+		CHECK(fabs(values[6] - truth[6]) < 1.5);
+		CHECK(trk_track_segment_quality(tt, 1) > 0.9);
+	} else if (f == JUMP) {
+		/* 66 px in one frame: far beyond the pyramid and the silhouette's cut-off. The
+		 * step ends with the model off the leg, which the IoU reports; the last good
+		 * pose moved with the foreground's centroid puts it back: the root's z must
+		 * come within 0.5 unit (5 px) of the jump. */
+		c->lost_at = (int)f;
+		CHECK(res->lost && res->recovered);
+		CHECK(fabs(values[2] - truth[2]) < 0.5);
+	} else {
+		/* Tracking goes on from the recovered pose. */
+		CHECK(!res->lost);
+		CHECK(fabs(values[2] - truth[2]) < 0.5);
+		CHECK(fabs(values[4] - truth[4]) < 3);
+		CHECK(fabs(values[6] - truth[6]) < 3);
+	}
+}
 
 int main(void)
 {
 	struct mo_motion *m = make_leg();
-	struct rnd_body *rb;
-	struct rnd_look look;
-	struct rnd_renderer *rr;
-	struct rnd_camera rc;
-	struct trk_camera tc, est;
-	struct mo_xform world[4];
-	struct trk_capsule caps[8];
-	struct trk_body *tb;
-	struct trk_track *tt;
-	struct trk_bg *bg;
-	struct frame fr = { .width = W, .height = H, .stride = W };
-	struct trk_track_config cfg = { .width = W, .height = H, .silhouette = 1, .coverage = 0.3 };
-	double values[7];
-	int n_caps, lost_at = -1;
+	struct test_leg_clip clip;
+	struct trk_track_config cfg = { .silhouette = 1, .coverage = 0.3 };
+	struct recover_ctx c = { .m = m, .lost_at = -1 };
 
-	CHECK(rnd_body_create(m, 0, NULL, &rb) == 0);
-	CHECK(rb->n_segments <= 8);
-	n_caps = rb->n_segments;
-	for (int i = 0; i < n_caps; i++) {
-		caps[i].joint = rb->seg[i].joint;
-		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
-		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
-		caps[i].radius = rb->seg[i].radius;
-	}
-	rnd_look_default(&look);
-	look.seed = 7;
-	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
-	test_leg_camera(W, H, &rc, &tc);
-	for (size_t f = 0; f < FRAMES; f++) {
-		struct rnd_sample smp = { .world = world };
-		struct rnd_exposure ex = { .gain = 1, .frame_key = f };
-
-		mo_fk(m, mo_frame(m, f), world);
-		rnd_render_image(rr, &rc, &smp, 1, &ex, frames[f]);
-	}
-	CHECK(trk_body_create(m, &tb) == 0);
-	CHECK(trk_track_create(&cfg, tb, caps, n_caps, &tt) == 0);
-	CHECK(trk_bg_create(W, H, &bg) == 0);
-	CHECK(trk_track_set_background(tt, bg) == -EINVAL); /* no frame in the model yet */
-	trk_bg_set_flat(bg, look.bg_level);
-	CHECK(trk_track_set_background(tt, bg) == 0);
-	fr.luma = frames[0];
-	CHECK(trk_track_start(tt, &fr, mo_frame(m, 0), &tc) == 0);
-	for (size_t f = 1; f < FRAMES; f++) {
-		struct trk_track_result res;
-		const double *truth = mo_frame(m, f);
-
-		fr.luma = frames[f];
-		CHECK(trk_track_step(tt, &fr, values, &est, &res) == 0);
-		fprintf(stderr, "frame %zu: %-14s iou %.2f lost %d recovered %d  z %.3f (%.3f) hip x %.3f (%.3f) "
-			"knee %.3f (%.3f) thigh quality %.2f\n", f, trk_status_name(res.status), res.iou, res.lost,
-			res.recovered, values[2], truth[2], values[4], truth[4], values[6], truth[6],
-			trk_track_segment_quality(tt, 1));
-		CHECK(res.foreground > 1000);
-		if (f < JUMP) {
-			/* Measured 0.9-0.95 and joint angles within 0.5 degree: the silhouette rows
-			 * agree with the texture on a clean render. */
-			CHECK(res.iou > 0.85 && !res.lost && !res.recovered);
-			CHECK(fabs(values[4] - truth[4]) < 1.5);
-			CHECK(fabs(values[6] - truth[6]) < 1.5);
-			CHECK(trk_track_segment_quality(tt, 1) > 0.9);
-		} else if (f == JUMP) {
-			/* 66 px in one frame: far beyond the pyramid and the silhouette's cut-off. The
-			 * step ends with the model off the leg, which the IoU reports; the last good
-			 * pose moved with the foreground's centroid puts it back: the root's z must
-			 * come within 0.5 unit (5 px) of the jump. */
-			lost_at = (int)f;
-			CHECK(res.lost && res.recovered);
-			CHECK(fabs(values[2] - truth[2]) < 0.5);
-		} else {
-			/* Tracking goes on from the recovered pose. */
-			CHECK(!res.lost);
-			CHECK(fabs(values[2] - truth[2]) < 0.5);
-			CHECK(fabs(values[4] - truth[4]) < 3);
-			CHECK(fabs(values[6] - truth[6]) < 3);
-		}
-	}
-	CHECK(lost_at == JUMP);
-	CHECK(trk_track_segment_quality(tt, 99) == -1);
-	trk_track_destroy(tt);
-	trk_bg_destroy(bg);
-	trk_body_destroy(tb);
-	rnd_renderer_destroy(rr);
-	rnd_body_destroy(rb);
+	test_leg_clip_render(m, W, H, -1, &clip);
+	test_leg_track(m, &clip, &cfg, check_step, &c);
+	CHECK(c.lost_at == JUMP);
+	test_leg_clip_free(&clip);
 	mo_motion_destroy(m);
 	return 0;
 }

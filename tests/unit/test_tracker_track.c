@@ -39,99 +39,80 @@ static struct mo_motion *make_leg(void)
 	return m;
 }
 
-static uint8_t frames[FRAMES][W * H];
+struct track_ctx {
+	const struct mo_motion *m;
+	const struct test_leg_clip *clip;
+	double ambient, worst[4];
+	int steps;
+};
+
+/* Per step: the status, and each channel's largest error (degrees) so far; before the start
+ * a step is refused, after the last one a frame of the wrong size. */
+static void check_step(void *ctx, struct trk_track *tt, size_t f, const struct trk_track_result *res,
+		       const double *values, const struct trk_camera *est)
+{
+	struct track_ctx *c = ctx;
+	struct frame fr = { .width = W, .height = H, .stride = W, .luma = c->clip->frames + (size_t)W * H };
+	const double *truth = f < FRAMES ? mo_frame(c->m, f) : NULL;
+	double v[4];
+	struct trk_camera cam;
+
+	if (!res) {
+		if (f > 0)
+			fr.width = W / 2;
+		CHECK(trk_track_step(tt, &fr, v, &cam, &(struct trk_track_result){ 0 }) == (f ? -EINVAL : -ENODATA));
+		return;
+	}
+	fprintf(stderr, "ambient %.1f frame %2zu: %-9s it %2u rms %.2f q %.2f px %zu  hip x %.3f (%.3f) "
+		"knee %.3f (%.3f) hip z %.3f y %.3f scale %.4f\n", c->ambient, f, trk_status_name(res->status),
+		res->iterations, res->rms_residual, res->quality, res->pixels, values[1], truth[1], values[3],
+		truth[3], values[0], values[2], est->scale / c->clip->tc.scale);
+	CHECK(res->status == TRK_CONVERGED || res->status == TRK_MAX_ITERATIONS);
+	c->steps++;
+	for (int k = 0; k < 4; k++)
+		c->worst[k] = fmax(c->worst[k], fabs(values[k] - truth[k]));
+}
 
 /* Renders the clip with the given ambient share (1: no shading, so brightness constancy holds
  * exactly but for noise-free texture resampling) and tracks it from frame 0's true pose.
  * worst gets each channel's largest error (degrees). */
-static void track_clip(struct mo_motion *m, const struct rnd_body *rb, const struct trk_capsule *caps,
-		       int n_caps, double ambient, double worst[4])
+static void track_clip(struct mo_motion *m, double ambient, double worst[4])
 {
-	struct rnd_look look;
-	struct rnd_renderer *rr;
-	struct rnd_camera rc;
-	struct trk_camera tc, est_cam;
-	struct mo_xform world[4];
-	struct trk_body *tb;
-	struct trk_track *tt;
-	struct trk_track_config cfg = { .width = W, .height = H };
-	struct frame fr = { .width = W, .height = H, .stride = W };
-	double values[4];
+	struct test_leg_clip clip;
+	struct trk_track_config cfg = { 0 };
+	struct track_ctx c = { .m = m, .clip = &clip, .ambient = ambient };
 
-	rnd_look_default(&look);
-	look.seed = 7;
-	look.ambient = ambient;
-	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
-	test_leg_camera(W, H, &rc, &tc);
-	for (size_t f = 0; f < FRAMES; f++) {
-		struct rnd_sample smp = { .world = world };
-		struct rnd_exposure ex = { .gain = 1, .frame_key = f };
-
-		mo_fk(m, mo_frame(m, f), world);
-		rnd_render_image(rr, &rc, &smp, 1, &ex, frames[f]);
-	}
-	CHECK(trk_body_create(m, &tb) == 0);
-	CHECK(trk_track_create(&cfg, tb, caps, n_caps, &tt) == 0);
-	fr.luma = frames[1];
-	CHECK(trk_track_step(tt, &fr, values, &est_cam, &(struct trk_track_result){ 0 }) == -ENODATA);
-	fr.luma = frames[0];
-	CHECK(trk_track_start(tt, &fr, mo_frame(m, 0), &tc) == 0);
-	for (int k = 0; k < 4; k++)
-		worst[k] = 0;
-	for (size_t f = 1; f < FRAMES; f++) {
-		struct trk_track_result res;
-		const double *truth = mo_frame(m, f);
-
-		fr.luma = frames[f];
-		CHECK(trk_track_step(tt, &fr, values, &est_cam, &res) == 0);
-		fprintf(stderr, "ambient %.1f frame %2zu: %-9s it %2u rms %.2f q %.2f px %zu  hip x %.3f (%.3f) "
-			"knee %.3f (%.3f) hip z %.3f y %.3f scale %.4f\n", ambient, f, trk_status_name(res.status),
-			res.iterations, res.rms_residual, res.quality, res.pixels, values[1], truth[1], values[3],
-			truth[3], values[0], values[2], est_cam.scale / tc.scale);
-		CHECK(res.status == TRK_CONVERGED || res.status == TRK_MAX_ITERATIONS);
-		for (int k = 0; k < 4; k++)
-			worst[k] = fmax(worst[k], fabs(values[k] - truth[k]));
-	}
+	test_leg_clip_render(m, W, H, ambient, &clip);
+	test_leg_track(m, &clip, &cfg, check_step, &c);
+	CHECK(c.steps == FRAMES - 1); /* every frame seen: worst is not vacuous */
 	fprintf(stderr, "ambient %.1f: largest errors over %d frames: hip z %.3f, hip x %.3f, hip y %.3f, "
-		"knee x %.3f deg\n", ambient, FRAMES - 1, worst[0], worst[1], worst[2], worst[3]);
-	fr.width = W / 2;
-	CHECK(trk_track_step(tt, &fr, values, &est_cam, &(struct trk_track_result){ 0 }) == -EINVAL);
-	trk_track_destroy(tt);
-	trk_body_destroy(tb);
-	rnd_renderer_destroy(rr);
+		"knee x %.3f deg\n", ambient, FRAMES - 1, c.worst[0], c.worst[1], c.worst[2], c.worst[3]);
+	memcpy(worst, c.worst, sizeof(c.worst));
+	test_leg_clip_free(&clip);
 }
 
 int main(void)
 {
 	struct mo_motion *m = make_leg();
-	struct rnd_body *rb;
+	struct test_leg_clip clip;
 	struct rnd_look look;
 	struct rnd_renderer *rr;
-	struct rnd_camera rc;
-	struct trk_camera tc;
 	struct mo_xform world[4];
 	static uint8_t labels[W * H], mine[W * H];
 	static float depth[W * H], mydepth[W * H];
-	struct trk_capsule caps[8];
-	int n_caps;
 	double worst[4];
 
-	CHECK(rnd_body_create(m, 0, NULL, &rb) == 0);
-	CHECK(rb->n_segments <= 8);
-	n_caps = rb->n_segments;
-	for (int i = 0; i < n_caps; i++) {
-		caps[i].joint = rb->seg[i].joint;
-		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
-		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
-		caps[i].radius = rb->seg[i].radius;
-	}
+	test_leg_clip_render(m, W, H, -1, &clip);
+	const struct trk_capsule *caps = clip.caps;
+	const struct trk_camera tc = clip.tc;
+	int n_caps = clip.n_caps;
+
 	rnd_look_default(&look);
-	CHECK(rnd_renderer_create(rb, &look, W, H, &rr) == 0);
-	test_leg_camera(W, H, &rc, &tc);
+	CHECK(rnd_renderer_create(clip.rb, &look, W, H, &rr) == 0);
 
 	/* Support map of frame 5 against the renderer's labels and depth. */
 	mo_fk(m, mo_frame(m, 5), world);
-	rnd_render_labels(rr, &rc, world, labels, depth);
+	rnd_render_labels(rr, &clip.rc, world, labels, depth);
 	trk_support_render(caps, n_caps, world, &tc, W, H, mine, mydepth);
 	size_t body = 0, differ = 0;
 	double worst_depth = 0, z0 = 0;
@@ -163,7 +144,7 @@ int main(void)
 	/* Without shading brightness constancy holds: measured errors 0.04 (hip) and 0.16 (knee)
 	 * degrees after 10 frames of 2-2.5 degree steps. A tracker that stood still would be 2
 	 * degrees off at frame 1, one with a sign or unit error far more. */
-	track_clip(m, rb, caps, n_caps, 1.0, worst);
+	track_clip(m, 1.0, worst);
 	CHECK(worst[1] < 0.3);
 	CHECK(worst[3] < 0.3);
 	/* Out-of-plane splay and the twist about the thigh are weakly seen by this camera. */
@@ -172,13 +153,13 @@ int main(void)
 	/* With Lambert shading (the renderer's default) the limb's brightness changes as it turns
 	 * under the light, which eq 2.1 does not model: the track drifts by about 0.04 degrees a
 	 * frame (measured 0.23 hip, 0.42 knee after 10 frames). */
-	track_clip(m, rb, caps, n_caps, 0.3, worst);
+	track_clip(m, 0.3, worst);
 	CHECK(worst[1] < 0.6);
 	CHECK(worst[3] < 0.6);
 	CHECK(worst[0] < 2);
 	CHECK(worst[2] < 2);
 
-	rnd_body_destroy(rb);
+	test_leg_clip_free(&clip);
 	mo_motion_destroy(m);
 	return 0;
 }
