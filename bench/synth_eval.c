@@ -311,15 +311,11 @@ static void pca_case(const char *dir, const struct eval_case *c)
 
 	ev_setup_make(dir, c, &es);
 	struct mo_motion *data = es.data, *truth = es.truth, *sketch = es.sketch;
-	int n_match = es.n_match, n_legs = es.n_legs, n_up = es.n_up;
-	int *match = es.match, *legs = es.legs, *up = es.up;
+	int n_match = es.n_match, n_up = es.n_up;
+	int *match = es.match, *up = es.up;
 	size_t n = truth->n_frames;
-	enum tex_role *role = calloc(truth->n_channels, sizeof(*role));
+	enum tex_role *role = ev_roles(&es);
 	int *map = malloc(truth->n_channels * sizeof(int));
-	for (int i = 0; i < n_up; i++)
-		role[up[i]] = TEX_SYNTHESIZED;
-	for (int i = 0; i < n_legs; i++)
-		role[legs[i]] = TEX_TEXTURED;
 	for (int ch = 0; ch < truth->n_channels; ch++)
 		map[ch] = ch;   /* data and truth are the same rig here */
 	const struct mo_motion *takes[] = { data };
@@ -330,13 +326,7 @@ static void pca_case(const char *dir, const struct eval_case *c)
 	tex_options_default(&o);
 	o.match_band = c->match_band;
 	int nb = tex_band_count(n, NB);
-	printf("\n%s: data %s%s (%zu frames), truth %s (%zu frames); %d synthesized, %d textured\n",
-	       c->name, c->data, c->truth ? "" : " 1st half", data->n_frames,
-	       c->truth ? c->truth : "2nd half", n, n_up, n_legs);
-	printf("  %-22s %6s ", "method", "coord");
-	for (int b = 2; b <= 6 && b <= nb; b++)
-		printf("   b%d ", b);
-	printf(" realism  glitch med/max    RMS deg\n");
+	ev_print_case(c, &es, nb);
 	struct scores s;
 	struct tex_pca_options po;
 	tex_pca_options_default(&po);
@@ -353,11 +343,8 @@ static void pca_case(const char *dir, const struct eval_case *c)
 	}
 	/* texture_eval's stand-in: least squares of each channel on the matching angles. */
 	struct mo_motion *base = mo_motion_clone(sketch);
-	ev_regression_fill(&es, base);
-	ev_score(base, truth, data, up, n_up, &s);
-	ev_print_scores("linear regression", &s, nb);
-	ev_score(truth, truth, data, up, n_up, &s);
-	ev_print_scores("(truth)", &s, nb);
+	ev_print_regression(&es, base, nb);
+	ev_print_truth(&es, nb);
 	mo_motion_destroy(base);
 	ev_setup_free(&es);
 	free(role), free(map);

@@ -39,14 +39,10 @@ static void run_case(const char *dir, const struct eval_case *c)
 	int *match = es.match, *legs = es.legs, *up = es.up;
 	size_t n = truth->n_frames;
 
-	enum tex_role *role = calloc(truth->n_channels, sizeof(*role));
+	enum tex_role *role = ev_roles(&es);
 	bool *needed = calloc(truth->n_channels, sizeof(bool));
 	int *map = malloc(truth->n_channels * sizeof(int));
 	char err[256];
-	for (int i = 0; i < n_up; i++)
-		role[up[i]] = TEX_SYNTHESIZED;
-	for (int i = 0; i < n_legs; i++)
-		role[legs[i]] = TEX_TEXTURED;
 	for (int ch = 0; ch < truth->n_channels; ch++)
 		needed[ch] = role[ch] != TEX_UNTOUCHED;
 	for (int i = 0; i < n_match; i++)
@@ -71,14 +67,7 @@ static void run_case(const char *dir, const struct eval_case *c)
 	tex_result_info(res, 0, &info);
 
 	int nb = tex_band_count(n, NB);
-	printf("\n%s: data %s%s (%zu frames), truth %s (%zu frames) at %.0f fps; %d synthesized, "
-	       "%d textured, match band %d\n", c->name, c->data, c->truth ? "" : " 1st half",
-	       data->n_frames, c->truth ? c->truth : "2nd half", n, 1.0 / truth->frame_time,
-	       n_up, n_legs, c->match_band);
-	printf("  %-22s %6s ", "method", "coord");
-	for (int b = 2; b <= 6 && b <= nb; b++)
-		printf("   b%d ", b);
-	printf(" realism  glitch med/max    RMS deg\n");
+	ev_print_case(c, &es, nb);
 
 	struct scores s;
 	ev_score(frag, truth, data, up, n_up, &s);
@@ -152,9 +141,7 @@ static void run_case(const char *dir, const struct eval_case *c)
 	ev_score(base, truth, data, up, n_up, &s);
 	ev_print_scores("nearest frame", &s, nb);
 
-	ev_regression_fill(&es, base);
-	ev_score(base, truth, data, up, n_up, &s);
-	ev_print_scores("linear regression", &s, nb);
+	ev_print_regression(&es, base, nb);
 	{
 		struct mo_motion *pca;
 
@@ -167,10 +154,7 @@ static void run_case(const char *dir, const struct eval_case *c)
 			printf("  %-22s failed\n", "PCA (ch. 4)");
 		}
 	}
-	/* The truth itself scores 1.0 on coordination and realism; its glitch ratio says
-	 * how the truth's roughest step compares with the data's. */
-	ev_score(truth, truth, data, up, n_up, &s);
-	ev_print_scores("(truth)", &s, nb);
+	ev_print_truth(&es, nb);
 
 	/* Textured legs: how far bands 4.. moved from the sketch's, beside what analysing
 	 * the sketch again moves by itself (Laplacian bands are not projections). */

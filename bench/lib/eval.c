@@ -364,3 +364,43 @@ void ev_regression_fill(const struct ev_setup *s, struct mo_motion *base)
 	for (int i = 0; i < s->n_match; i++)
 		free((void *)xs[i]), free((void *)xk[i]);
 }
+
+enum tex_role *ev_roles(const struct ev_setup *s)
+{
+	enum tex_role *role = calloc((size_t)s->truth->n_channels, sizeof(*role));
+
+	for (int i = 0; i < s->n_up; i++)
+		role[s->up[i]] = TEX_SYNTHESIZED;
+	for (int i = 0; i < s->n_legs; i++)
+		role[s->legs[i]] = TEX_TEXTURED;
+	return role;
+}
+
+void ev_print_case(const struct eval_case *c, const struct ev_setup *s, int nb)
+{
+	printf("\n%s: data %s%s (%zu frames), truth %s (%zu frames) at %.0f fps; %d synthesized, "
+	       "%d textured, match band %d\n", c->name, c->data, c->truth ? "" : " 1st half",
+	       s->data->n_frames, c->truth ? c->truth : "2nd half", s->truth->n_frames,
+	       1.0 / s->truth->frame_time, s->n_up, s->n_legs, c->match_band);
+	printf("  %-22s %6s ", "method", "coord");
+	for (int b = 2; b <= 6 && b <= nb; b++)
+		printf("   b%d ", b);
+	printf(" realism  glitch med/max    RMS deg\n");
+}
+
+void ev_print_regression(const struct ev_setup *s, struct mo_motion *base, int nb)
+{
+	struct scores sc;
+
+	ev_regression_fill(s, base);
+	ev_score(base, s->truth, s->data, s->up, s->n_up, &sc);
+	ev_print_scores("linear regression", &sc, nb);
+}
+
+void ev_print_truth(const struct ev_setup *s, int nb)
+{
+	struct scores sc;
+
+	ev_score(s->truth, s->truth, s->data, s->up, s->n_up, &sc);
+	ev_print_scores("(truth)", &sc, nb);
+}

@@ -6,6 +6,7 @@
 #include <stddef.h>
 
 #include "motion/motion.h"
+#include "texture/texture.h"
 
 #define NB 8   /* pyramid bands the scores use */
 
@@ -50,3 +51,14 @@ void ev_setup_free(struct ev_setup *s);
 /* The linear-regression baseline: each of the up channels of base, as least squares on
  * the matching angles fitted on the data and applied to the sketch's. */
 void ev_regression_fill(const struct ev_setup *s, struct mo_motion *base);
+/* The roles the two benchmarks give a case's channels: the upper body synthesized, the legs
+ * textured, the rest untouched (the truth's channel count; free() it). */
+enum tex_role *ev_roles(const struct ev_setup *s);
+/* The report of a case: its heading (data, truth, frame rate, channel counts, match band)
+ * and the column heads of the score table (bands 2 to min(6, nb)). */
+void ev_print_case(const struct eval_case *c, const struct ev_setup *s, int nb);
+/* The table's last rows: the linear-regression baseline (written into base, a copy of the
+ * sketch) and the truth scored against itself (1.0 on coordination and realism; its
+ * glitch ratio says how the truth's roughest step compares with the data's). */
+void ev_print_regression(const struct ev_setup *s, struct mo_motion *base, int nb);
+void ev_print_truth(const struct ev_setup *s, int nb);
