@@ -624,25 +624,54 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 				const struct level_support *s0 = &t->sup[0];
 				double cc = 2 * cut, cc2 = cc * cc;
 
-				for (size_t i = 0; i < t->ncov; i++) {
+				/* Consecutive pairs of one outline point (runs of 4-5 in raster order)
+				 * share its projection, and their rows differ only in (ix, iy) = d, their
+				 * direction, which the row's features take linearly (f = A d). So a run's
+				 * sum of w f f^T and w f r is A S A^T and A beta (S = sum w d d^T,
+				 * beta = sum w r d): two rows, d_k the columns of S = L L^T (pivoted on the
+				 * larger diagonal) and r = L^-1 beta, instead of one per pair. */
+				for (size_t i = 0, e; i < t->ncov; i = e) {
 					int32_t b = t->cov_b[i];
 					const double *m = t->m[s0->bjoint[b]];
-					const float *p = s0->bp + 3 * b, *cv = t->cov + 4 * i;
-					double img[2], z;
+					const float *p = s0->bp + 3 * b;
+					double img[2], z, sxx = 0, sxy = 0, syy = 0, bx = 0, by = 0;
 
 					img[0] = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9] + c.cx;
 					img[1] = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10] + c.cy;
 					z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
-					double r = cv[2] * (cv[0] / lscale - img[0]) + cv[3] * (cv[1] / lscale - img[1]);
-					double u = r * r / cc2;
+					for (e = i; e < t->ncov && t->cov_b[e] == b; e++) {
+						const float *cv = t->cov + 4 * e;
+						double r = cv[2] * (cv[0] / lscale - img[0]) + cv[3] * (cv[1] / lscale - img[1]);
+						double u = r * r / cc2, w;
 
-					if (u >= 1) {
-						ssb += t->cfg.coverage * cc2 / 3;
-						continue;
+						if (u >= 1) {
+							ssb += t->cfg.coverage * cc2 / 3;
+							continue;
+						}
+						ssb += t->cfg.coverage * cc2 / 3 * (1 - (1 - u) * (1 - u) * (1 - u));
+						w = t->cfg.coverage * wsil * (1 - u) * (1 - u);
+						if (e + 1 == i + 1 && (e + 1 == t->ncov || t->cov_b[e + 1] != b)) {
+							trk_chain_add(t->chain, s0->bjoint[b], img, z, cv[2], cv[3], r, w);
+							continue; /* a run of one: its own row, as is */
+						}
+						sxx += w * cv[2] * cv[2];
+						sxy += w * cv[2] * cv[3];
+						syy += w * cv[3] * cv[3];
+						bx += w * r * cv[2];
+						by += w * r * cv[3];
 					}
-					ssb += t->cfg.coverage * cc2 / 3 * (1 - (1 - u) * (1 - u) * (1 - u));
-					trk_chain_add(t->chain, s0->bjoint[b], img, z, cv[2], cv[3], r,
-						      t->cfg.coverage * wsil * (1 - u) * (1 - u));
+					if (!(sxx + syy > 0))
+						continue;
+					int sw = syy > sxx; /* pivot: (a, c) = (y, x) */
+					double l0 = sqrt(sw ? syy : sxx), l1 = sxy / l0, l2 = (sw ? sxx : syy) - l1 * l1;
+					double r0 = (sw ? by : bx) / l0, d0[2] = { sw ? l1 : l0, sw ? l0 : l1 };
+
+					trk_chain_add(t->chain, s0->bjoint[b], img, z, d0[0], d0[1], r0, 1);
+					if (l2 > 0) { /* rank 2 (a single direction leaves rounding here) */
+						l2 = sqrt(l2);
+						trk_chain_add(t->chain, s0->bjoint[b], img, z, sw ? l2 : 0, sw ? 0 : l2,
+							      ((sw ? bx : by) - l1 * r0) / l2, 1);
+					}
 				}
 				ssb *= wsil;
 			}
