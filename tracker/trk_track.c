@@ -622,7 +622,9 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 				 * outline pixels onto some outline, and a model limb has none where it
 				 * is absent). */
 				const struct level_support *s0 = &t->sup[0];
-				double cc = 2 * cut, cc2 = cc * cc;
+				/* Multiplications by exact inverses (2^-l always, 1 / cc2 at the default
+				 * cut-off 4): three divisions per pair and iteration were a third of this. */
+				double cc = 2 * cut, cc2 = cc * cc, il = 1 / lscale, icc2 = 1 / cc2;
 
 				/* Consecutive pairs of one outline point (runs of 4-5 in raster order)
 				 * share its projection, and their rows differ only in (ix, iy) = d, their
@@ -641,8 +643,8 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 					z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
 					for (e = i; e < t->ncov && t->cov_b[e] == b; e++) {
 						const float *cv = t->cov + 4 * e;
-						double r = cv[2] * (cv[0] / lscale - img[0]) + cv[3] * (cv[1] / lscale - img[1]);
-						double u = r * r / cc2, w;
+						double r = cv[2] * (cv[0] * il - img[0]) + cv[3] * (cv[1] * il - img[1]);
+						double u = r * r * icc2, w;
 
 						if (u >= 1) {
 							ssb += t->cfg.coverage * cc2 / 3;
