@@ -19,6 +19,7 @@
 #define LOG_TAG "tracker"
 #include "common/log.h"
 #include "common/xalloc.h"
+#include "tracker/trk_private.h"
 
 struct trk_bg {
 	unsigned w, h;
@@ -28,6 +29,7 @@ struct trk_bg {
 	uint8_t *tmp;      /* morphology scratch */
 	uint8_t *rows;     /* morphology: the row pass, w * h */
 	int32_t *up, *dn;  /* column distance pass: per column the last / next site row, w each */
+	int32_t *colup;    /* column distance pass: per pixel the last site row at or above, w * h */
 	double *f, *d, *z; /* EDT scratch, max(w, h) + 1 */
 	int *v;
 	float *g;          /* squared distances, w * h */
@@ -54,6 +56,7 @@ int trk_bg_create(unsigned width, unsigned height, struct trk_bg **out)
 	bg->rows = xcalloc(n, 1);
 	bg->up = xcalloc(width, sizeof(int32_t));
 	bg->dn = xcalloc(width, sizeof(int32_t));
+	bg->colup = xcalloc(n, sizeof(int32_t));
 	bg->g = xcalloc(n, sizeof(float));
 	bg->stack = xcalloc(n + 2 * m, sizeof(uint32_t));
 	bg->f = xcalloc(m, sizeof(double));
@@ -76,6 +79,7 @@ void trk_bg_destroy(struct trk_bg *bg)
 	free(bg->rows);
 	free(bg->up);
 	free(bg->dn);
+	free(bg->colup);
 	free(bg->g);
 	free(bg->stack);
 	free(bg->f);
@@ -413,52 +417,43 @@ static void edt1(const double *f, unsigned lo, unsigned hi, unsigned a, unsigned
  * row != NULL, that site's row (the upper one on a tie, as edt1's arg gives; -1 without one).
  * With only 0 or FAR samples the lower envelope of edt1 is exactly the nearest site's
  * parabola, so this is the same result, from two sweeps over rows (contiguous, all columns at
- * once) instead of strided edt1 calls. */
-static void column_pass(struct trk_bg *bg, const uint8_t *sel, int target, const struct box *c, int32_t *row)
+ * once) instead of strided edt1 calls. Branch-free int32 selects, so both sweeps vectorize. */
+#define NONE (1 << 30) /* no site: its distances from any row (< 2^14) are > 2^29, and fit in int32 */
+TRK_HOT static void column_pass(struct trk_bg *bg, const uint8_t *sel, int target, const struct box *c, int32_t *row)
 {
-	unsigned w = bg->w;
-	int32_t *up = bg->up, *dn = bg->dn;
-	const int32_t none = -(1 << 30);
+	unsigned w = bg->w, x0 = c->x0, nx = c->x1 - c->x0 + 1;
+	int32_t *restrict up = bg->up + x0, *restrict dn = bg->dn + x0;
+	const uint8_t on = target ? 1 : 0;
 
-	for (unsigned x = c->x0; x <= c->x1; x++)
-		up[x] = none;
-	/* Down: the last site at or above; stored as its row in g for now. */
+	for (unsigned x = 0; x < nx; x++)
+		up[x] = -NONE;
+	/* Down: the last site at or above, kept per pixel in bg->colup. */
 	for (unsigned y = c->y0; y <= c->y1; y++) {
-		const uint8_t *s = sel + (size_t)y * w;
-		float *g = bg->g + (size_t)y * w;
+		const uint8_t *restrict s = sel + (size_t)y * w + x0;
+		int32_t *restrict u = bg->colup + (size_t)y * w + x0;
 
-		for (unsigned x = c->x0; x <= c->x1; x++) {
-			if ((s[x] != 0) == target)
-				up[x] = (int32_t)y;
-			g[x] = (float)up[x]; /* the site row above, or `none` */
+		for (unsigned x = 0; x < nx; x++) {
+			up[x] = (s[x] != 0) == on ? (int32_t)y : up[x];
+			u[x] = up[x];
 		}
 	}
-	for (unsigned x = c->x0; x <= c->x1; x++)
-		dn[x] = none;
+	for (unsigned x = 0; x < nx; x++)
+		dn[x] = NONE;
 	for (unsigned y = c->y1 + 1; y-- > c->y0;) {
-		const uint8_t *s = sel + (size_t)y * w;
-		float *g = bg->g + (size_t)y * w;
-		int32_t *r = row ? row + (size_t)y * w : NULL;
+		const uint8_t *restrict s = sel + (size_t)y * w + x0;
+		const int32_t *restrict u = bg->colup + (size_t)y * w + x0;
+		float *restrict g = bg->g + (size_t)y * w + x0;
+		int32_t *restrict r = row ? row + (size_t)y * w + x0 : NULL;
+		const int32_t yy = (int32_t)y;
 
-		for (unsigned x = c->x0; x <= c->x1; x++) {
-			int32_t a = (int32_t)g[x], best;
-			int64_t da, db;
+		for (unsigned x = 0; x < nx; x++) {
+			dn[x] = (s[x] != 0) == on ? yy : dn[x];
+			int32_t da = yy - u[x], db = dn[x] - yy; /* > 2^29 without a site */
+			int32_t d = da <= db ? da : db, dc = d < (1 << 15) ? d : (1 << 15);
 
-			if ((s[x] != 0) == target)
-				dn[x] = (int32_t)y;
-			da = a == none ? INT64_MAX : (int64_t)y - a;
-			db = dn[x] == none ? INT64_MAX : (int64_t)dn[x] - (int64_t)y;
-			if (da == INT64_MAX && db == INT64_MAX) {
-				g[x] = (float)FAR;
-				if (r)
-					r[x] = -1;
-				continue;
-			}
-			best = da <= db ? a : dn[x];
-			da = da <= db ? da : db;
-			g[x] = (float)(da * da);
+			g[x] = d > (1 << 29) ? (float)FAR : (float)(dc * dc);
 			if (r)
-				r[x] = best;
+				r[x] = d > (1 << 29) ? -1 : da <= db ? u[x] : dn[x];
 		}
 	}
 }
