@@ -6,7 +6,8 @@
 #      frames tracking kept at 30 fps;
 #   2. CPU and memory (RSS) of the daemon over a long take (SOAK_S, default 600 s), sampled
 #      every 10 s: memory must not grow;
-#   3. time from `stop` of a 30 s take to its textured results and preview images.
+#   3. time from `stop` of a 30 s take to its textured results and preview images, with the
+#      process step's skeleton solve and re-track of the whole take inside.
 # Usage: bench/daemon_soak.sh [BUILD_DIR]   (env: SOAK_S, TAKE_S, KEEP=1 keeps the work dir,
 #   BODY_BACKGROUND=flat:90 for the drift control the bundled clip gets; the renders' level is 90)
 # Run it alone: it measures CPU, so the test suite in parallel would spoil the figures.
@@ -75,7 +76,9 @@ print("latency capture hand-off -> pose (ms): p50 %.1f  p90 %.1f  p99 %.1f  max 
       % (q(0.5), q(0.9), q(0.99), lat[-1], len(lat)))
 print("frames: %d recorded, %d tracked, %d dropped by tracking (ring full), %d gaps (loops)"
       % (meta["frames_recorded"], meta["frames"], meta["dropped"], meta["gaps"]))
-print("process step: %.0f ms: %s" % (meta["steps"]["process"]["ms"], meta["steps"]["process"]["result"].split(";")[0]))
+p = meta["steps"]["process"]
+print("process step: %.0f ms: %s (solve %s, re-track %.0f ms)" % (p["ms"], p["result"].split(";")[0],
+      p["solve"].get("ms", p["solve"]), p["retrack"].get("ms", 0)))
 PY
 rm -f "$work/takes/soak/frames.y4m"
 
@@ -100,5 +103,7 @@ print("%.0f s take (%d frames): stop -> published (process, take.bvh) %.2f s, ->
       "-> preview images %.2f s (inside: process %.0f ms, texture %.0f ms, preview %.0f ms)"
       % (m["duration_s"], m["frames"], (tp - ts) / 1e9, (tt - ts) / 1e9, (tv - ts) / 1e9,
          m["steps"]["process"]["ms"], m["texture"]["ms"], m["texture"]["preview"]["ms"]))
+p = m["steps"]["process"]
+print("process: take.bvh from %s; solve %s; re-track %s" % (p["from"], json.dumps(p["solve"]), json.dumps(p["retrack"])))
 PY
 echo "load at the end: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -4,7 +4,9 @@
 # body_background given, REPS takes of the clip played once in real time (2 s, the tracker
 # restarting from the truth when it starts again), each with the mean / p95 2D joint error
 # of its tracked poses (visible joints, start frames excluded), the tracking thread's CPU
-# time per tracked frame (from /proc) and the frames the tracking ring dropped.
+# time per tracked frame (from /proc) and the frames the tracking ring dropped; then the
+# process step: joints solved and the re-track's 2D error on the solved skeleton
+# (tests/lib/truth2d.py computes the truth's 2D joints for both).
 # Run alone (it measures CPU). Usage: bench/daemon_track.sh [BUILD_DIR [REPS [BG...]]]
 #   default: build 3 none flat:90; BG "-" runs a daemon without the flag (an older build).
 set -eu
@@ -47,52 +49,24 @@ for bg in "${bgs[@]}"; do
 		kill -TERM "$pid"
 		wait "$pid" || true
 		pid=
-		python3 - "$tmp/takes/$name/track.jsonl" "$truth" "$bg" "$((t1 - t0))" "$(getconf CLK_TCK)" <<'EOF'
-import json, math, sys
-lines = [json.loads(l) for l in open(sys.argv[1])][1:]
-truth = json.load(open(sys.argv[2]))
-bg, ticks, hz = sys.argv[3], int(sys.argv[4]), int(sys.argv[5])
-def rot(axis, deg):
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    return {"X": [[1, 0, 0], [0, c, -s], [0, s, c]], "Y": [[c, 0, s], [0, 1, 0], [-s, 0, c]],
-            "Z": [[c, -s, 0], [s, c, 0], [0, 0, 1]]}[axis]
-def mul(a, b):
-    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
-def mv(a, v):
-    return [sum(a[i][k] * v[k] for k in range(3)) for i in range(3)]
-cam = truth["camera"]
-R = [cam["R"][0:3], cam["R"][3:6], cam["R"][6:9]]
-def uv_of(ch):
-    world, k = [], 0
-    for j in truth["joints"]:
-        t, r = list(j["offset"]), [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
-        for c in j["channels"]:
-            if c.endswith("position"):
-                t["XYZ".index(c[0])] += ch[k]
-            else:
-                r = mul(r, rot(c[0], ch[k]))
-            k += 1
-        if j["parent"] >= 0:
-            pr, pt = world[j["parent"]]
-            t, r = [a + b for a, b in zip(mv(pr, t), pt)], mul(pr, r)
-        world.append((r, t))
-    return [[cam["principal_px"][0] + cam["scale_px"] * q[0], cam["principal_px"][1] + cam["scale_px"] * q[1]]
-            for q in (mv(R, [a - b for a, b in zip(t, cam["position"])]) for r, t in world)]
-errs, n, lost, rec, drop = [], 0, 0, 0, 0
-for l in lines:
-    drop += l["dropped"]
-    p = l.get("pose")
-    if not p or p["status"] == "start":
-        continue
-    n += 1
-    lost += p.get("lost", False)
-    rec += p.get("recovered", False)
-    tf = truth["frames"][l["seq"] % len(truth["frames"])]
-    errs += [math.dist(a, b) for a, b, v in zip(uv_of(p["ch"]), tf["uv"], tf["visible"]) if v]
-errs.sort()
-print(f"background {bg}: {n} tracked poses, 2D error mean {sum(errs) / len(errs):.2f} px, p95 "
-      f"{errs[int(0.95 * len(errs))]:.1f} px, lost {lost}, recovered {rec}; tracking thread "
+		python3 - "$tmp/takes/$name" "$truth" "$bg" "$((t1 - t0))" "$(getconf CLK_TCK)" "$root/tests/lib" <<'EOF'
+import json, sys
+d, bg, ticks, hz = sys.argv[1], sys.argv[3], int(sys.argv[4]), int(sys.argv[5])
+sys.path.insert(0, sys.argv[6])
+import truth2d
+tr = truth2d.Truth(sys.argv[2])
+r = truth2d.track_errors(tr, d + "/track.jsonl")
+n = len([l for l in r["poses"] if l["pose"]["status"] != "start"])
+print(f"background {bg}: live track {truth2d.summary(r)}, {r['dropped']} dropped; tracking thread "
       f"{1e3 * ticks / hz / max(n, 1):.1f} ms CPU per frame")
+st = json.load(open(d + "/meta.json"))["steps"]["process"]
+sv, rt = st["solve"], st["retrack"]
+if st["from"] == "retrack.jsonl":
+    re = truth2d.track_errors(tr, d + "/retrack.jsonl", truth2d.bvh_offsets(d + "/skeleton-solved.bvh"))
+    print(f"  solve {sv['joints_solved']} joints ({sv['solved']}) in {sv['ms']:.0f} ms; re-track "
+          f"{truth2d.summary(re)} in {rt['ms']:.0f} ms")
+else:
+    print(f"  take.bvh is the live track: solve {json.dumps(sv)}")
 EOF
 	done
 done

@@ -3,9 +3,10 @@
  * collects empty-scene frames into a background model, per pixel the mean and standard
  * deviation of the luma, stored under <takes>/.calibration/ and linked into every later
  * take; the body stage of later takes reads it back as the tracker's background
- * (body_background=auto|calibration, stage_chain.c). The tracker starts from the configured
- * pose (there is no automatic initialization and no skeleton solver), so the calibration
- * pose is not taken: the answer and the status say so.
+ * (body_background=auto|calibration, stage_chain.c). With a truth or camera file the
+ * tracker starts from the configured pose and the calibration pose is not taken; without one
+ * (body_init only) the body stage fits the camera to the dancer standing in body_init's
+ * first pose at each take's start, seen against this model. The answer says which.
  *
  * The tracking thread does the per-frame part (sums into buffers made when the command
  * came, no allocation, no waiting); the main thread writes the files once it is done. */
@@ -142,9 +143,11 @@ static int calib_write(struct daemon *d, struct calib *c)
 	snprintf(d->calib_json, sizeof(d->calib_json),
 		 "{\"background\": {\"frames\": %u, \"width\": %u, \"height\": %u, \"ms\": %.0f, "
 		 "\"sd_median\": %.2f, \"sd_p99\": %.2f, \"files\": \"background.pgm, background-sd.pgm "
-		 "(sd x 4)\", \"used_by_tracker\": true}, \"pose\": \"not taken: the tracker starts from "
-		 "the configured pose until automatic initialization and skeleton_solve/ land\"}",
-		 c->count, c->width, c->height, (double)(now_ns() - c->t0) * 1e-6, sd_median, sd_p99);
+		 "(sd x 4)\", \"used_by_tracker\": true}, \"pose\": \"%s\"}",
+		 c->count, c->width, c->height, (double)(now_ns() - c->t0) * 1e-6, sd_median, sd_p99,
+		 d->have_model && !d->model.camera
+		 ? "taken at each take's start: the camera fitted to the dancer in body_init's first pose"
+		 : "not taken: the tracker starts from the configured pose (truth or camera file)");
 	pthread_mutex_unlock(&d->mu);
 	snprintf(path, sizeof(path), "%s/calibration.json", dir);
 	struct atomic_file af;

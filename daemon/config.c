@@ -37,6 +37,9 @@ void config_defaults(struct mocapd_config *c)
 	c->ring_frames = 8;
 	c->watchdog_stale_s = 5;
 	c->calibrate_frames = 30;
+	/* 30 frames (1 s): on the bundled walk 10 and 20 frames solved one joint, 30 three
+	 * (mocap solve on the clip from its truth pose); the copies cost w x h bytes each. */
+	c->solve_frames = 30;
 }
 
 static int parse_bool(const char *v, bool *out)
@@ -129,6 +132,8 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 		rc = parse_uint(v, 1, 20, (unsigned *)&c->paths);
 	else if (!strcmp(key, "calibrate_frames"))
 		rc = parse_uint(v, 2, 3000, &c->calibrate_frames);
+	else if (!strcmp(key, "solve_frames"))
+		rc = parse_uint(v, 0, 120, &c->solve_frames);
 	else if (!strcmp(key, "ring_frames"))
 		rc = parse_uint(v, 2, 256, &c->ring_frames);
 	else if (!strcmp(key, "watchdog_stale_s")) {

@@ -65,6 +65,9 @@ static const char usage_text[] =
 	"                        auto: calibrate's model if stored, else flat:90 for the\n"
 	"                        bundled clip (its render's background), else none\n"
 	"  calibrate_frames=N    empty-scene frames in calibrate's background model (30)\n"
+	"  solve_frames=N        after a take: the skeleton solved on its first N frames (from\n"
+	"                        frames.y4m), the take re-tracked with it into take.bvh (30;\n"
+	"                        0: take.bvh is the live track)\n"
 	"  preview_images=yes|no preview-1..3.png in each textured take (yes)\n"
 	"  sketch=FILE.bvh       sketch to texture takes with (the shipped default sketch)\n"
 	"  match=, texture=, synthesize=   channel selections for texturing (see mocap texture)\n"
@@ -417,6 +420,11 @@ static void handle_line(struct daemon *d, struct client *c, char *line)
 
 		if (calib_begin(d, why, sizeof(why)))
 			reply(c, "error %s", why);
+		else if (d->have_model && !d->model.camera)
+			reply(c, "ok calibrating: background model from %u empty-scene frames (status "
+			      "\"calibration\" says when it is stored); calibration pose: at the start of each "
+			      "take, the dancer standing in body_init's first pose (the camera is fitted to it)",
+			      d->cfg.calibrate_frames);
 		else
 			reply(c, "ok calibrating: background model from %u empty-scene frames (status "
 			      "\"calibration\" says when it is stored); calibration pose not taken: the "
@@ -707,6 +715,7 @@ int main(int argc, char **argv)
 	}
 	pipeline_stop(d);
 	jobs_stop(d);
+	pipeline_release_model(d);
 	if (d->live)
 		screen_close(d);
 	if (lfd != SD_LISTEN_FDS_START)

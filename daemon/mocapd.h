@@ -8,7 +8,7 @@
 #include <stdio.h>
 
 #include "capture/capture.h"
-#include "daemon/body_init.h"
+#include "skeleton_solve/body_setup.h"
 #include "daemon/stages.h"
 
 #define MOCAPD_NAME_MAX 64
@@ -39,6 +39,8 @@ struct mocapd_config {
 	unsigned ring_frames;     /* frames between capture and tracking */
 	double watchdog_stale_s;  /* a stage silent this long stops the watchdog pings */
 	unsigned calibrate_frames; /* empty-scene frames in the background model */
+	unsigned solve_frames;    /* process step: skeleton solved on a take's first N frames,
+				   * then the take re-tracked with it; 0: neither */
 };
 
 void config_defaults(struct mocapd_config *c);
@@ -72,6 +74,14 @@ struct take {
 	unsigned width, height;
 	double fps;
 	char calib_json[700];      /* the calibration this take was recorded after, "" none */
+	/* Set by the tracking thread when it makes the take's body stage, read by the process
+	 * step after track_done: the background the live track used (the re-track uses it too). */
+	bool bg_known;
+	char bg_dir[1100];         /* calibrate's directory, "" none */
+	double bg_flat;            /* a flat level, -1 none */
+	char bg_note[400];
+	bool have_cam0;            /* the camera of the take's first pose (tracking thread) */
+	struct trk_camera cam0;
 };
 
 struct daemon {
@@ -139,6 +149,8 @@ int64_t now_ns(void);
 /* pipeline.c: the capture, track and write threads. */
 int pipeline_start(struct daemon *d);
 void pipeline_stop(struct daemon *d);
+/* Frees the body model; after jobs_stop (the process step uses it). */
+void pipeline_release_model(struct daemon *d);
 /* Picks the source as the config says, logging which and why. */
 void pipeline_choose_source(struct daemon *d);
 
@@ -169,8 +181,42 @@ struct take_bvh_info {
  * negative errno; why says which. fps_hint is used when track.jsonl's header has none. */
 int take_bvh_from_track(const char *dir, double fps_hint, struct take_bvh_info *info, char *why,
 			size_t why_len);
-/* skeleton.bvh in the take: the hierarchy poses are on, one frame (pose, or zeros). */
-int take_write_skeleton(const char *dir, const struct mo_motion *skel, const double *pose);
+/* The same from other files of the take (the process step's re-track: skeleton-solved.bvh
+ * and retrack.jsonl, lines of track.jsonl's format). */
+int take_bvh_from_files(const char *dir, const char *skel_name, const char *track_name, double fps_hint,
+			struct take_bvh_info *info, char *why, size_t why_len);
+/* dir/name (skeleton.bvh, skeleton-solved.bvh): the hierarchy poses are on, one frame
+ * (pose, or zeros). */
+int take_write_skeleton(const char *dir, const char *name, const struct mo_motion *skel, const double *pose);
+
+/* take_solve.c: the process step's skeleton solve and re-track. */
+struct take_solve_info {
+	/* solve */
+	bool solve_ran;            /* skel_solve_take was called */
+	int solve_err;             /* its return (0, -ENODATA, ...) */
+	int joints_solved, joints;
+	char solved_names[600];    /* comma-separated */
+	unsigned solve_frames;     /* frames it used */
+	uint64_t first_seq;        /* source sequence of the first */
+	double solve_ms;
+	/* re-track */
+	bool retracked;            /* retrack.jsonl and skeleton-solved.bvh written */
+	size_t retrack_frames, poses, lost, recovered, iou_n;
+	double mean_iou, retrack_ms;
+	double live_mean_iou;      /* of the live track's tracked poses, over live_iou_n */
+	size_t live_iou_n;
+	char why[400];             /* why the live track's take.bvh stays, "" if it does not */
+};
+/* Solves the skeleton on the first solve_frames frames of frames.y4m (up to the first gap)
+ * from the take's start pose, then tracks every recorded frame again with the solved body
+ * and the same background (bg_dir or bg_flat >= 0, as the live stage used; cam0: the live
+ * track's first camera, used when the model has none, i.e. fitted to the calibration pose), writing
+ * skeleton-solved.bvh and retrack.jsonl (track.jsonl's line format) into dir. Returns 0, or
+ * a negative errno with the reason in info->why (no frames, nothing solved, ...); the
+ * files are then not written. */
+int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned solve_frames,
+		       const char *bg_dir, double bg_flat, double fps, const struct trk_camera *cam0,
+		       struct take_solve_info *info);
 
 /* preview.c: preview-1..3.png (sketch beside textured-1) rendered offscreen into the take;
  * record gets the step's JSON. Returns 0 or a negative errno (-EPERM: no JIT allowed). */

@@ -107,17 +107,28 @@ static void choose_stage(struct daemon *d)
 		snprintf(skel, sizeof(skel), "%s", c->body_init);
 		if (!*skel && *truth)
 			shipped_skeleton(skel, sizeof(skel));
+		/* Without a truth or camera file the camera is fitted to the dancer standing in
+		 * body_init's first pose at the start of each take (the calibration pose), which
+		 * needs calibrate's background to see the dancer. */
+		struct body_options bo = { .skeleton = skel, .truth = truth, .camera = c->body_camera,
+					   .restarts = true, .camera_later = *skel && !*truth && !*c->body_camera };
+
 		if (!*skel && !*truth && !*c->body_camera) {
 			snprintf(d->body_note, sizeof(d->body_note), "kinematic-chain: not configured: no initial "
-				 "pose (set body_init=SKEL.bvh and body_truth=T.json or body_camera=C.json; "
-				 "automatic initialization has not landed)");
-		} else if (body_model_load(skel, truth, c->body_camera, 1.0, 0, &d->model, why, sizeof(why))) {
+				 "pose (set body_init=SKEL.bvh, the calibration pose, and calibrate; or with it "
+				 "body_truth=T.json or body_camera=C.json)");
+		} else if (body_model_load(&bo, &d->model, why, sizeof(why))) {
 			snprintf(d->body_note, sizeof(d->body_note), "kinematic-chain: not started: %s", why);
 		} else {
 			d->have_model = true;
-			snprintf(d->body_note, sizeof(d->body_note), "kinematic-chain: skeleton %s, %s %s", skel,
-				 *truth ? "start poses and camera from" : "camera from",
-				 *truth ? truth : c->body_camera);
+			if (!d->model.camera)
+				snprintf(d->body_note, sizeof(d->body_note), "kinematic-chain: skeleton %s, camera "
+					 "fitted at each take's start to the dancer in its first pose (the calibration "
+					 "pose), seen against calibrate's background", skel);
+			else
+				snprintf(d->body_note, sizeof(d->body_note), "kinematic-chain: skeleton %s, %s %s", skel,
+					 *truth ? "start poses and camera from" : "camera from",
+					 *truth ? truth : c->body_camera);
 		}
 	} else {
 		snprintf(d->body_note, sizeof(d->body_note), "no body tracking (tracking=%s)", c->tracking);
@@ -551,16 +562,29 @@ static void *track_main(void *arg)
 				err = d->stage->create(&sc, &state);
 				if (err) {
 					state = NULL;
-					log_on_change(&create_err, err, "tracking stage %s on %ux%u frames: %s",
-						      d->stage->name, sw, sh, strerror(-err));
+					log_on_change(&create_err, err, "tracking stage %s on %ux%u frames: %s%s%s",
+						      d->stage->name, sw, sh, strerror(-err),
+						      d->stage->body ? "; body tracking background: " : "",
+						      d->stage->body ? note : "");
 				} else if (d->stage->body) {
 					log_info("take %s: body tracking background: %s", tf.take->name, note);
 				}
 				pthread_mutex_lock(&d->mu);
 				snprintf(d->bg_note, sizeof(d->bg_note), "%s", d->stage->body ? note : "");
 				pthread_mutex_unlock(&d->mu);
+				/* For meta.json and the process step's re-track (read after track_done). */
+				tf.take->bg_known = d->stage->body;
+				snprintf(tf.take->bg_dir, sizeof(tf.take->bg_dir), "%s", sc.bg_dir ? sc.bg_dir : "");
+				tf.take->bg_flat = sc.bg_flat;
+				snprintf(tf.take->bg_note, sizeof(tf.take->bg_note), "%s", note);
 			}
 			ok = state && d->stage->frame(state, f, &r) == 0;
+			/* The first pose's camera, for the process step's solve when the camera was
+			 * fitted (the worker reads it after track_done). */
+			if (ok && r.have_pose && r.camera && !tf.take->have_cam0) {
+				tf.take->cam0 = *r.camera;
+				tf.take->have_cam0 = true;
+			}
 			int64_t lat_us = (now_ns() - atomic_load(&d->arrival_ns[f->sequence & 255])) / 1000;
 			if (ok && r.have_pose) {
 				atomic_store(&d->latency_us, lat_us);
@@ -719,6 +743,11 @@ void pipeline_stop(struct daemon *d)
 	pthread_join(write_thread, NULL);
 	cap_ring_destroy(d->track_ring);
 	cap_ring_destroy(d->write_ring);
+	/* The model stays: the texture worker's process step uses it until jobs_stop. */
+}
+
+void pipeline_release_model(struct daemon *d)
+{
 	if (d->have_model)
 		body_model_destroy(&d->model);
 	d->have_model = false;

@@ -11,7 +11,7 @@
 #include <string.h>
 
 #include "common/xalloc.h"
-#include "daemon/body_init.h"
+#include "skeleton_solve/body_setup.h"
 #include "tracker/tracker.h"
 
 struct chain_state {
@@ -24,6 +24,8 @@ struct chain_state {
 	double *lo, *hi;          /* joint limits per DOF (trk_cmu_limits), borrowed by tt */
 	struct mo_xform *world;
 	float (*uv)[2];           /* joints in frame pixels, for the window */
+	uint8_t *fg;              /* no configured camera: the start frame's foreground, which
+				   * the camera is fitted to (the calibration pose) */
 	unsigned width, height;
 	bool started;
 };
@@ -122,6 +124,17 @@ static int chain_create(const struct stage_config *cfg, void **state)
 	}
 	if (s->bg)
 		tc.silhouette = 1, tc.coverage = 0.3;
+	if (!s->bm->camera && !s->bg) {
+		/* Nothing to fit the camera to: the calibration pose is seen against the
+		 * background model. */
+		if (cfg->note)
+			snprintf(cfg->note, cfg->note_len, "none: no camera configured and no background to see "
+				 "the calibration pose against (calibrate first)");
+		free(s);
+		return -ENOENT;
+	}
+	if (!s->bm->camera)
+		s->fg = xcalloc((size_t)cfg->width * cfg->height, 1);
 	/* Anatomical limits of CMU joint names, as mocap track uses by default. */
 	s->lo = xcalloc((size_t)s->bm->n_free + 1, sizeof(double));
 	s->hi = xcalloc((size_t)s->bm->n_free + 1, sizeof(double));
@@ -133,6 +146,7 @@ static int chain_create(const struct stage_config *cfg, void **state)
 		trk_bg_destroy(s->bg);
 		free(s->lo);
 		free(s->hi);
+		free(s->fg);
 		free(s);
 		return err;
 	}
@@ -161,10 +175,21 @@ static int chain_frame(void *state, const struct frame *f, struct stage_result *
 		s->started = false;
 	if (!s->started) {
 		/* The known pose of this frame (a replay clip's truth at its sequence number, or
-		 * the configured skeleton frame) until automatic initialization lands. */
+		 * the configured skeleton frame: the calibration pose). */
 		body_model_start_pose(s->bm, f->sequence, s->values);
 		mo_fk(s->bm->skel, s->values, s->world);
-		body_model_camera(s->bm, s->world[0].t, f->width, f->height, &s->cam);
+		if (s->bm->camera) {
+			body_model_camera(s->bm, s->world[0].t, f->width, f->height, &s->cam);
+		} else {
+			/* The dancer stands in the calibration pose: the camera that puts the body's
+			 * box on the foreground's (mocap track --calibrate). No dancer yet: no pose,
+			 * and the next frame tries again. */
+			int nfg = trk_bg_foreground(s->bg, f, 10, s->fg);
+
+			if (nfg < 0 || body_fit_camera(s->bm->caps, s->bm->n_caps, s->world, s->fg, f->width,
+						       f->height, &s->cam))
+				return -EAGAIN;
+		}
 		for (int k = 0; k < s->bm->n_free; k++)
 			s->free_values[k] = s->values[s->bm->map[k]];
 		if ((err = trk_track_start(s->tt, f, s->free_values, &s->cam)))
@@ -200,6 +225,7 @@ static int chain_frame(void *state, const struct frame *f, struct stage_result *
 		s->uv[j][0] = (float)uv[0], s->uv[j][1] = (float)uv[1];
 	}
 	res->joints_2d = (const float (*)[2])s->uv;
+	res->camera = &s->cam;
 	return 0;
 }
 
@@ -222,6 +248,7 @@ static void chain_destroy(void *state)
 	free(s->hi);
 	free(s->world);
 	free(s->uv);
+	free(s->fg);
 	free(s);
 }
 

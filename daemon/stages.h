@@ -15,12 +15,13 @@
 #include "motion/motion.h"
 
 struct body_model;
+struct trk_camera;
 
 struct stage_config {
 	unsigned width, height;  /* of the frames to come */
 	double fps;              /* nominal, 0 if unknown */
 	const struct body_model *model;  /* body stages: skeleton, capsules, camera, start poses
-					  * (daemon/body_init.h), loaded once by the daemon */
+					  * (skeleton_solve/body_setup.h), loaded once by the daemon */
 	/* Body stages: the empty scene the silhouette rows compare frames with (drift control
 	 * and loss detection, docs/tracker.md "third part"). bg_dir: a directory holding
 	 * calibrate's background.pgm and background-sd.pgm; else bg_flat >= 0: a flat level;
@@ -48,6 +49,9 @@ struct stage_result {
 	bool lost, recovered;    /* iou under the tracker's lost_iou; reset to the last good pose */
 	const float (*joints_2d)[2];  /* with a pose: every joint of skeleton() in frame pixels,
 				       * borrowed until the next frame() (the window's overlay) */
+	const struct trk_camera *camera; /* with a pose: the camera it is seen through (converted
+				       * from the configured one, or fitted to the calibration pose),
+				       * borrowed until the next frame() */
 };
 
 struct tracking_stage {

@@ -85,6 +85,9 @@ static void json_escape(const char *s, char *out, size_t len)
 struct meta {
 	const char *name, *status, *source, *stage, *error, *process, *note;
 	const char *calibrate_json, *preview_json;  /* the steps' records, NULL: skipped */
+	const char *solve_json, *retrack_json;      /* the process step's two halves, NULL: skipped */
+	const char *process_from;                   /* the file take.bvh came from */
+	const char *background_json, *live_json;    /* NULL: not known (a recovered take) */
 	int64_t start_wall_s;
 	unsigned width, height;
 	double fps, duration_s, record_ms, process_ms;
@@ -111,17 +114,20 @@ static int write_meta(const char *dir, const struct meta *m)
 		"  \"duration_s\": %.3f,\n  \"frames\": %" PRIu64 ",\n  \"frames_recorded\": %" PRIu64 ",\n"
 		"  \"dropped\": %" PRIu64 ",\n  \"gaps\": %" PRIu64 ",\n  \"error\": %s%s%s,\n"
 		"  \"tracking_stage\": \"%s\",\n  \"body_tracker\": %s,\n  \"take_bvh\": %s,\n"
-		"  \"note\": \"%s\",\n"
+		"  \"note\": \"%s\",\n  \"background\": %s,\n  \"live_track\": %s,\n"
 		"  \"steps\": {\"calibrate\": %s, "
-		"\"record\": {\"ms\": %.1f}, \"process\": {\"ms\": %.1f, \"result\": \"%s\"}, "
-		"\"preview\": %s},\n"
+		"\"record\": {\"ms\": %.1f}, \"process\": {\"ms\": %.1f, \"result\": \"%s\", \"from\": %s%s%s, "
+		"\"solve\": %s, \"retrack\": %s}, \"preview\": %s},\n"
 		"  \"texture\": null\n}\n",
 		m->name, m->status, src, when, m->width, m->height, m->fps, m->duration_s,
 		m->frames_tracked, m->frames_written, m->dropped, m->gaps, m->error ? "\"" : "",
 		m->error ? err_text : "null", m->error ? "\"" : "", m->stage ? m->stage : "none",
 		m->body ? "true" : "false", m->take_bvh ? "true" : "false", m->note ? m->note : "",
+		m->background_json ? m->background_json : "null", m->live_json ? m->live_json : "null",
 		m->calibrate_json ? m->calibrate_json : "{\"skipped\": \"no calibrate before this take\"}",
-		m->record_ms, m->process_ms, m->process ? m->process : "",
+		m->record_ms, m->process_ms, m->process ? m->process : "", m->process_from ? "\"" : "",
+		m->process_from ? m->process_from : "null", m->process_from ? "\"" : "",
+		m->solve_json ? m->solve_json : "null", m->retrack_json ? m->retrack_json : "null",
 		m->preview_json ? m->preview_json : "{\"skipped\": \"headless, or no screen\"}");
 	return atomic_file_commit(&af);
 }
@@ -165,7 +171,7 @@ int take_begin(struct daemon *d, struct take *t, char *why, size_t why_len)
 		double *pose = xcalloc((size_t)d->model.skel->n_channels + 1, sizeof(double));
 
 		body_model_start_pose(&d->model, 0, pose);
-		err = take_write_skeleton(t->dir, d->model.skel, pose);
+		err = take_write_skeleton(t->dir, "skeleton.bvh", d->model.skel, pose);
 		free(pose);
 	}
 	if (err) {
@@ -180,7 +186,15 @@ int take_begin(struct daemon *d, struct take *t, char *why, size_t why_len)
 	return 0;
 }
 
-/* The process step's BVH: what it did, for meta.json. */
+static bool exists(const char *dir, const char *file)
+{
+	char path[2200];
+
+	snprintf(path, sizeof(path), "%s/%s", dir, file);
+	return access(path, F_OK) == 0;
+}
+
+/* The process step's BVH from the live track: what it did, for meta.json. */
 static void process_bvh(const char *dir, double fps, char *result, size_t len)
 {
 	struct take_bvh_info bi;
@@ -193,17 +207,86 @@ static void process_bvh(const char *dir, double fps, char *result, size_t len)
 		snprintf(result, len, "no take.bvh: %s", why);
 	else
 		snprintf(result, len, "take.bvh: %zu frames at %.3f fps from %zu tracked poses (%zu frames "
-			 "between them interpolated or held) on the configured skeleton; the skeleton "
-			 "solver has not landed, so no solving or re-tracking", bi.frames, bi.fps, bi.poses,
-			 bi.filled);
+			 "between them interpolated or held) of the live track on the configured skeleton",
+			 bi.frames, bi.fps, bi.poses, bi.filled);
 }
 
-static bool exists(const char *dir, const char *file)
+/* The process step's second half (take_solve.c): the skeleton solved on the first frames,
+ * the take re-tracked with it, and take.bvh made from that re-track (the live one kept as
+ * take-live.bvh). Anything that fails leaves the live take.bvh, and the records say why.
+ * Returns whether take.bvh is the re-track's. */
+static bool process_solve(struct daemon *d, struct take *t, bool incomplete, char *result, size_t result_len,
+			  char *solve_json, size_t solve_len, char *retrack_json, size_t retrack_len)
 {
-	char path[2200];
+	struct take_solve_info si;
+	struct take_bvh_info bi;
+	char why[400], from[2200], to[2200], esc[900];
+	const char *skip = NULL;
+	int err;
 
-	snprintf(path, sizeof(path), "%s/%s", dir, file);
-	return access(path, F_OK) == 0;
+	if (!d->have_model || !d->stage->body)
+		skip = "no body tracker ran";
+	else if (!d->cfg.solve_frames)
+		skip = "solve_frames=0";
+	else if (incomplete)
+		skip = "the take is incomplete (a write failed): the live track is kept";
+	else if (!exists(t->dir, "take.bvh"))
+		skip = "the live track made no take.bvh";
+	if (skip) {
+		snprintf(solve_json, solve_len, "{\"skipped\": \"%s\"}", skip);
+		snprintf(retrack_json, retrack_len, "{\"skipped\": \"%s\"}", skip);
+		return false;
+	}
+	err = take_solve_retrack(&d->model, t->dir, d->cfg.solve_frames, t->bg_dir, t->bg_flat, t->fps,
+				 t->have_cam0 ? &t->cam0 : NULL, &si);
+	json_escape(si.why, esc, sizeof(esc));
+	if (si.solve_ran)
+		snprintf(solve_json, solve_len, "{\"ms\": %.1f, \"frames\": %u, \"first_seq\": %" PRIu64 ", "
+			 "\"joints_solved\": %d, \"joints\": %d, \"solved\": \"%s\"%s%s%s}", si.solve_ms,
+			 si.solve_frames, si.first_seq, si.joints_solved, si.joints, si.solved_names,
+			 si.solve_err ? ", \"error\": \"" : "", si.solve_err ? esc : "", si.solve_err ? "\"" : "");
+	else
+		snprintf(solve_json, solve_len, "{\"frames\": %u, \"error\": \"%s\"}", si.solve_frames, esc);
+	if (si.retrack_frames) {
+		char iou[32] = "null", live_iou[32] = "null";
+
+		if (si.iou_n)
+			snprintf(iou, sizeof(iou), "%.4f", si.mean_iou);
+		if (si.live_iou_n)
+			snprintf(live_iou, sizeof(live_iou), "%.4f", si.live_mean_iou);
+		snprintf(retrack_json, retrack_len, "{\"ms\": %.1f, \"frames\": %zu, \"poses\": %zu, "
+			 "\"mean_iou\": %s, \"live_mean_iou\": %s, \"lost\": %zu, \"recovered\": %zu%s%s%s}",
+			 si.retrack_ms, si.retrack_frames, si.poses, iou, live_iou, si.lost, si.recovered,
+			 err ? ", \"error\": \"" : "",
+			 err ? esc : "", err ? "\"" : "");
+	} else {
+		snprintf(retrack_json, retrack_len, "{\"skipped\": \"%s\"}",
+			 si.solve_ran && si.solve_err ? "nothing solved: take.bvh is the live track" : esc);
+	}
+	if (err) {
+		log_warn("take %s: %s; take.bvh is the live track", t->name, si.why);
+		return false;
+	}
+	snprintf(from, sizeof(from), "%s/take.bvh", t->dir);
+	snprintf(to, sizeof(to), "%s/take-live.bvh", t->dir);
+	if (rename(from, to)) {
+		log_warn("take %s: rename take.bvh: %s; take.bvh is the live track", t->name, strerror(errno));
+		return false;
+	}
+	if ((err = take_bvh_from_files(t->dir, "skeleton-solved.bvh", "retrack.jsonl", t->fps, &bi, why,
+				       sizeof(why)))) {
+		log_warn("take %s: take.bvh from the re-track: %s; the live track stays", t->name, why);
+		if (rename(to, from))
+			log_error("take %s: rename take-live.bvh back: %s", t->name, strerror(errno));
+		return false;
+	}
+	snprintf(result, result_len, "take.bvh: %zu frames at %.3f fps from %zu re-tracked poses (%zu frames "
+		 "between them interpolated or held) on the solved skeleton (skeleton-solved.bvh, %d of %d "
+		 "joints solved); the live track is take-live.bvh", bi.frames, bi.fps, bi.poses, bi.filled,
+		 si.joints_solved, si.joints);
+	log_info("take %s: %d joints solved in %.0f ms on %u frames, re-tracked %zu frames in %.0f ms",
+		 t->name, si.joints_solved, si.solve_ms, si.solve_frames, si.retrack_frames, si.retrack_ms);
+	return true;
 }
 
 /* Renames the partial directory to its final name (another one if that is taken). */
@@ -270,11 +353,29 @@ void take_finish(struct daemon *d, struct take *t)
 		m.frames_written = 0;
 		recover_frames(t->dir, &m);  /* what the failed writer kept, to its last whole frame */
 	}
-	/* The process step: take.bvh from the tracked poses (solving the skeleton and
-	 * re-tracking with it wait for skeleton_solve/). Without poses none is made up. */
+	/* The process step: take.bvh from the live track's poses, then the skeleton solved and
+	 * the take re-tracked with it, which replaces take.bvh when all of it works. Without
+	 * poses none is made up. */
+	char solve_json[1200], retrack_json[700], bg_json[1100], live_json[160], bgn[900], bgm[140];
+
 	process_bvh(t->dir, t->fps, result, sizeof(result));
+	m.process_from = exists(t->dir, "take.bvh") ? "track.jsonl" : NULL;
+	if (process_solve(d, t, err || atomic_load(&t->track_failed) || atomic_load(&t->frames_failed), result,
+			  sizeof(result), solve_json, sizeof(solve_json), retrack_json, sizeof(retrack_json)))
+		m.process_from = "retrack.jsonl";
+	m.solve_json = solve_json, m.retrack_json = retrack_json;
 	m.process = result;
 	m.take_bvh = exists(t->dir, "take.bvh");
+	if (t->bg_known) {
+		json_escape(t->bg_note, bgn, sizeof(bgn));
+		json_escape(d->cfg.body_background, bgm, sizeof(bgm));
+		snprintf(bg_json, sizeof(bg_json), "{\"body_background\": \"%s\", \"used\": \"%s\", "
+			 "\"calibration\": %s}", bgm, bgn, *t->bg_dir && strncmp(t->bg_note, "none", 4) ? "true" : "false");
+		m.background_json = bg_json;
+		snprintf(live_json, sizeof(live_json), "{\"lost\": %" PRIu64 ", \"recovered\": %" PRIu64 "}",
+			 (uint64_t)atomic_load(&t->lost), (uint64_t)atomic_load(&t->recovered));
+		m.live_json = live_json;
+	}
 	m.status = err ? "incomplete" : "complete";
 	m.process_ms = (double)(now_ns() - t0) * 1e-6;
 	if (write_meta(t->dir, &m) == 0 &&

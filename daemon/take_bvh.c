@@ -46,8 +46,8 @@ static int parse_channels(const char *p, const char *end, double *v, int n)
 	return k;
 }
 
-int take_bvh_from_track(const char *dir, double fps_hint, struct take_bvh_info *info, char *why,
-			size_t why_len)
+int take_bvh_from_files(const char *dir, const char *skel_name, const char *track_name, double fps_hint,
+			struct take_bvh_info *info, char *why, size_t why_len)
 {
 	char path[2200];
 	struct mo_motion *m = NULL;
@@ -59,16 +59,16 @@ int take_bvh_from_track(const char *dir, double fps_hint, struct take_bvh_info *
 	int err;
 
 	memset(info, 0, sizeof(*info));
-	snprintf(path, sizeof(path), "%s/skeleton.bvh", dir);
+	snprintf(path, sizeof(path), "%s/%s", dir, skel_name);
 	if (access(path, R_OK)) {
-		snprintf(why, why_len, "no skeleton.bvh in the take (no body tracker ran)");
+		snprintf(why, why_len, "no %s in the take (no body tracker ran)", skel_name);
 		return -ENOENT;
 	}
 	if ((err = mo_bvh_read(path, NULL, &m))) {
 		snprintf(why, why_len, "%s: %s", path, strerror(-err));
 		return err;
 	}
-	snprintf(path, sizeof(path), "%s/track.jsonl", dir);
+	snprintf(path, sizeof(path), "%s/%s", dir, track_name);
 	if ((err = file_read_all(path, &data, &len))) {
 		snprintf(why, why_len, "%s: %s", path, strerror(-err));
 		goto done;
@@ -127,7 +127,7 @@ int take_bvh_from_track(const char *dir, double fps_hint, struct take_bvh_info *
 		have_last = true;
 	}
 	if (!info->poses) {
-		snprintf(why, why_len, "track.jsonl holds no poses");
+		snprintf(why, why_len, "%s holds no poses", track_name);
 		err = -ENODATA;
 		goto done;
 	}
@@ -144,17 +144,52 @@ done:
 	return err;
 }
 
-int take_write_skeleton(const char *dir, const struct mo_motion *skel, const double *pose)
+int take_bvh_from_track(const char *dir, double fps_hint, struct take_bvh_info *info, char *why,
+			size_t why_len)
+{
+	return take_bvh_from_files(dir, "skeleton.bvh", "track.jsonl", fps_hint, info, why, why_len);
+}
+
+/* The hierarchy exactly as in memory (mo_bvh_write's safe form gives every joint three
+ * rotation channels, so a skeleton with 1-channel joints, like the planar hop's, would no
+ * longer match the poses of track.jsonl, which are on the tracker's channels). */
+static void write_joint(FILE *fp, const struct mo_motion *m, int j, int depth)
+{
+	static const char *names[] = { "Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation",
+				       "Zrotation" };
+	const struct mo_joint *jt = &m->joints[j];
+
+	fprintf(fp, "%*s%s %s\n%*s{\n%*sOFFSET %.9g %.9g %.9g\n", depth, "",
+		jt->end_site ? "End" : jt->parent < 0 ? "ROOT" : "JOINT", jt->end_site ? "Site" : jt->name, depth, "",
+		depth + 1, "", jt->offset[0], jt->offset[1], jt->offset[2]);
+	if (!jt->end_site) {
+		fprintf(fp, "%*sCHANNELS %d", depth + 1, "", jt->n_channels);
+		for (int c = 0; c < jt->n_channels; c++)
+			fprintf(fp, " %s", names[jt->channels[c]]);
+		fputc('\n', fp);
+	}
+	for (int k = j + 1; k < m->n_joints; k++)
+		if (m->joints[k].parent == j)
+			write_joint(fp, m, k, depth + 1);
+	fprintf(fp, "%*s}\n", depth, "");
+}
+
+int take_write_skeleton(const char *dir, const char *name, const struct mo_motion *skel, const double *pose)
 {
 	char path[2200];
-	struct mo_motion *m = mo_motion_clone(skel);
+	struct atomic_file af;
 	int err;
 
-	mo_motion_set_frames(m, 1);
-	if (pose)
-		memcpy(mo_frame(m, 0), pose, (size_t)m->n_channels * sizeof(double));
-	snprintf(path, sizeof(path), "%s/skeleton.bvh", dir);
-	err = mo_bvh_write(m, path);
-	mo_motion_destroy(m);
-	return err;
+	snprintf(path, sizeof(path), "%s/%s", dir, name);
+	if ((err = atomic_file_open(&af, path)))
+		return err;
+	fputs("HIERARCHY\n", af.fp);
+	for (int j = 0; j < skel->n_joints; j++)
+		if (skel->joints[j].parent < 0)
+			write_joint(af.fp, skel, j, 0);
+	fprintf(af.fp, "MOTION\nFrames: 1\nFrame Time: %.9g\n", skel->frame_time > 0 ? skel->frame_time : 1 / 30.0);
+	for (int c = 0; c < skel->n_channels; c++)
+		fprintf(af.fp, "%s%.9g", c ? " " : "", pose ? pose[c] : 0.0);
+	fputc('\n', af.fp);
+	return atomic_file_commit(&af);
 }

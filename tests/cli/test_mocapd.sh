@@ -74,6 +74,14 @@ def bvh(path):
     return nch, rows
 nch, rows = bvh(d + "/take.bvh")
 assert all(len(p["pose"]["ch"]) == nch for p in poses), nch
+meta = json.load(open(d + "/meta.json"))
+# take.bvh comes from the re-track on the solved skeleton when the process step's solve
+# found joints (on this walk it often does not: the planar solver, docs/daemon.md), else
+# from the live track; its poses are checked against the file meta.json names.
+src = meta["steps"]["process"]["from"]
+assert src in ("track.jsonl", "retrack.jsonl"), meta["steps"]["process"]
+assert (src == "retrack.jsonl") == (meta["steps"]["process"]["solve"].get("joints_solved", 0) > 0), meta["steps"]
+bvh_poses = poses if src == "track.jsonl" else [json.loads(l) for l in open(d + "/retrack.jsonl")][1:]
 # Each truth frame carries its channel values (render truth format).
 tframes = truth["frames"]
 first = poses[0]
@@ -82,13 +90,15 @@ tch = tframes[first["seq"] % len(tframes)]["channels"]
 # %.6g in track.jsonl: 6 significant digits of values under 1000 are within 5e-4.
 assert max(abs(a - b) for a, b in zip(first["pose"]["ch"], tch)) < 1e-3, "start pose"
 period = 1e9 / 30
-t0 = poses[0]["ts_ns"]
-for p in poses:
-    i = round((p["ts_ns"] - t0) / period)
+t0, i = bvh_poses[0]["ts_ns"], -1
+for p in bvh_poses:
+    # take_bvh.c: its timestamp's frame, or after the last (the clip looped: ts from 0 again).
+    i = max(i + 1, round((p["ts_ns"] - t0) / period))
     # take.bvh prints what it read back from %.6g: the same numbers to its own rounding.
     assert max(abs(a - b) for a, b in zip(rows[i], p["pose"]["ch"])) < 1e-3, i
-assert len(rows) == round((poses[-1]["ts_ns"] - t0) / period) + 1, (len(rows), len(poses))
-meta = json.load(open(d + "/meta.json"))
+assert len(rows) == i + 1, (len(rows), len(bvh_poses))
+assert meta["live_track"]["lost"] == sum(p["pose"].get("lost", False) for p in poses), meta["live_track"]
+assert meta["background"]["body_background"] == "auto", meta["background"]
 assert meta["take_bvh"] and "take.bvh: %d frames" % len(rows) in meta["steps"]["process"]["result"], meta
 assert meta["frames"] == len(frames), (meta["frames"], len(frames))
 data = open(d + "/frames.y4m", "rb").read()

@@ -45,71 +45,37 @@ EOF
 take auto calib
 echo "$st" | grep -q '"body_background":"calibration ' || fail "status background (calibration): $st"
 
-python3 - "$TAKES" "$truth" <<'EOF' || fail "live track against the truth"
+python3 - "$TAKES" "$truth" "$MOCAP_ROOT/tests/lib" <<'EOF' || fail "live track against the truth"
 import json, math, sys
-takes, truth = sys.argv[1], json.load(open(sys.argv[2]))
-tf = truth["frames"]
-# The 2D joints of a pose, computed here from the truth file's hierarchy and camera (BVH
-# forward kinematics: local = offset, then the channels in their order, degrees), so the
-# check does not trust the daemon's own projection.
-def rot(axis, deg):
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    return {"X": [[1, 0, 0], [0, c, -s], [0, s, c]], "Y": [[c, 0, s], [0, 1, 0], [-s, 0, c]],
-            "Z": [[c, -s, 0], [s, c, 0], [0, 0, 1]]}[axis]
-def mul(a, b):
-    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
-def mv(a, v):
-    return [sum(a[i][k] * v[k] for k in range(3)) for i in range(3)]
-cam = truth["camera"]
-def uv_of(ch):
-    world, k = [], 0
-    for j in truth["joints"]:
-        t = list(j["offset"])
-        r = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
-        for c in j["channels"]:
-            if c.endswith("position"):
-                t["XYZ".index(c[0])] += ch[k]
-            else:
-                r = mul(r, rot(c[0], ch[k]))
-            k += 1
-        if j["parent"] >= 0:
-            pr, pt = world[j["parent"]]
-            t = [a + b for a, b in zip(mv(pr, t), pt)]
-            r = mul(pr, r)
-        world.append((r, t))
-    R = [cam["R"][0:3], cam["R"][3:6], cam["R"][6:9]]
-    out = []
-    for r, t in world:
-        q = mv(R, [a - b for a, b in zip(t, cam["position"])])
-        out.append([cam["principal_px"][0] + cam["scale_px"] * q[0],
-                    cam["principal_px"][1] + cam["scale_px"] * q[1]])
-    return out
+takes = sys.argv[1]
+sys.path.insert(0, sys.argv[3])
+# The 2D joints of a pose are computed from the truth file's own hierarchy and camera
+# (tests/lib/truth2d.py), so the check does not trust the daemon's own projection.
+import truth2d
+tr = truth2d.Truth(sys.argv[2])
+truth = tr.data
 def check(name, bg):
-    lines = [json.loads(l) for l in open(f"{takes}/{name}/track.jsonl")]
-    head = lines[0]["header"]
-    assert head["background"].startswith(bg), head
-    poses = [l for l in lines[1:] if "pose" in l]
+    r = truth2d.track_errors(tr, f"{takes}/{name}/track.jsonl")
+    assert r["header"]["background"].startswith(bg), r["header"]
+    poses = r["poses"]
     assert len(poses) > 20, (name, len(poses))
-    errs, start_errs, lost, recovered = [], [], 0, 0
     for l in poses:
         p = l["pose"]
-        t = tf[l["seq"] % len(tf)]
-        e = [math.dist(a, b) for a, b, v in zip(uv_of(p["ch"]), t["uv"], t["visible"]) if v]
-        (start_errs if p["status"] == "start" else errs).extend(e)
         # A tracked frame (not a start) has the silhouette's fields with a background only.
         tracked = p["status"] != "start"
         assert ("iou" in p) == (tracked and bg != "none") and ("lost" in p) == ("iou" in p), (name, p)
         if "iou" in p:
             assert 0 <= p["iou"] <= 1 and isinstance(p["lost"], bool) and isinstance(p["recovered"], bool)
-            lost += p["lost"]
-            recovered += p["recovered"]
     # The start pose is the truth's (to track.jsonl's 6 digits): its joints land on the
-    # truth's uv, which checks the kinematics above.
-    assert start_errs and max(start_errs) < 0.01, (name, max(start_errs))
-    mean = sum(errs) / len(errs)
-    print(f"{name}: {len(poses)} poses, mean 2D joint error {mean:.2f} px, p95 "
-          f"{sorted(errs)[int(0.95 * len(errs))]:.1f} px, lost {lost}, recovered {recovered}")
-    return mean, poses
+    # truth's uv, which checks the kinematics.
+    assert r["start_errors"] and max(r["start_errors"]) < 0.01, (name, max(r["start_errors"]))
+    # meta.json: the background and the live track's lost / recovered.
+    meta = json.load(open(f"{takes}/{name}/meta.json"))
+    assert meta["live_track"] == {"lost": r["lost"], "recovered": r["recovered"]}, (name, meta["live_track"])
+    assert meta["background"]["used"] == r["header"]["background"], (name, meta["background"])
+    assert meta["background"]["calibration"] == (bg == "calibration"), (name, meta["background"])
+    print(f"{name}: {truth2d.summary(r)}")
+    return truth2d.mean(r), poses
 plain, pp = check("plain", "none")
 flat, fp = check("flat", "flat:90")
 calib, cp = check("calib", "calibration")

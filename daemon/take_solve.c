@@ -1,0 +1,342 @@
+/* SPDX-License-Identifier: MIT */
+/* take_solve: the process step's second half. The live track ran on the configured
+ * skeleton; after the take this dancer's joint locations are solved on the take's first
+ * frames (skeleton_solve/, thesis 2.3) and every recorded frame is tracked again with the
+ * solved body, so take.bvh has the dancer's proportions. It works from the take directory
+ * alone (frames.y4m for the pixels, track.jsonl for which source frame each recorded frame
+ * was and where the gaps are), on the texture worker, never on the per-frame path. */
+#define LOG_TAG "mocapd"
+#include "daemon/mocapd.h"
+
+#include <errno.h>
+#include <inttypes.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "common/atomic_file.h"
+#include "common/file.h"
+#include "common/log.h"
+#include "common/xalloc.h"
+#include "motion/motion.h"
+#include "skeleton_solve/skeleton_solve.h"
+
+/* What track.jsonl says about one frame the tracking thread saw. */
+struct seen {
+	int64_t ts;
+	uint64_t seq;
+	bool gap;
+};
+
+/* The frame lines of track.jsonl, in order, and its header's frame rate (kept in *fps when
+ * it has none), so take.bvh from the re-track puts frames where the live one did. Returns
+ * how many (0: none or unreadable). */
+static size_t read_seen(const char *dir, struct seen **out, double *fps, struct take_solve_info *info)
+{
+	char path[2200];
+	uint8_t *data = NULL;
+	size_t len = 0, n = 0, cap = 0;
+	struct seen *v = NULL;
+
+	*out = NULL;
+	snprintf(path, sizeof(path), "%s/track.jsonl", dir);
+	if (file_read_all(path, &data, &len))
+		return 0;
+	for (char *line = (char *)data, *nl; *line; line = nl + 1) {
+		if (!(nl = strchr(line, '\n')))
+			break;
+		*nl = 0;
+		char *ts = strstr(line, "\"ts_ns\":"), *seq = strstr(line, "\"seq\":");
+		char *hf = strstr(line, "\"fps\":");
+
+		if (!strncmp(line, "{\"header\":", 10) && hf && strtod(hf + 6, NULL) > 1)
+			*fps = strtod(hf + 6, NULL);
+
+		if (strncmp(line, "{\"t\":", 5) || !ts || !seq)
+			continue;
+		if (n == cap)
+			v = xreallocarray(v, cap = cap ? 2 * cap : 1024, sizeof(*v));
+		v[n++] = (struct seen){ strtoll(ts + 8, NULL, 10), strtoull(seq + 6, NULL, 10),
+					strstr(line, "\"gap\":true") != NULL };
+		char *iou = strstr(line, "\"iou\":");
+
+		if (iou) {   /* the live track's, beside the re-track's in meta.json */
+			info->live_mean_iou += strtod(iou + 6, NULL);
+			info->live_iou_n++;
+		}
+	}
+	free(data);
+	if (info->live_iou_n)
+		info->live_mean_iou /= (double)info->live_iou_n;
+	*out = v;
+	return n;
+}
+
+/* The track.jsonl line of the next recorded frame, timestamp ts, or NULL (the tracking
+ * ring dropped it). Both files are in recording order, but timestamps are not monotonic (a
+ * replay clip starts again from 0 after its gap), so the lines are followed in order: the
+ * next unmatched line, or one a few lines on (frames the writer's ring dropped). */
+static const struct seen *match(const struct seen *s, size_t n, size_t *k, int64_t ts)
+{
+	for (size_t j = *k; j < n && j < *k + 8; j++)
+		if (s[j].ts == ts) {
+			*k = j + 1;
+			return &s[j];
+		}
+	return NULL;
+}
+
+static int open_frames(const char *dir, struct cap_source **src)
+{
+	char uri[2300];
+
+	snprintf(uri, sizeof(uri), "file:%s/frames.y4m", dir);
+	return cap_open(&(struct cap_config){ .uri = uri }, src);
+}
+
+static double ms_since(int64_t t0)
+{
+	return (double)(now_ns() - t0) * 1e-6;
+}
+
+/* Reads the solve's frames: from the first recorded frame the tracker also saw (its
+ * sequence number gives the start pose), n of them at most, up to the first gap. Frames
+ * are copied (luma only, all the solver reads). Returns how many, or a negative errno. */
+static int read_solve_frames(const char *dir, const struct seen *seen, size_t n_seen, unsigned n,
+			     uint8_t **luma, struct frame *frames, uint64_t *first_seq, char *why, size_t why_len)
+{
+	struct cap_source *src = NULL;
+	const struct frame *f;
+	size_t k = 0;
+	int got = 0, err;
+
+	if ((err = open_frames(dir, &src))) {
+		snprintf(why, why_len, "frames.y4m: %s", strerror(-err));
+		return err;
+	}
+	while (got < (int)n && cap_next(src, -1, &f) == 0) {
+		const struct seen *s = match(seen, n_seen, &k, f->timestamp_ns);
+
+		if (!got && !s) {
+			cap_release(src, f);
+			continue;   /* recorded before the tracker picked the take up */
+		}
+		if (got && s && s->gap) {
+			cap_release(src, f);
+			break;      /* the dancer's pose is not known across a gap */
+		}
+		if (!got)
+			*first_seq = s->seq;
+		luma[got] = xmalloc((size_t)f->width * f->height);
+		for (unsigned y = 0; y < f->height; y++)
+			memcpy(luma[got] + (size_t)y * f->width, f->luma + (size_t)y * f->stride, f->width);
+		frames[got] = (struct frame){ .luma = luma[got], .width = f->width, .height = f->height,
+					      .stride = f->width, .timestamp_ns = f->timestamp_ns };
+		got++;
+		cap_release(src, f);
+	}
+	cap_close(src);
+	return got;
+}
+
+/* Every recorded frame from the first one the tracker saw, tracked again by the
+ * kinematic-chain stage on the solved body, one retrack.jsonl line each. */
+static int retrack(const struct body_model *sb, const char *dir, unsigned w, unsigned h, double fps,
+		   const char *bg_dir, double bg_flat, const struct seen *seen, size_t n_seen,
+		   struct take_solve_info *info)
+{
+	struct stage_config sc = { .width = w, .height = h, .fps = fps, .model = sb,
+				   .bg_dir = bg_dir && *bg_dir ? bg_dir : NULL, .bg_flat = bg_flat };
+	struct cap_source *src = NULL;
+	struct atomic_file af = { 0 };
+	const struct frame *f;
+	void *state = NULL;
+	char path[2200], note[400] = "";
+	size_t k = 0;
+	uint64_t seq = 0;
+	double iou_sum = 0;
+	bool begun = false;
+	int err;
+
+	sc.note = note, sc.note_len = sizeof(note);
+	if ((err = stage_kinematic_chain.create(&sc, &state))) {
+		snprintf(info->why, sizeof(info->why), "re-track: cannot make the tracker on the solved body: %s",
+			 strerror(-err));
+		return err;
+	}
+	snprintf(path, sizeof(path), "%s/retrack.jsonl", dir);
+	if ((err = open_frames(dir, &src)) || (err = atomic_file_open(&af, path))) {
+		snprintf(info->why, sizeof(info->why), "re-track: %s: %s", src ? path : "frames.y4m",
+			 strerror(-err));
+		goto done;
+	}
+	fprintf(af.fp, "{\"header\":{\"version\":1,\"retrack_of\":\"track.jsonl\",\"width\":%u,\"height\":%u,"
+		"\"fps\":%.3f,\"stage\":\"%s\",\"skeleton\":\"skeleton-solved.bvh\",\"background\":\"%s\"}}\n",
+		w, h, fps, stage_kinematic_chain.name, note);
+	const int nc = sb->skel->n_channels;
+
+	while ((err = cap_next(src, -1, &f)) == 0) {
+		const struct seen *s = match(seen, n_seen, &k, f->timestamp_ns);
+		struct stage_result r = { .quality = -1 };
+		struct frame copy = *f;
+
+		if (!begun && !s) {
+			cap_release(src, f);
+			continue;
+		}
+		/* The source's sequence (a clip's truth frame) and gaps, as the live track saw
+		 * them; a frame the live track dropped follows the one before it. */
+		seq = s ? s->seq : seq + 1;
+		copy.sequence = seq;
+		copy.flags = (copy.flags & ~FRAME_GAP) | (s && s->gap && begun ? FRAME_GAP : 0);
+		if (!begun)
+			stage_kinematic_chain.reset(state);
+		begun = true;
+		info->retrack_frames++;
+		if (stage_kinematic_chain.frame(state, &copy, &r) == 0 && r.have_pose) {
+			fprintf(af.fp, "{\"t\":%.6f,\"ts_ns\":%" PRId64 ",\"seq\":%" PRIu64 ",\"dropped\":0%s,"
+				"\"pose\":{\"status\":\"%s\",\"q\":%.3f,\"iter\":%u,\"rms\":%.3f,\"ch\":[",
+				(double)(f->timestamp_ns - seen[0].ts) * 1e-9, f->timestamp_ns, seq,
+				copy.flags & FRAME_GAP ? ",\"gap\":true" : "", r.pose_status, r.quality,
+				r.iterations, r.pose_rms);
+			for (int c = 0; c < nc; c++)
+				fprintf(af.fp, "%s%.6g", c ? "," : "", r.pose[c]);
+			fputc(']', af.fp);
+			if (r.have_iou) {
+				fprintf(af.fp, ",\"iou\":%.3f,\"lost\":%s,\"recovered\":%s", r.iou,
+					r.lost ? "true" : "false", r.recovered ? "true" : "false");
+				iou_sum += r.iou;
+				info->iou_n++;
+				info->lost += r.lost;
+				info->recovered += r.recovered;
+			}
+			fputs("}}\n", af.fp);
+			info->poses++;
+		}
+		cap_release(src, f);
+	}
+	if (err != -ENODATA) {
+		snprintf(info->why, sizeof(info->why), "re-track: frames.y4m: %s", strerror(-err));
+		goto done;
+	}
+	if (!info->poses) {
+		err = -ENODATA;
+		snprintf(info->why, sizeof(info->why), "re-track: no pose tracked");
+		goto done;
+	}
+	info->mean_iou = info->iou_n ? iou_sum / (double)info->iou_n : -1;
+	if ((err = atomic_file_commit(&af)))
+		snprintf(info->why, sizeof(info->why), "re-track: %s: %s", path, strerror(-err));
+done:
+	atomic_file_abort(&af);
+	cap_close(src);
+	stage_kinematic_chain.destroy(state);
+	return err;
+}
+
+int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned solve_frames,
+		       const char *bg_dir, double bg_flat, double fps, const struct trk_camera *cam0,
+		       struct take_solve_info *info)
+{
+	struct seen *seen = NULL;
+	size_t n_seen;
+	uint8_t **luma = xcalloc(solve_frames + 1, sizeof(*luma));
+	struct frame *frames = xcalloc(solve_frames + 1, sizeof(*frames));
+	const struct frame **fp = xcalloc(solve_frames + 1, sizeof(*fp));
+	struct skel_planar *sp = NULL;
+	struct skel_take st = { 0 };
+	struct mo_xform *world = xcalloc((size_t)bm->skel->n_joints, sizeof(*world));
+	double *values0 = xcalloc((size_t)bm->skel->n_channels + 1, sizeof(double));
+	struct trk_camera cam;
+	char path[2200];
+	int got = 0, err;
+	int64_t t0;
+
+	memset(info, 0, sizeof(*info));
+	info->joints = bm->skel->n_joints;
+	snprintf(path, sizeof(path), "%s/frames.y4m", dir);
+	if (access(path, R_OK)) {
+		snprintf(info->why, sizeof(info->why), "no frames.y4m (record_frames=no): nothing to solve on");
+		err = -ENOENT;
+		goto done;
+	}
+	if (!(n_seen = read_seen(dir, &seen, &fps, info))) {
+		snprintf(info->why, sizeof(info->why), "track.jsonl has no frames");
+		err = -ENODATA;
+		goto done;
+	}
+	got = read_solve_frames(dir, seen, n_seen, solve_frames, luma, frames, &info->first_seq, info->why,
+				sizeof(info->why));
+	if (got < 0) {
+		err = got;
+		got = 0;
+		goto done;
+	}
+	info->solve_frames = (unsigned)got;
+	if (got < 3) {
+		snprintf(info->why, sizeof(info->why), "only %d frames before the first gap (3 needed)", got);
+		err = -ENODATA;
+		goto done;
+	}
+	for (int i = 0; i < got; i++)
+		fp[i] = &frames[i];
+	/* The pose the live track started the take from, and its camera. */
+	body_model_start_pose(bm, info->first_seq, values0);
+	mo_fk(bm->skel, values0, world);
+	if (bm->camera) {
+		body_model_camera(bm, world[0].t, frames[0].width, frames[0].height, &cam);
+	} else if (cam0) {
+		cam = *cam0;   /* fitted to the calibration pose by the live track */
+	} else {
+		snprintf(info->why, sizeof(info->why), "no camera: the live track never fitted one");
+		err = -ENODATA;
+		goto done;
+	}
+	struct skel_planar_config pc = { .width = frames[0].width, .height = frames[0].height };
+
+	t0 = now_ns();
+	if ((err = skel_planar_create(&pc, &sp))) {
+		snprintf(info->why, sizeof(info->why), "solver: %s", strerror(-err));
+		goto done;
+	}
+	info->solve_ran = true;
+	err = skel_solve_take(sp, fp, got, bm->skel, values0, &cam, bm->caps, bm->n_caps, bm->held, &st);
+	info->solve_ms = ms_since(t0);
+	info->solve_err = err;
+	if (err) {
+		snprintf(info->why, sizeof(info->why), "%s", err == -ENODATA
+			 ? "no joint solved on the first frames (the limbs did not move enough, or the start pose is off)"
+			 : "the solver refused the input (see the log)");
+		goto done;
+	}
+	info->joints_solved = st.n_solved;
+	size_t o = 0;
+
+	for (int j = 0; j < bm->skel->n_joints && st.fits; j++)
+		if (st.fits[j].status == SKEL_SOLVED && o + strlen(bm->skel->joints[j].name) + 2 < sizeof(info->solved_names))
+			o += (size_t)snprintf(info->solved_names + o, sizeof(info->solved_names) - o, "%s%s",
+					      o ? "," : "", bm->skel->joints[j].name);
+	/* The solved body in place of the configured one; truth and camera stay. */
+	struct body_model sb = *bm;
+
+	sb.skel = st.skel, sb.body = st.body, sb.map = st.map, sb.n_free = st.n_free;
+	sb.caps = st.caps, sb.n_caps = st.n_caps, sb.init_frame = 0;
+	t0 = now_ns();
+	err = retrack(&sb, dir, frames[0].width, frames[0].height, fps, bg_dir, bg_flat, seen, n_seen, info);
+	info->retrack_ms = ms_since(t0);
+	if (!err && (err = take_write_skeleton(dir, "skeleton-solved.bvh", st.skel, values0)))
+		snprintf(info->why, sizeof(info->why), "skeleton-solved.bvh: %s", strerror(-err));
+	info->retracked = !err;
+done:
+	skel_take_release(&st);
+	skel_planar_destroy(sp);
+	for (int i = 0; i < got; i++)
+		free(luma[i]);
+	free(luma);
+	free(frames);
+	free(fp);
+	free(seen);
+	free(world);
+	free(values0);
+	return err;
+}

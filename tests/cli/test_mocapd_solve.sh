@@ -1,0 +1,166 @@
+#!/bin/bash
+# SPDX-License-Identifier: MIT
+# mocapd's process step after a take: the skeleton solved on the take's first frames
+# (frames.y4m), the take re-tracked with the solved body, take.bvh made from that re-track
+# on the solved skeleton (the live track kept as take-live.bvh, track.jsonl untouched), and
+# meta.json recording each half (joints solved, times, the re-track's IoU / lost /
+# recovered), the background and the live track's lost / recovered. On the planar hop
+# clip the solver finds joints; where it cannot (a start pose far from the dancer's), where
+# there are no frames (record_frames=no) or solving is off (solve_frames=0), take.bvh is
+# the live track's and meta.json says why.
+set -u
+. "$MOCAP_ROOT/daemon/testlib.sh"
+fx=$MOCAP_ROOT/tests/fixtures
+hop=$fx/planar_hop_320x240.y4m.xz
+walk=$fx/walk_cmu07_320x240.y4m.xz
+[ -r "$hop" ] && [ -r "$walk" ] || { echo "SKIP: replay fixtures are not here"; exit 77; }
+
+"$MOCAPD" --solve-frames=500 --config=/dev/null 2>/dev/null && fail "solve_frames=500 was accepted"
+
+# take NAME SOURCE FLAGS...: one take of the clip played once from its first frame (2.4 s),
+# published, then the daemon stopped.
+take() {
+	local name=$1 src=$2
+	shift 2
+	daemon_start --source "file:$src?realtime=1" --preview-images=no "$@"
+	ctl start "$name" | grep -q "^ok started $name" || fail "start $name"
+	sleep 2.4
+	ctl stop | grep -q "^ok stopped $name" || fail "stop $name"
+	wait_for "[ -d $TAKES/$name ]" 600 || fail "$name was not published"
+	kill -TERM "$PID"
+	wait "$PID"
+	PID=
+}
+
+take hop "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90
+grep -q "take hop: [0-9]* joints solved in" "$LOG" || fail "the log does not report the solve"
+take rest "$walk" --body-init="$MOCAP_ROOT/data/cmu_skeleton.bvh" --body-camera="$fx/walk_cmu07_320x240.truth.json" \
+	--body-background=flat:90
+take noframes "$walk" --record-frames=no --body-background=flat:90
+take off "$walk" --solve-frames=0 --body-background=flat:90
+
+python3 - "$TAKES" "$fx" "$MOCAP_ROOT/tests/lib" <<'EOF' || fail "process step check"
+import json, math, sys
+takes, fx = sys.argv[1], sys.argv[2]
+sys.path.insert(0, sys.argv[3])
+import truth2d
+
+def bvh(path):
+    """(channel keys (joint, channel) in order, {joint: offset}, rows)."""
+    head, motion = open(path).read().split("MOTION")
+    keys, offs, stack, name = [], {}, [], None
+    for l in head.splitlines():
+        w = l.split()
+        if not w:
+            continue
+        if w[0] in ("ROOT", "JOINT"):
+            name = w[1]
+        elif w[0] == "End":
+            name = stack[-1] + "_End"
+        elif w[0] == "{":
+            stack.append(name)
+        elif w[0] == "}":
+            stack.pop()
+        elif w[0] == "OFFSET":
+            offs[stack[-1]] = [float(x) for x in w[1:4]]
+        elif w[0] == "CHANNELS":
+            keys += [(stack[-1], c) for c in w[2:]]
+    rows = [[float(x) for x in l.split()] for l in motion.strip().splitlines()[2:]]
+    assert rows and all(len(r) == len(keys) for r in rows), path
+    return keys, offs, rows
+
+def lines(path):
+    return [json.loads(l) for l in open(path)]
+
+def same_poses(bvh_path, skel_path, track_path):
+    """take.bvh holds the poses of track_path (on skel_path's channels) at their
+    timestamps' frames (the writer may add zero rotation channels: compared by name)."""
+    keys, _, rows = bvh(bvh_path)
+    skeys, _, _ = bvh(skel_path)
+    ls = lines(track_path)
+    fps = ls[0]["header"]["fps"] or 30
+    poses = [l for l in ls[1:] if "pose" in l]
+    t0, i = poses[0]["ts_ns"], -1
+    col = {k: i for i, k in enumerate(keys)}
+    for p in poses:
+        # take_bvh.c: a pose goes to its timestamp's frame, or after the last one (a clip
+        # that started again from 0 after its gap).
+        i = max(i + 1, round((p["ts_ns"] - t0) / (1e9 / fps)))
+        # %.6g in the lines, take.bvh its own rounding of them: 1e-3 for values under 1000.
+        assert all(abs(rows[i][col[k]] - v) < 1e-3 for k, v in zip(skeys, p["pose"]["ch"])), (bvh_path, i)
+    return len(poses)
+
+# -- solved: the hop
+d = f"{takes}/hop"
+meta = json.load(open(f"{d}/meta.json"))
+st = meta["steps"]["process"]
+sv, rt = st["solve"], st["retrack"]
+assert st["from"] == "retrack.jsonl" and "on the solved skeleton" in st["result"], st
+# Measured: 5 of the hop's 14 joints (Tail, TailTip, Thigh, Knee, Ankle) from 30 frames,
+# as mocap solve finds from the truth's pose; 3 is what skeleton_solve's own test asks.
+assert sv["frames"] == 30 and sv["joints"] == 14 and sv["joints_solved"] >= 3 and sv["ms"] > 0, sv
+solved = sv["solved"].split(",")
+assert len(solved) == sv["joints_solved"], sv
+_, live_off, _ = bvh(f"{d}/skeleton.bvh")
+_, solved_off, _ = bvh(f"{d}/skeleton-solved.bvh")
+_, take_off, _ = bvh(f"{d}/take.bvh")
+# take.bvh is on the solved skeleton: every offset the solved one's, and a solved joint
+# (its OFFSET moved, skel_planar_solve) is not where the configured skeleton had it.
+assert all(max(abs(a - b) for a, b in zip(take_off[j], solved_off[j])) < 1e-6 for j in solved_off), "offsets"
+assert any(max(abs(a - b) for a, b in zip(solved_off[j], live_off[j])) > 0.05 for j in solved), (solved_off, live_off)
+n_re = same_poses(f"{d}/take.bvh", f"{d}/skeleton-solved.bvh", f"{d}/retrack.jsonl")
+n_live = same_poses(f"{d}/take-live.bvh", f"{d}/skeleton.bvh", f"{d}/track.jsonl")
+re, live = lines(f"{d}/retrack.jsonl"), lines(f"{d}/track.jsonl")
+assert re[0]["header"]["background"] == live[0]["header"]["background"] == "flat:90", (re[0], live[0])
+# Every recorded frame the live track also saw (or that came after it) is tracked again.
+assert rt["poses"] == n_re == len(re) - 1 and rt["frames"] == n_re and n_re >= n_live - 1, (rt, n_re, n_live)
+rp = [l["pose"] for l in re[1:]]
+ious = [p["iou"] for p in rp if "iou" in p]
+assert abs(rt["mean_iou"] - sum(ious) / len(ious)) < 1e-3, rt
+live_ious = [l["pose"]["iou"] for l in live[1:] if "iou" in l.get("pose", {})]
+assert abs(rt["live_mean_iou"] - sum(live_ious) / len(live_ious)) < 1e-3, rt
+assert rt["lost"] == sum(p["lost"] for p in rp if "iou" in p) and rt["recovered"] == sum(p.get("recovered", False) for p in rp), rt
+assert rt["ms"] > 0, rt
+lp = [l["pose"] for l in live[1:] if "pose" in l]
+assert meta["live_track"] == {"lost": sum(p.get("lost", False) for p in lp),
+                              "recovered": sum(p.get("recovered", False) for p in lp)}, meta["live_track"]
+assert meta["background"] == {"body_background": "flat:90", "used": "flat:90", "calibration": False}, meta["background"]
+# Against the truth: the re-track starts from the truth's pose (its joints on the truth's
+# uv with the truth's offsets), and is not lost for good: its mean 2D error within 1.5x + 2 px
+# of the live track's (measured 16.0 vs 13.9 px: the planar figure loses the 3D tracker
+# either way, docs/daemon.md).
+tr = truth2d.Truth(f"{fx}/planar_hop_320x240.truth.json")
+e_live = truth2d.track_errors(tr, f"{d}/track.jsonl")
+e_re = truth2d.track_errors(tr, f"{d}/retrack.jsonl", truth2d.bvh_offsets(f"{d}/skeleton-solved.bvh"))
+e_start = truth2d.track_errors(tr, f"{d}/retrack.jsonl")
+assert e_start["start_errors"] and max(e_start["start_errors"]) < 0.01, max(e_start["start_errors"])
+print("hop live:", truth2d.summary(e_live))
+print("hop re-track:", truth2d.summary(e_re))
+assert truth2d.mean(e_re) < 1.5 * truth2d.mean(e_live) + 2, (truth2d.mean(e_re), truth2d.mean(e_live))
+
+# -- not solved: the live track stays, and meta.json says why
+def kept(name, solve_has):
+    d = f"{takes}/{name}"
+    meta = json.load(open(f"{d}/meta.json"))
+    st = meta["steps"]["process"]
+    assert meta["take_bvh"] and st["from"] == "track.jsonl" and "of the live track" in st["result"], st
+    text = json.dumps(st["solve"])
+    assert solve_has in text, (name, st["solve"])
+    assert "skipped" in st["retrack"], st["retrack"]
+    for f in ("take-live.bvh", "retrack.jsonl", "skeleton-solved.bvh"):
+        try:
+            open(f"{d}/{f}")
+            raise AssertionError(f"{name}/{f} exists")
+        except FileNotFoundError:
+            pass
+    same_poses(f"{d}/take.bvh", f"{d}/skeleton.bvh", f"{d}/track.jsonl")
+    return st
+st = kept("rest", "no joint solved")
+assert st["solve"]["joints_solved"] == 0 and st["solve"]["frames"] == 30 and "nothing solved" in st["retrack"]["skipped"], st
+kept("noframes", "no frames.y4m")
+kept("off", "solve_frames=0")
+EOF
+for n in hop rest noframes off; do
+	"$MOCAP" bvh info "$TAKES/$n/take.bvh" >/dev/null || fail "$n/take.bvh does not parse"
+done
+exit 0
