@@ -20,6 +20,7 @@
 #include "motion/motion.h"
 #include "motion/rot.h"
 #include "render/render.h"
+#include "skeleton_solve/body_setup.h"
 #include "skeleton_solve/skeleton_solve.h"
 #include "tracker/tracker.h"
 
@@ -122,13 +123,6 @@ static int parse(int argc, char **argv, struct options *o)
 	return 0;
 }
 
-static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct trk_camera *tc)
-{
-	rnd_camera_scaled_ortho(rc, x, tc->r, tc->t, &tc->scale);
-	tc->cx = rc->cx;
-	tc->cy = rc->cy;
-}
-
 static void write_vec(FILE *fp, const double *v, int n)
 {
 	fputc('[', fp);
@@ -176,9 +170,7 @@ static void write_report(FILE *fp, const struct options *o, const struct mo_moti
 static int run(const struct options *o)
 {
 	struct mo_motion *m = NULL, *solved = NULL;
-	struct rnd_truth *camfile = NULL;
-	struct rnd_body *rb = NULL;
-	struct trk_capsule *caps = NULL;
+	struct body_model bm = { 0 };
 	struct cap_source *src = NULL;
 	struct skel_planar *sp = NULL;
 	struct skel_joint_fit *fits = NULL;
@@ -187,30 +179,23 @@ static int run(const struct options *o)
 	uint8_t **luma = NULL;
 	struct frame *frames = NULL;
 	const struct frame **fp = NULL;
-	int n_caps = 0, rc = 1, n = (int)(o->last - o->first), got = 0;
-	char *uri = NULL;
+	int rc = 1, n = (int)(o->last - o->first), got = 0;
+	char *uri = NULL, why[1200];
+	/* The prior skeleton, its camera and capsules: the setup mocap track and mocapd use. */
+	struct body_options bo = { .skeleton = o->init, .camera = o->camera, .shape = o->shape,
+				   .init_frame = (size_t)o->init_frame, .no_chain = true };
 
-	if (mo_bvh_read(o->init, NULL, &m) || rnd_truth_read(o->camera, &camfile))
-		goto done;
-	if ((size_t)o->init_frame >= m->n_frames) {
-		fprintf(stderr, "mocap solve: %s: --init-frame %ld, but the file has %zu frames\n", o->init,
-			o->init_frame, m->n_frames);
+	if (body_model_load(&bo, &bm, why, sizeof(why))) {
+		fprintf(stderr, "mocap solve: %s\n", why);
 		goto done;
 	}
+	m = bm.skel;
+	const struct rnd_camera *rcam = bm.camera;
 	const double *values0 = mo_frame(m, (size_t)o->init_frame);
 	struct trk_camera cam;
 	world = xcalloc((size_t)m->n_joints, sizeof(*world));
 	mo_fk(m, values0, world);
-	to_trk_camera(&camfile->camera, world[0].t, &cam);
-	if (rnd_body_create(m, (size_t)o->init_frame, o->shape, &rb))
-		goto done;
-	caps = xcalloc((size_t)rb->n_segments, sizeof(*caps));
-	for (int i = 0; i < rb->n_segments && n_caps < 254; i++, n_caps++) {
-		caps[n_caps].joint = rb->seg[i].joint;
-		memcpy(caps[n_caps].a, rb->seg[i].a, sizeof(caps->a));
-		memcpy(caps[n_caps].b, rb->seg[i].b, sizeof(caps->b));
-		caps[n_caps].radius = rb->seg[i].radius;
-	}
+	body_model_camera(&bm, world[0].t, rcam->width, rcam->height, &cam);
 
 	size_t ulen = strlen(o->video) + 8;
 	uri = xmalloc(ulen);
@@ -229,9 +214,9 @@ static int run(const struct options *o)
 			fprintf(stderr, "mocap solve: %s: cannot read frame %ld\n", o->video, idx);
 			goto done;
 		}
-		if (f->width != camfile->camera.width || f->height != camfile->camera.height) {
+		if (f->width != rcam->width || f->height != rcam->height) {
 			fprintf(stderr, "mocap solve: %s: frames are %ux%u, the camera of %s is %ux%u\n", o->video,
-				f->width, f->height, o->camera, camfile->camera.width, camfile->camera.height);
+				f->width, f->height, o->camera, rcam->width, rcam->height);
 			cap_release(src, f);
 			goto done;
 		}
@@ -253,14 +238,14 @@ static int run(const struct options *o)
 		goto done;
 	}
 
-	struct skel_planar_config cfg = { .width = camfile->camera.width, .height = camfile->camera.height,
+	struct skel_planar_config cfg = { .width = rcam->width, .height = rcam->height,
 					  .joint_margin = o->joint_margin, .min_pixels = (size_t)o->min_pixels };
 	struct timespec t0, t1;
 	fits = xcalloc((size_t)m->n_joints, sizeof(*fits));
 	if (skel_planar_create(&cfg, &sp))
 		goto done;
 	clock_gettime(CLOCK_MONOTONIC, &t0);
-	int r = skel_planar_solve(sp, fp, n, m, values0, &cam, caps, n_caps, fits, &solved);
+	int r = skel_planar_solve(sp, fp, n, m, values0, &cam, bm.caps, bm.n_caps, fits, &solved);
 	clock_gettime(CLOCK_MONOTONIC, &t1);
 	double ms = 1e3 * (double)(t1.tv_sec - t0.tv_sec) + 1e-6 * (double)(t1.tv_nsec - t0.tv_nsec);
 	if (r) {
@@ -306,13 +291,10 @@ done:
 	free(frames);
 	free(fp);
 	free(fits);
-	free(caps);
 	free(world);
 	free(uri);
-	rnd_body_destroy(rb);
-	rnd_truth_destroy(camfile);
 	mo_motion_destroy(solved);
-	mo_motion_destroy(m);
+	body_model_destroy(&bm);
 	return rc;
 }
 

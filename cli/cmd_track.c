@@ -4,7 +4,6 @@
 #include "cli/cli.h"
 
 #include <errno.h>
-#include <fnmatch.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
@@ -19,7 +18,7 @@
 #include "common/xalloc.h"
 #include "motion/motion.h"
 #include "render/render.h"
-#include "skeleton_solve/skeleton_solve.h"
+#include "skeleton_solve/body_setup.h"
 #include "tracker/tracker.h"
 
 static const char usage_text[] =
@@ -86,15 +85,6 @@ struct options {
 	int predict, quiet, free_scale;
 };
 
-
-/* The tracker's camera from a render camera. A perspective camera becomes the scaled
- * orthographic one that matches it at the depth of point x (the body). */
-static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct trk_camera *tc)
-{
-	rnd_camera_scaled_ortho(rc, x, tc->r, tc->t, &tc->scale);
-	tc->cx = rc->cx;
-	tc->cy = rc->cy;
-}
 
 static int parse(int argc, char **argv, struct options *o)
 {
@@ -302,56 +292,6 @@ done:
 	return rc;
 }
 
-/* Kiosk calibration: the dancer stands facing the camera (looking along -Z, +Y up) in the
- * pose `world`; the scaled orthographic camera is the one that puts the body's image box
- * (capsules with their radii) onto the foreground's box: scale from the heights, position
- * from the centres. (A default body scaled by the silhouette's height, until the skeleton
- * solver gives proportions.) */
-static int calibrate_camera(const struct trk_capsule *caps, int n_caps, const struct mo_xform *world,
-			    const uint8_t *fg, unsigned w, unsigned h, struct trk_camera *cam)
-{
-	static const double r[9] = { 1, 0, 0, 0, -1, 0, 0, 0, -1 };
-	double lo[2] = { INFINITY, INFINITY }, hi[2] = { -INFINITY, -INFINITY };
-	long fx0 = w, fx1 = -1, fy0 = h, fy1 = -1;
-
-	for (unsigned y = 0; y < h; y++)
-		for (unsigned x = 0; x < w; x++)
-			if (fg[(size_t)y * w + x]) {
-				fx0 = x < fx0 ? x : fx0;
-				fx1 = (long)x > fx1 ? (long)x : fx1;
-				fy0 = y < fy0 ? y : fy0;
-				fy1 = (long)y > fy1 ? (long)y : fy1;
-			}
-	if (fy1 - fy0 < 8)
-		return -ENODATA;
-	for (int c = 0; c < n_caps; c++) {
-		const struct mo_xform *wj = &world[caps[c].joint];
-		const double *ends[2] = { caps[c].a, caps[c].b };
-
-		for (int e = 0; e < 2; e++) {
-			double p[3], q[3];
-
-			mo_mat_vec(wj->r, ends[e], p);
-			for (int i = 0; i < 3; i++)
-				p[i] += wj->t[i];
-			mo_mat_vec(r, p, q);
-			for (int i = 0; i < 2; i++) {
-				lo[i] = fmin(lo[i], q[i] - caps[c].radius);
-				hi[i] = fmax(hi[i], q[i] + caps[c].radius);
-			}
-		}
-	}
-	memset(cam, 0, sizeof(*cam));
-	memcpy(cam->r, r, sizeof(r));
-	cam->cx = (w - 1) / 2.0;
-	cam->cy = (h - 1) / 2.0;
-	/* The box of pixel centres spans the silhouette less one pixel. */
-	cam->scale = (double)(fy1 - fy0 + 1) / (hi[1] - lo[1]);
-	cam->t[0] = ((fx0 + fx1) / 2.0 - cam->cx) / cam->scale - (lo[0] + hi[0]) / 2;
-	cam->t[1] = ((fy0 + fy1) / 2.0 - cam->cy) / cam->scale - (lo[1] + hi[1]) / 2;
-	return 0;
-}
-
 static void put(uint8_t *img, unsigned w, unsigned h, long x, long y, uint8_t v)
 {
 	if (x >= 0 && y >= 0 && x < (long)w && y < (long)h)
@@ -403,8 +343,7 @@ static void draw_overlay(uint8_t *img, const struct frame *f, const uint8_t *lab
 static int run(const struct options *o)
 {
 	struct mo_motion *m = NULL;
-	struct rnd_truth *truth = NULL, *camfile = NULL;
-	struct rnd_body *rb = NULL;
+	struct body_model bm = { 0 };
 	struct trk_capsule *caps = NULL;
 	struct trk_body *tb = NULL;
 	struct trk_track *tt = NULL;
@@ -414,90 +353,41 @@ static int run(const struct options *o)
 	struct mo_xform *world = NULL;
 	struct trk_camera cam;
 	double *values = NULL, *rv = NULL, *anchor = NULL, *lo = NULL, *hi = NULL;
-	int *map = NULL, n_free = 0, n_limited = 0;
+	const int *map = NULL;
+	int n_free = 0, n_limited = 0;
 	uint8_t *fg = NULL, *labels = NULL, *ovimg = NULL;
 	float *depth = NULL;
-	char *uri = NULL;
-	const char *hold = o->hold;
-	char *hold_buf = NULL;
+	char *uri = NULL, why[1200];
 	size_t n = 0, index = 0, unconverged = 0, lost = 0, recovered = 0;
 	int rc = 1, n_caps = 0, sil = 0;
 	const struct frame *f;
 	bool tty = !o->quiet && isatty(2);
 	struct timespec t0, t1;
 	const struct rnd_camera *rc_cam = NULL;
+	/* Skeleton (with --skeleton's solved offsets), truth or camera, capsules, held
+	 * channels and the chain: the one setup mocap solve and mocapd use too. With --truth,
+	 * --init-frame counts the truth's frames: a take recorded from a looping replay starts
+	 * wherever the clip was. */
+	struct body_options bo = { .skeleton = o->init, .solved = o->skeleton, .truth = o->truth,
+				   .camera = o->camera, .shape = o->shape, .radius_scale = o->radius_scale,
+				   .init_frame = (size_t)o->init_frame, .hold = o->hold,
+				   .camera_later = o->calibrate || o->have_box };
 
-	if (mo_bvh_read(o->init, NULL, &m))
-		goto done;
-	/* Before the body and capsules are made from m, so both take the solved offsets. */
-	if (o->skeleton && skel_offsets_from_bvh(o->skeleton, m))
-		goto done;
-	if (o->truth && rnd_truth_read(o->truth, &truth))
-		goto done;
-	if (o->camera && rnd_truth_read(o->camera, &camfile))
-		goto done;
-	if (truth && truth->n_channels != m->n_channels) {
-		fprintf(stderr, "mocap track: %s: %d channels per frame, but %s has %d\n", o->truth,
-			truth->n_channels, o->init, m->n_channels);
+	if (body_model_load(&bo, &bm, why, sizeof(why))) {
+		fprintf(stderr, "mocap track: %s\n", why);
 		goto done;
 	}
-	if (truth && (size_t)o->init_frame >= truth->n_frames) {
-		fprintf(stderr, "mocap track: %s: no frame %ld to start from (%zu frames)\n", o->truth,
-			o->init_frame, truth->n_frames);
-		goto done;
-	}
-	if (!truth && (size_t)o->init_frame >= m->n_frames) {
-		fprintf(stderr, "mocap track: %s: --init-frame %ld, but the file has %zu frames\n", o->init,
-			o->init_frame, m->n_frames);
-		goto done;
-	}
+	m = mo_motion_clone(bm.skel);  /* the take: this hierarchy, the tracked frames */
+	caps = bm.caps, n_caps = bm.n_caps;
+	tb = bm.body, map = bm.map, n_free = bm.n_free;
 	values = xcalloc((size_t)m->n_channels + 1, sizeof(double));
 	rv = xcalloc((size_t)m->n_channels + 1, sizeof(double));
-	map = xcalloc((size_t)m->n_channels + 1, sizeof(int));
-	/* With --truth, --init-frame counts the truth's frames: a take recorded from a
-	 * looping replay starts wherever the clip was. */
-	memcpy(values, truth ? truth->channels + (size_t)o->init_frame * (size_t)truth->n_channels
-			     : mo_frame(m, (size_t)o->init_frame),
-	       (size_t)m->n_channels * sizeof(double));
+	body_model_start_pose(&bm, bm.init_frame, values);
 	world = xcalloc((size_t)m->n_joints, sizeof(*world));
 	mo_fk(m, values, world);
-	if (!o->calibrate && !o->have_box) {
-		rc_cam = camfile ? &camfile->camera : &truth->camera;
-		to_trk_camera(rc_cam, world[0].t, &cam);
-	}
-	if (rnd_body_create(m, truth ? 0 : (size_t)o->init_frame, o->shape, &rb))
-		goto done;
-	caps = xcalloc((size_t)rb->n_segments, sizeof(*caps));
-	for (int i = 0; i < rb->n_segments && n_caps < 254; i++, n_caps++) {
-		caps[n_caps].joint = rb->seg[i].joint;
-		memcpy(caps[n_caps].a, rb->seg[i].a, sizeof(caps->a));
-		memcpy(caps[n_caps].b, rb->seg[i].b, sizeof(caps->b));
-		caps[n_caps].radius = rb->seg[i].radius * o->radius_scale;
-	}
-	if (!hold) {
-		/* Default: CMU's hip-joint and clavicle bones, those of them at zero in the first
-		 * pose (some takes do move the clavicles). */
-		size_t len = 0;
-
-		hold_buf = xcalloc(1, 1);
-		for (int j = 0; j < m->n_joints; j++) {
-			const struct mo_joint *jt = &m->joints[j];
-			int zero = jt->n_channels > 0;
-
-			if (fnmatch("*HipJoint", jt->name, 0) && fnmatch("*Shoulder", jt->name, 0))
-				continue;
-			for (int c = 0; c < jt->n_channels; c++)
-				zero &= values[jt->first_channel + c] == 0;
-			if (!zero)
-				continue;
-			hold_buf = xreallocarray(hold_buf, len + strlen(jt->name) + 2, 1);
-			len += (size_t)sprintf(hold_buf + len, "%s%s", len ? "," : "", jt->name);
-		}
-		hold = hold_buf;
-	}
-	if (trk_body_create_held(m, hold, values, &tb, map, &n_free)) {
-		fprintf(stderr, "mocap track: --hold %s: cannot hold those channels of %s\n", hold, o->init);
-		goto done;
+	if (bm.camera) {
+		rc_cam = bm.camera;
+		body_model_camera(&bm, world[0].t, rc_cam->width, rc_cam->height, &cam);
 	}
 	for (int k = 0; k < n_free; k++)
 		rv[k] = values[map[k]];
@@ -579,7 +469,7 @@ static int run(const struct options *o)
 					for (unsigned x = 0; x < f->width; x++)
 						boxm[(size_t)y * f->width + x] = x >= o->box[0] && x <= o->box[2] &&
 										y >= o->box[1] && y <= o->box[3];
-				r = calibrate_camera(caps, n_caps, world, boxm, f->width, f->height, &cam);
+				r = body_fit_camera(caps, n_caps, world, boxm, f->width, f->height, &cam);
 				free(boxm);
 				if (r) {
 					fprintf(stderr, "mocap track: --init-box outside the %ux%u frame\n", f->width,
@@ -591,7 +481,7 @@ static int run(const struct options *o)
 			if (o->calibrate) {
 				int nfg = trk_bg_foreground(bg, f, o->fg_threshold, fg);
 
-				if (nfg < 0 || calibrate_camera(caps, n_caps, world, fg, f->width, f->height, &cam)) {
+				if (nfg < 0 || body_fit_camera(caps, n_caps, world, fg, f->width, f->height, &cam)) {
 					fprintf(stderr, "mocap track: %s: frame %zu: no dancer to calibrate on "
 						"(%d foreground pixels after %ld empty frames)\n", o->video, index,
 						nfg, o->calibrate);
@@ -660,8 +550,8 @@ static int run(const struct options *o)
 		cap_frame_rate(src, &num, &den);
 		if (num && den)
 			m->frame_time = (double)den / num;
-		else if (truth && truth->frame_time > 0)
-			m->frame_time = truth->frame_time;
+		else if (bm.truth && bm.truth->frame_time > 0)
+			m->frame_time = bm.truth->frame_time;
 	}
 	if (atomic_file_open(&out, o->out))
 		goto done;
@@ -687,25 +577,19 @@ done:
 	cap_close(src);
 	trk_track_destroy(tt);
 	trk_bg_destroy(bg);
-	trk_body_destroy(tb);
-	rnd_body_destroy(rb);
-	rnd_truth_destroy(truth);
-	rnd_truth_destroy(camfile);
+	body_model_destroy(&bm);
 	mo_motion_destroy(m);
-	free(caps);
 	free(values);
 	free(rv);
 	free(anchor);
 	free(lo);
 	free(hi);
-	free(map);
 	free(world);
 	free(uri);
 	free(fg);
 	free(labels);
 	free(depth);
 	free(ovimg);
-	free(hold_buf);
 	return rc;
 }
 
