@@ -9,7 +9,8 @@
 #   3. time from `stop` of a 30 s take to its textured results and preview images, with the
 #      process step's skeleton solve and re-track of the whole take inside.
 # Usage: bench/daemon_soak.sh [BUILD_DIR]   (env: SOAK_S, TAKE_S, KEEP=1 keeps the work dir,
-#   BODY_BACKGROUND=flat:90 for the drift control the bundled clip gets; the renders' level is 90)
+#   BODY_BACKGROUND=flat:90 for the drift control the bundled clip gets; the renders' level is 90;
+#   SIZE=WxH instead of 640x480; SOLVE_FRAMES=0 for no solve and re-track after the takes)
 # Run it alone: it measures CPU, so the test suite in parallel would spoil the figures.
 set -euo pipefail
 build=${1:-build}
@@ -29,13 +30,15 @@ cpu_ticks() { awk '{print $14 + $15}' "/proc/$pid/stat"; }
 rss_kb() { awk '/^VmRSS/ {print $2}' "/proc/$pid/status"; }
 
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'); load $(cut -d' ' -f1-3 /proc/loadavg)"
-"$build/mocap" render "$bvh" --size 640x480 --fps 30 --view 30,5 --texture noise:0.5 --seed 7 \
+size=${SIZE:-640x480}
+"$build/mocap" render "$bvh" --size "$size" --fps 30 --view 30,5 --texture noise:0.5 --seed 7 \
 	-o "$work/walk640.y4m" --truth "$work/walk640.truth.json" -q
 frames=$(python3 -c 'import json, sys; print(len(json.load(open(sys.argv[1]))["frames"]))' "$work/walk640.truth.json")
-echo "clip: $bvh rendered at 640x480, 30 fps, $frames frames, looped (each loop restarts the tracker from the truth)"
+echo "clip: $bvh rendered at $size, 30 fps, $frames frames, looped (each loop restarts the tracker from the truth)"
 
 "$build/mocapd" --headless --takes "$work/takes" --control "$work/control" --config=/dev/null \
-	--source "file:$work/walk640.y4m?realtime=1&loop=1" --max-size 640x480 ${BODY_BACKGROUND:+--body-background=$BODY_BACKGROUND} >"$work/mocapd.log" 2>&1 &
+	--source "file:$work/walk640.y4m?realtime=1&loop=1" --max-size 640x480 ${BODY_BACKGROUND:+--body-background=$BODY_BACKGROUND} \
+	${SOLVE_FRAMES:+--solve-frames=$SOLVE_FRAMES} >"$work/mocapd.log" 2>&1 &
 pid=$!
 wait_for "ctl status >/dev/null 2>&1" || { cat "$work/mocapd.log"; exit 1; }
 ctl status | grep -q '"tracking_stage":"kinematic-chain"' || { echo "body tracker not running: $(ctl status)"; exit 1; }
@@ -63,7 +66,8 @@ done
 c1=$(cpu_ticks); t1=$(date +%s.%N)
 ctl stop >/dev/null
 echo "soak CPU: $(awk -v t=$((c1 - c0)) -v hz="$hz" -v d="$(awk -v a="$t0" -v b="$t1" 'BEGIN {print b - a}')" 'BEGIN {printf "%.1f", 100 * t / hz / d}') % of a core on average (the xz-free replay reader included; load now $(cut -d' ' -f1-3 /proc/loadavg))"
-wait_for "[ -d $work/takes/soak ]" 6000 || { echo "soak take not published"; exit 1; }
+# The process step re-tracks the whole take (about as long as tracking it live took).
+wait_for "[ -d $work/takes/soak ]" 36000 || { echo "soak take not published"; exit 1; }
 echo "RSS after the take: $(rss_kb) kB"
 python3 - "$work/takes/soak" <<'PY'
 import json, sys
@@ -89,19 +93,23 @@ ts=$(date +%s%N)
 ctl stop >/dev/null
 wait_for "[ -d $work/takes/short ]" 6000
 tp=$(date +%s%N)
+# Published with the live take.bvh; the solve and re-track then replace it in place.
+wait_for "python3 -c 'import json, sys; sys.exit(\"pending\" in json.load(open(sys.argv[1]))[\"steps\"][\"process\"][\"retrack\"])' $work/takes/short/meta.json 2>/dev/null" 36000
+tr=$(date +%s%N)
 # The texture step is done when meta.json records it (P results, fewer when the take
 # offers fewer distinct paths).
 wait_for "python3 -c 'import json, sys; json.load(open(sys.argv[1]))[\"texture\"][\"ms\"]' $work/takes/short/meta.json 2>/dev/null" 6000
 tt=$(date +%s%N)
 wait_for "grep -q '\"preview\": {\"ms\"' $work/takes/short/meta.json" 6000 || { echo "no preview"; cat "$work/takes/short/meta.json"; exit 1; }
 tv=$(date +%s%N)
-python3 - "$work/takes/short" "$ts" "$tp" "$tt" "$tv" <<'PY'
+python3 - "$work/takes/short" "$ts" "$tp" "$tt" "$tv" "$tr" <<'PY'
 import json, sys
-d, ts, tp, tt, tv = sys.argv[1], *map(int, sys.argv[2:])
+d, ts, tp, tt, tv, tr = sys.argv[1], *map(int, sys.argv[2:])
 m = json.load(open(d + "/meta.json"))
-print("%.0f s take (%d frames): stop -> published (process, take.bvh) %.2f s, -> textured %.2f s, "
-      "-> preview images %.2f s (inside: process %.0f ms, texture %.0f ms, preview %.0f ms)"
-      % (m["duration_s"], m["frames"], (tp - ts) / 1e9, (tt - ts) / 1e9, (tv - ts) / 1e9,
+print("%.0f s take (%d frames): stop -> published with the live take.bvh %.2f s, -> solved and "
+      "re-tracked take.bvh %.2f s, -> textured %.2f s, -> preview images %.2f s (inside: process "
+      "%.0f ms, texture %.0f ms, preview %.0f ms)"
+      % (m["duration_s"], m["frames"], (tp - ts) / 1e9, (tr - ts) / 1e9, (tt - ts) / 1e9, (tv - ts) / 1e9,
          m["steps"]["process"]["ms"], m["texture"]["ms"], m["texture"]["preview"]["ms"]))
 p = m["steps"]["process"]
 print("process: take.bvh from %s; solve %s; re-track %s" % (p["from"], json.dumps(p["solve"]), json.dumps(p["retrack"])))

@@ -211,33 +211,34 @@ static void process_bvh(const char *dir, double fps, char *result, size_t len)
 			 bi.frames, bi.fps, bi.poses, bi.filled);
 }
 
-/* The process step's second half (take_solve.c): the skeleton solved on the first frames,
- * the take re-tracked with it, and take.bvh made from that re-track (the live one kept as
- * take-live.bvh). Anything that fails leaves the live take.bvh, and the records say why.
- * Returns whether take.bvh is the re-track's. */
-static bool process_solve(struct daemon *d, struct take *t, bool incomplete, char *result, size_t result_len,
+/* Why the process step's second half does not run for this take, or NULL if it does. */
+static const char *solve_skip(const struct daemon *d, const struct take *t, bool incomplete)
+{
+	if (!d->have_model || !d->stage->body)
+		return "no body tracker ran";
+	if (!d->cfg.solve_frames)
+		return "solve_frames=0";
+	if (incomplete)
+		return "the take is incomplete (a write failed): the live track is kept";
+	if (!exists(t->dir, "take.bvh"))
+		return "the live track made no take.bvh";
+	return NULL;
+}
+
+/* The process step's second half (take_solve.c), on the published take dir: the skeleton
+ * solved on the first frames, the take re-tracked with it, and take.bvh replaced by one
+ * made from that re-track (the live one kept as take-live.bvh, a hard link made first, so
+ * a take.bvh exists at every moment). Anything that fails leaves the live take.bvh, and
+ * the records say why. Returns whether take.bvh is the re-track's. */
+static bool process_solve(struct daemon *d, struct take *t, const char *dir, char *result, size_t result_len,
 			  char *solve_json, size_t solve_len, char *retrack_json, size_t retrack_len)
 {
 	struct take_solve_info si;
 	struct take_bvh_info bi;
 	char why[400], from[2200], to[2200], esc[900];
-	const char *skip = NULL;
 	int err;
 
-	if (!d->have_model || !d->stage->body)
-		skip = "no body tracker ran";
-	else if (!d->cfg.solve_frames)
-		skip = "solve_frames=0";
-	else if (incomplete)
-		skip = "the take is incomplete (a write failed): the live track is kept";
-	else if (!exists(t->dir, "take.bvh"))
-		skip = "the live track made no take.bvh";
-	if (skip) {
-		snprintf(solve_json, solve_len, "{\"skipped\": \"%s\"}", skip);
-		snprintf(retrack_json, retrack_len, "{\"skipped\": \"%s\"}", skip);
-		return false;
-	}
-	err = take_solve_retrack(&d->model, t->dir, d->cfg.solve_frames, t->bg_dir, t->bg_flat, t->fps,
+	err = take_solve_retrack(&d->model, dir, d->cfg.solve_frames, t->bg_dir, t->bg_flat, t->fps,
 				 t->have_cam0 ? &t->cam0 : NULL, &si);
 	json_escape(si.why, esc, sizeof(esc));
 	if (si.solve_ran)
@@ -267,17 +268,18 @@ static bool process_solve(struct daemon *d, struct take *t, bool incomplete, cha
 		log_warn("take %s: %s; take.bvh is the live track", t->name, si.why);
 		return false;
 	}
-	snprintf(from, sizeof(from), "%s/take.bvh", t->dir);
-	snprintf(to, sizeof(to), "%s/take-live.bvh", t->dir);
-	if (rename(from, to)) {
-		log_warn("take %s: rename take.bvh: %s; take.bvh is the live track", t->name, strerror(errno));
+	snprintf(from, sizeof(from), "%s/take.bvh", dir);
+	snprintf(to, sizeof(to), "%s/take-live.bvh", dir);
+	if (link(from, to)) {
+		log_warn("take %s: link take.bvh to take-live.bvh: %s; take.bvh is the live track", t->name,
+			 strerror(errno));
 		return false;
 	}
-	if ((err = take_bvh_from_files(t->dir, "skeleton-solved.bvh", "retrack.jsonl", t->fps, &bi, why,
+	/* mo_bvh_write replaces take.bvh atomically. */
+	if ((err = take_bvh_from_files(dir, "skeleton-solved.bvh", "retrack.jsonl", t->fps, &bi, why,
 				       sizeof(why)))) {
 		log_warn("take %s: take.bvh from the re-track: %s; the live track stays", t->name, why);
-		if (rename(to, from))
-			log_error("take %s: rename take-live.bvh back: %s", t->name, strerror(errno));
+		unlink(to);
 		return false;
 	}
 	snprintf(result, result_len, "take.bvh: %zu frames at %.3f fps from %zu re-tracked poses (%zu frames "
@@ -360,9 +362,17 @@ void take_finish(struct daemon *d, struct take *t)
 
 	process_bvh(t->dir, t->fps, result, sizeof(result));
 	m.process_from = exists(t->dir, "take.bvh") ? "track.jsonl" : NULL;
-	if (process_solve(d, t, err || atomic_load(&t->track_failed) || atomic_load(&t->frames_failed), result,
-			  sizeof(result), solve_json, sizeof(solve_json), retrack_json, sizeof(retrack_json)))
-		m.process_from = "retrack.jsonl";
+	/* The take is published with the live take.bvh first (the re-track takes about as long
+	 * as the live track did), then solved and re-tracked in place. */
+	const char *skip = solve_skip(d, t, err || atomic_load(&t->track_failed) || atomic_load(&t->frames_failed));
+
+	if (skip) {
+		snprintf(solve_json, sizeof(solve_json), "{\"skipped\": \"%s\"}", skip);
+		snprintf(retrack_json, sizeof(retrack_json), "{\"skipped\": \"%s\"}", skip);
+	} else {
+		snprintf(solve_json, sizeof(solve_json), "{\"pending\": true}");
+		snprintf(retrack_json, sizeof(retrack_json), "{\"pending\": true}");
+	}
 	m.solve_json = solve_json, m.retrack_json = retrack_json;
 	m.process = result;
 	m.take_bvh = exists(t->dir, "take.bvh");
@@ -378,11 +388,18 @@ void take_finish(struct daemon *d, struct take *t)
 	}
 	m.status = err ? "incomplete" : "complete";
 	m.process_ms = (double)(now_ns() - t0) * 1e-6;
-	if (write_meta(t->dir, &m) == 0 &&
-	    publish(d->cfg.takes, t->dir, t->final_dir, sizeof(t->final_dir), t->name) == 0)
-		log_info("take %s: %" PRIu64 " frames tracked, %" PRIu64 " recorded, %" PRIu64
-			 " dropped, %" PRIu64 " gaps -> %s", t->name, m.frames_tracked, m.frames_written,
-			 m.dropped, m.gaps, t->final_dir);
+	if (write_meta(t->dir, &m) || publish(d->cfg.takes, t->dir, t->final_dir, sizeof(t->final_dir), t->name))
+		return;
+	log_info("take %s: %" PRIu64 " frames tracked, %" PRIu64 " recorded, %" PRIu64
+		 " dropped, %" PRIu64 " gaps -> %s", t->name, m.frames_tracked, m.frames_written,
+		 m.dropped, m.gaps, t->final_dir);
+	if (skip)
+		return;
+	if (process_solve(d, t, t->final_dir, result, sizeof(result), solve_json, sizeof(solve_json), retrack_json,
+			  sizeof(retrack_json)))
+		m.process_from = "retrack.jsonl";
+	if (write_meta(t->final_dir, &m))
+		log_warn("take %s: could not record the solve and re-track in meta.json", t->name);
 }
 
 /* ---- recovery ---------------------------------------------------------------------- */
