@@ -68,6 +68,7 @@ ctl stop >/dev/null
 echo "soak CPU: $(awk -v t=$((c1 - c0)) -v hz="$hz" -v d="$(awk -v a="$t0" -v b="$t1" 'BEGIN {print b - a}')" 'BEGIN {printf "%.1f", 100 * t / hz / d}') % of a core on average (the xz-free replay reader included; load now $(cut -d' ' -f1-3 /proc/loadavg))"
 # The process step re-tracks the whole take (about as long as tracking it live took).
 wait_for "[ -d $work/takes/soak ]" 36000 || { echo "soak take not published"; exit 1; }
+wait_for "python3 -c 'import json, sys; sys.exit(\"pending\" in json.load(open(sys.argv[1]))[\"steps\"][\"process\"][\"retrack\"])' $work/takes/soak/meta.json 2>/dev/null" 36000
 echo "RSS after the take: $(rss_kb) kB"
 python3 - "$work/takes/soak" <<'PY'
 import json, sys
