@@ -91,7 +91,7 @@ struct options {
  * orthographic one that matches it at the depth of point x (the body). */
 static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct trk_camera *tc)
 {
-	rnd_camera_scaled_ortho(rc, x, tc->r, tc->t, &tc->scale);
+	rnd_camera_exact(rc, x, tc->r, tc->t, &tc->scale, &tc->focal);
 	tc->cx = rc->cx;
 	tc->cy = rc->cy;
 }

@@ -52,6 +52,12 @@ void rnd_pixel_ray(const struct rnd_camera *cam, double u, double v, double o[3]
  * one is exact and ignores x. Thread: any. */
 void rnd_camera_scaled_ortho(const struct rnd_camera *cam, const double x[3], double r[9], double t[3],
 			     double *scale);
+/* The camera exactly, as the tracker's trk_camera holds it: r, t and scale as
+ * rnd_camera_scaled_ortho gives them, and focal = focal_px for a perspective camera (the
+ * pixel is then (focal Q_x / Q_z + cx, focal Q_y / Q_z + cy)), 0 for an orthographic one.
+ * Thread: any. */
+void rnd_camera_exact(const struct rnd_camera *cam, const double x[3], double r[9], double t[3], double *scale,
+		      double *focal);
 /* "scaled_orthographic" or "perspective". */
 const char *rnd_projection_name(enum rnd_projection p);
 

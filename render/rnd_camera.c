@@ -177,3 +177,12 @@ void rnd_camera_scaled_ortho(const struct rnd_camera *cam, const double x[3], do
 
 	*scale = cam->focal_px / (z > 1e-9 ? z : 1e-9);
 }
+
+void rnd_camera_exact(const struct rnd_camera *cam, const double x[3], double r[9], double t[3], double *scale,
+		      double *focal)
+{
+	/* The same r, t (and matched scale) as the scaled orthographic form; the focal length
+	 * makes it exact for a perspective camera. */
+	rnd_camera_scaled_ortho(cam, x, r, t, scale);
+	*focal = cam->proj == RND_PERSP ? cam->focal_px : 0;
+}

@@ -181,13 +181,18 @@ int trk_body_dof_moves(const struct trk_body *body, int k, int j);
 
 /* ---- the chain's linear system (eq 2.19-2.26) ---------------------------------------- */
 
-/* Scaled orthographic camera (eq 2.14): a world point X goes to camera coordinates
- * Q = r X + t, and to the image at (scale Q_x + cx, scale Q_y + cy) pixels (image y down
- * when the camera's y points down). depth = scale Q_z, in the same units as the image. */
+/* A world point X goes to camera coordinates Q = r X + t (image y down when the camera's y
+ * points down), then to the image by one of two projections:
+ * - focal == 0 (a zeroed struct): scaled orthographic (eq 2.14), the pixel (scale Q_x + cx,
+ *   scale Q_y + cy); depth = scale Q_z, in the same units as the image.
+ * - focal > 0: perspective from the centre of projection at Q = 0, the pixel
+ *   (focal Q_x / Q_z + cx, focal Q_y / Q_z + cy); depth = Q_z, in world units. The scale is
+ *   then not used (the depth is the root's translation along the camera axis). */
 struct trk_camera {
 	double r[9], t[3];
-	double scale;     /* pixels per world unit */
+	double scale;     /* scaled orthographic: pixels per world unit */
 	double cx, cy;    /* image position of the camera axis */
+	double focal;     /* perspective: focal length in pixels; 0: scaled orthographic */
 };
 void trk_camera_project(const struct trk_camera *cam, const double x[3], double img[2], double *depth);
 
@@ -195,9 +200,10 @@ void trk_camera_project(const struct trk_camera *cam, const double x[3], double 
  * with B_i = [H_i J_i] (eq 2.23): phi[0] = ds/s (the pose's scale, eq 2.20), phi[1 + k] the
  * change of DOF k (radians for rotation channels, units for position channels). The body's
  * own root channels carry the rest of the pose (rotation and image-plane translation), so
- * the BVH root gets the dancer's motion; under this camera a translation along its axis
- * is unobservable and stays put (its column is zero). Made once per body; no allocation
- * after trk_chain_create. */
+ * the BVH root gets the dancer's motion; under the scaled orthographic camera a translation
+ * along its axis is unobservable and stays put (its column is zero). Under the perspective
+ * camera it is observable (the depth) and the scale column is zero instead (phi[0] = 0).
+ * Made once per body; no allocation after trk_chain_create. */
 struct trk_chain;
 int trk_chain_create(const struct trk_body *body, struct trk_chain **out);
 void trk_chain_destroy(struct trk_chain *chain); /* NULL is fine */
@@ -210,8 +216,11 @@ const struct mo_xform *trk_chain_world(const struct trk_chain *chain);
 /* Adds one pixel of joint j's segment: its image position img (pixels) and depth (as from
  * trk_camera_project of the surface point), gradients ix, iy, and it = I(t) - I(t+1) after
  * warping (eq 2.2), with weight w (robust weights, support-map boundaries). Row (eq 2.24,
- * 2.26): [ix (x - cx) + iy (y - cy), for each DOF k on j's chain: ix (w_y z - w_z y + v_x) +
- * iy (w_z x - w_x z + v_y)] with (v, w) DOF k's twist in the camera frame at image scale. */
+ * 2.26), scaled orthographic: [ix (x - cx) + iy (y - cy), for each DOF k on j's chain:
+ * ix (w_y z - w_z y + v_x) + iy (w_z x - w_x z + v_y)] with (v, w) DOF k's twist in the
+ * camera frame at image scale. Perspective, at the camera point P = (X, Y, Z) of the pixel:
+ * [0, for each DOF k: g . v + w . (P x g)] with g = (f / Z) (ix, iy, -(ix X + iy Y) / Z),
+ * the image velocity's gradient-weighted sum for P's velocity w x P + v. */
 void trk_chain_add(struct trk_chain *chain, int joint, const double img[2], double depth, double ix,
 		   double iy, double it, double w);
 /* Adds a prior that holds the pose near a reference (Tikhonov): weight times the mean
@@ -229,8 +238,8 @@ void trk_chain_prior_dofs(struct trk_chain *chain, const double *weight, const d
 /* Solves (B^T B + damping diag(B^T B)) phi = B^T z (Cholesky); DOFs no pixel constrains get 0.
  * phi has trk_chain_n_unknowns entries. Returns 0 or -EDOM (not positive definite). */
 int trk_chain_solve(struct trk_chain *chain, double damping, double *phi);
-/* values += phi (in the channels' units: degrees for rotations), cam->scale *= 1 + phi[0]:
- * the exponential-map update, since exp(xi t) exp(xi dt) = exp(xi (t + dt)) for one twist. */
+/* values += phi (in the channels' units: degrees for rotations), cam->scale *= 1 + phi[0]
+ * (scaled orthographic only): the exponential-map update, since exp(xi t) exp(xi dt) = exp(xi (t + dt)) for one twist. */
 void trk_chain_apply(const struct trk_chain *chain, const double *phi, double *values,
 		     struct trk_camera *cam);
 /* The normal equations gathered so far (adds, prior): btb gets the full symmetric B^T B
@@ -250,8 +259,9 @@ struct trk_capsule {
 
 /* Support map of a pose: labels[y * width + x] = index + 1 of the capsule seen at that pixel
  * centre (saturating at 255), 0 for none; depth = the image-scaled camera z of that surface
- * (the depth trk_chain_add takes), INFINITY for none. Z-buffered ray casting along the
- * scaled orthographic camera's axis. Does not allocate. */
+ * (the depth trk_chain_add takes), INFINITY for none. Z-buffered ray casting: along the
+ * camera's axis (scaled orthographic), or from the centre of projection through the pixel
+ * centre (perspective; surfaces behind the camera are not seen). Does not allocate. */
 void trk_support_render(const struct trk_capsule *caps, int n_caps, const struct mo_xform *world,
 			const struct trk_camera *cam, unsigned width, unsigned height, uint8_t *labels,
 			float *depth);
@@ -393,7 +403,7 @@ double trk_track_segment_quality(const struct trk_track *t, int joint);
 
 /* Sets where the next trk_track_step starts (instead of frame t's pose or the prediction):
  * an outside prediction, or a pose to recover from. Only the camera's scale is taken from
- * cam. Returns 0 or -ENODATA (not started). */
+ * cam (scaled orthographic; under perspective nothing: the depth is in the values). Returns 0 or -ENODATA (not started). */
 int trk_track_guess(struct trk_track *t, const double *values, const struct trk_camera *cam);
 
 #ifdef __cplusplus

@@ -16,7 +16,12 @@
  * c_a^T M_sub(b) c_b with M_sub the moments summed over that subtree. The same numbers as
  * adding the rows one by one (exact algebra, double throughout; the positions are taken
  * about the root joint so that the regrouping costs no precision, see trk_chain_begin), at
- * 12 vector multiply-adds per pixel instead of (chain length)^2 / 2 scalar ones. */
+ * 12 vector multiply-adds per pixel instead of (chain length)^2 / 2 scalar ones.
+ *
+ * A perspective camera only changes the six numbers: a pixel at camera point P (world units)
+ * has f = (g, P x g) with g = (fl / Z) (ix, iy, -(ix X + iy Y) / Z), the transpose of the
+ * projection's Jacobian applied to the gradient, and c_k = (v, w) in the camera frame (all six
+ * non-zero: v_z now moves pixels). Positions are again taken about the root. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -66,6 +71,13 @@ void trk_camera_project(const struct trk_camera *cam, const double x[3], double 
 	mo_mat_vec(cam->r, x, q);
 	for (int i = 0; i < 3; i++)
 		q[i] += cam->t[i];
+	if (cam->focal > 0) {
+		img[0] = cam->focal * q[0] / q[2] + cam->cx;
+		img[1] = cam->focal * q[1] / q[2] + cam->cy;
+		if (depth)
+			*depth = q[2];
+		return;
+	}
 	img[0] = cam->scale * q[0] + cam->cx;
 	img[1] = cam->scale * q[1] + cam->cy;
 	if (depth)
@@ -205,10 +217,36 @@ void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const do
 	 * c_a^T M c_b then sums terms of the body's size, not of the camera distance, and keeps
 	 * the entries of barely seen DOFs to their own precision. With q = q0 + d,
 	 * w x q + v = w x d + (v + w x q0), and ix x + iy y = ix dx + iy dy + ix x0 + iy y0. */
+	memset(c->coef_scale, 0, sizeof(c->coef_scale));
+	if (cam->focal > 0) {
+		/* Perspective: the origin is the root's camera point P0 (world units), the pixel
+		 * vector a = (g, d x g) with d = P - P0, and c_k = (v + w x P0, w) in the camera
+		 * frame; the scale column stays zero (depth is the root's translation). */
+		mo_mat_vec(cam->r, c->world[0].t, c->ref);
+		for (int i = 0; i < 3; i++)
+			c->ref[i] += cam->t[i];
+		for (int k = 0; k < c->n_dofs; k++) {
+			double rv[3], rw[3], vc[3], *out = c->coef[k];
+			const double *q0 = c->ref, *t = cam->t;
+
+			mo_mat_vec(cam->r, c->twist[k], rv);
+			mo_mat_vec(cam->r, c->twist[k] + 3, rw);
+			/* v_cam = R v + t x R w (the twist moved by the camera transform). */
+			vc[0] = rv[0] + t[1] * rw[2] - t[2] * rw[1];
+			vc[1] = rv[1] + t[2] * rw[0] - t[0] * rw[2];
+			vc[2] = rv[2] + t[0] * rw[1] - t[1] * rw[0];
+			out[0] = vc[0] + rw[1] * q0[2] - rw[2] * q0[1];
+			out[1] = vc[1] + rw[2] * q0[0] - rw[0] * q0[2];
+			out[2] = vc[2] + rw[0] * q0[1] - rw[1] * q0[0];
+			out[3] = rw[0];
+			out[4] = rw[1];
+			out[5] = rw[2];
+		}
+		return;
+	}
 	trk_camera_project(cam, c->world[0].t, c->ref, &c->ref[2]);
 	c->ref[0] -= cam->cx;
 	c->ref[1] -= cam->cy;
-	memset(c->coef_scale, 0, sizeof(c->coef_scale));
 	c->coef_scale[0] = 1;
 	c->coef_scale[1] = c->ref[0];
 	c->coef_scale[2] = c->ref[1];
@@ -237,9 +275,32 @@ typedef double v4d __attribute__((vector_size(32)));
 TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double depth, double ix,
 			   double iy, double it, double w)
 {
-	double x = img[0] - c->cam.cx - c->ref[0], y = img[1] - c->cam.cy - c->ref[1], z = depth - c->ref[2];
-	/* The features eq 2.24's and eq 2.26's entries are combinations of (about c->ref). */
-	const double f[6] = { ix * x + iy * y, ix, iy, -iy * z, ix * z, iy * x - ix * y };
+	double f[6];
+
+	if (c->cam.focal > 0) {
+		/* Perspective: a = (g, d x g), g = (fl / Z) (ix, iy, -(ix X + iy Y) / Z). */
+		double fl = c->cam.focal, Z = depth, X = (img[0] - c->cam.cx) * Z / fl;
+		double Y = (img[1] - c->cam.cy) * Z / fl, s = fl / Z;
+		double g[3] = { s * ix, s * iy, -s * (ix * X + iy * Y) / Z };
+		double d[3] = { X - c->ref[0], Y - c->ref[1], Z - c->ref[2] };
+
+		f[0] = g[0];
+		f[1] = g[1];
+		f[2] = g[2];
+		f[3] = d[1] * g[2] - d[2] * g[1];
+		f[4] = d[2] * g[0] - d[0] * g[2];
+		f[5] = d[0] * g[1] - d[1] * g[0];
+	} else {
+		double x = img[0] - c->cam.cx - c->ref[0], y = img[1] - c->cam.cy - c->ref[1], z = depth - c->ref[2];
+
+		/* The features eq 2.24's and eq 2.26's entries are combinations of (about c->ref). */
+		f[0] = ix * x + iy * y;
+		f[1] = ix;
+		f[2] = iy;
+		f[3] = -iy * z;
+		f[4] = ix * z;
+		f[5] = iy * x - ix * y;
+	}
 	const v4d g0 = { f[0], f[1], f[2], f[3] }, g1 = { f[4], f[5], it, 0 };
 	v4d *m = (v4d *)(c->mom + (size_t)joint * MOM_STRIDE); /* 64-byte aligned rows of 8 */
 
@@ -260,6 +321,7 @@ static void fold(struct trk_chain *c)
 	int n = c->n, nj = c->n_joints;
 	double *btb = c->btb, tot[3][4] = { { 0 } }; /* all pixels: M's first 3 x 3, and b */
 	const double *cs = c->coef_scale;
+	int persp = c->cam.focal > 0, b0 = persp ? 0 : 1;
 
 	if (!c->pending)
 		return;
@@ -286,8 +348,8 @@ static void fold(struct trk_chain *c)
 		}
 		s[42] = s[0] + s[7] + s[14] + s[21] + s[28] + s[35];
 	}
-	/* The scale column: c_s = (1, x0, y0, 0, 0, 0). */
-	for (int a = 0; a < 3; a++) {
+	/* The scale column: c_s = (1, x0, y0, 0, 0, 0); none under perspective. */
+	for (int a = 0; a < (persp ? 0 : 3); a++) {
 		c->btz[0] += cs[a] * tot[a][3];
 		for (int b = 0; b < 3; b++)
 			btb[0] += cs[a] * tot[a][b] * cs[b];
@@ -300,17 +362,19 @@ static void fold(struct trk_chain *c)
 
 		if (!(s[42] > 0))
 			continue;
-		/* mc = M_sub c_b; c_a^T mc is the (a, b) entry. */
+		/* mc = M_sub c_b; c_a^T mc is the (a, b) entry. Scaled orthographic c_k[0] is 0
+		 * (and the scale's c_s has 3 entries); perspective uses all six. */
 		for (int a = 0; a < 6; a++) {
 			double v = 0;
 
-			for (int b = 1; b < 6; b++)
+			for (int b = b0; b < 6; b++)
 				v += s[6 * a + b] * cb[b];
 			mc[a] = v;
 			zb += s[36 + a] * cb[a];
 		}
 		c->btz[1 + kb] += zb;
-		btb[1 + kb] += mc[0] + cs[1] * mc[1] + cs[2] * mc[2];
+		if (!persp)
+			btb[1 + kb] += mc[0] + cs[1] * mc[1] + cs[2] * mc[2];
 		for (int i = 0; i < c->chain_len[J]; i++) {
 			int ka = dofs[i], lo, hi;
 			const double *ca = c->coef[ka];
@@ -319,7 +383,7 @@ static void fold(struct trk_chain *c)
 			/* Pairs within one joint once; DOFs of ancestors see b's subtree only. */
 			if (c->dof_joint[ka] == J && ka > kb)
 				continue;
-			for (int a = 1; a < 6; a++)
+			for (int a = b0; a < 6; a++)
 				v += ca[a] * mc[a];
 			lo = ka < kb ? ka : kb;
 			hi = ka < kb ? kb : ka;
@@ -439,7 +503,8 @@ int trk_chain_solve(struct trk_chain *c, double damping, double *phi)
 void trk_chain_apply(const struct trk_chain *c, const double *phi, double *values,
 		     struct trk_camera *cam)
 {
-	cam->scale *= 1 + phi[0];
+	if (!(cam->focal > 0))
+		cam->scale *= 1 + phi[0];
 	for (int k = 0; k < c->n_dofs; k++)
 		values[k] += phi[1 + k] * (trk_body_dof_rotation(c->body, k) ? 180 / M_PI : 1.0);
 }

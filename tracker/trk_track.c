@@ -7,7 +7,7 @@
  * is sampled there (bilinear, with its gradients), It = I(t) - I(t+1)(moved), and the rows of
  * eq 2.23-2.26 (trk_chain_add, linearized at the estimate) give an update: Gauss-Newton on the
  * brightness constancy of eq 2.1 with the warp of the whole body. Coarse to fine over the
- * pyramid: the level camera is the full one with scale and centre halved per level. Every
+ * pyramid: the level camera is the full one with scale (or focal) and centre halved per level. Every
  * buffer is made in trk_track_create; a step allocates nothing. */
 #include "tracker/tracker.h"
 
@@ -90,9 +90,39 @@ static struct trk_camera level_camera(const struct trk_camera *cam, unsigned l)
 	double f = ldexp(1.0, -(int)l);
 
 	c.scale *= f;
+	c.focal *= f; /* perspective: focal and centre halve, as the pixels do */
 	c.cx *= f;
 	c.cy *= f;
 	return c;
+}
+
+/* A point of a joint's frame to the image through that joint's map (joint_maps): the pixel
+ * and the depth trk_chain_add takes. */
+static inline void project_point(const double *m, const float *p, const struct trk_camera *c, double img[2],
+				 double *z)
+{
+	double x = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9];
+	double y = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10];
+
+	*z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
+	if (c->focal > 0) {
+		img[0] = c->focal * x / *z + c->cx;
+		img[1] = c->focal * y / *z + c->cy;
+	} else {
+		img[0] = x + c->cx;
+		img[1] = y + c->cy;
+	}
+}
+
+/* Pixels per world unit of a motion across the camera axis at world point x: the scale, or
+ * under perspective focal / depth. */
+static double px_per_unit(const struct trk_camera *c, const double x[3])
+{
+	if (!(c->focal > 0))
+		return c->scale;
+	double z = c->r[6] * x[0] + c->r[7] * x[1] + c->r[8] * x[2] + c->t[2];
+
+	return c->focal / (z > 1e-9 ? z : 1e-9);
 }
 
 /* Bilinear sample; 0 if (x, y) is outside the outer pixel centres. */
@@ -167,6 +197,15 @@ static void build_support(struct trk_track *t)
 				double q[3] = { (x - c.cx) / c.scale - c.t[0], (y - c.cy) / c.scale - c.t[1],
 						s->depth[k] / c.scale - c.t[2] };
 				double wx[3], d[3], p[3];
+
+				if (c.focal > 0) {
+					/* The point on the pixel's ray at its depth. */
+					double z = s->depth[k];
+
+					q[0] = (x - c.cx) * z / c.focal - c.t[0];
+					q[1] = (y - c.cy) * z / c.focal - c.t[1];
+					q[2] = z - c.t[2];
+				}
 
 				/* camera -> world (R^T), world -> joint (Rw^T (X - tw)) */
 				for (int i = 0; i < 3; i++)
@@ -423,10 +462,17 @@ static void recover(struct trk_track *t)
 
 	memcpy(t->values, t->good, (size_t)t->n_dofs * sizeof(double));
 	t->cam = t->good_cam;
+	trk_body_twists(t->body, t->values, t->world, t->twist);
+	if (t->cam.focal > 0) {
+		/* Perspective: the shift at the root's depth. */
+		double ppu = px_per_unit(&t->cam, t->world[0].t);
+
+		d[0] = (t->fg_cx - t->good_cx) / ppu;
+		d[1] = (t->fg_cy - t->good_cy) / ppu;
+	}
 	/* Image shift -> world shift (camera to world is r^T), onto the root's position axes. */
 	for (int i = 0; i < 3; i++)
 		dw[i] = t->cam.r[i] * d[0] + t->cam.r[3 + i] * d[1] + t->cam.r[6 + i] * d[2];
-	trk_body_twists(t->body, t->values, t->world, t->twist);
 	for (int k = 0; k < t->n_dofs; k++)
 		if (trk_body_dof_joint(t->body, k) == 0 && !trk_body_dof_rotation(t->body, k))
 			t->values[k] += t->twist[k][0] * dw[0] + t->twist[k][1] * dw[1] + t->twist[k][2] * dw[2];
@@ -466,7 +512,8 @@ int trk_track_guess(struct trk_track *t, const double *values, const struct trk_
 	return 0;
 }
 
-/* Per joint, the map from its frame to image-scaled camera coordinates at the estimate. */
+/* Per joint, the map from its frame to image-scaled camera coordinates at the estimate (camera
+ * coordinates under perspective). */
 static void joint_maps(struct trk_track *t, const struct trk_camera *c)
 {
 	const struct mo_xform *world = trk_chain_world(t->chain);
@@ -476,10 +523,13 @@ static void joint_maps(struct trk_track *t, const struct trk_camera *c)
 
 		mo_mat_mul(c->r, world[j].r, r);
 		mo_mat_vec(c->r, world[j].t, tt);
+		/* Perspective: camera coordinates themselves (project_point divides). */
+		double s = c->focal > 0 ? 1 : c->scale;
+
 		for (int i = 0; i < 9; i++)
-			t->m[j][i] = c->scale * r[i];
+			t->m[j][i] = s * r[i];
 		for (int i = 0; i < 3; i++)
-			t->m[j][9 + i] = c->scale * (tt[i] + c->t[i]);
+			t->m[j][9 + i] = s * (tt[i] + c->t[i]);
 	}
 }
 
@@ -541,7 +591,8 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 		/* Constant velocity: the last frame's motion again. */
 		for (int k = 0; k < t->n_dofs; k++)
 			t->est[k] += t->values[k] - t->prev_values[k];
-		est_cam.scale *= t->cam.scale / t->prev_cam.scale;
+		if (!(t->cam.focal > 0))
+			est_cam.scale *= t->cam.scale / t->prev_cam.scale;
 	}
 	clamp_limits(t, t->est);
 	for (int l = (int)t->levels - 1; l >= 0; l--) {
@@ -566,9 +617,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 				double img[2], z;
 				float v[3];
 
-				img[0] = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9] + c.cx;
-				img[1] = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10] + c.cy;
-				z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
+				project_point(m, p, &c, img, &z);
 				if (!sample3(i1, &t->gx[l], &t->gy[l], img[0], img[1], v))
 					continue;
 				double r = s->i0[i] - v[0], w = 1;
@@ -600,9 +649,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 					double img[2], z;
 					float v[3];
 
-					img[0] = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9] + c.cx;
-					img[1] = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10] + c.cy;
-					z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
+					project_point(m, p, &c, img, &z);
 					if (!sample3(&t->sd, &t->sdx, &t->sdy, img[0] * lscale, img[1] * lscale, v))
 						continue;
 					double r = (-0.5 * lscale - v[0]) / lscale, u = r * r / cut2;
@@ -629,9 +676,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 					const float *p = s0->bp + 3 * b, *cv = t->cov + 4 * i;
 					double img[2], z;
 
-					img[0] = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9] + c.cx;
-					img[1] = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10] + c.cy;
-					z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
+					project_point(m, p, &c, img, &z);
 					double r = cv[2] * (cv[0] / lscale - img[0]) + cv[3] * (cv[1] / lscale - img[1]);
 					double u = r * r / cc2;
 
@@ -685,8 +730,9 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 				 * start (anchor), are one of weight w1 + w2 towards their weighted
 				 * mean: w1 (x - a)^2 + w2 (x - b)^2 differs from (w1 + w2) (x - m)^2 by
 				 * a constant. */
-				t->pw[0] = t->cfg.scale_prior;
-				t->poff[0] = ldexp(c.scale, l) / t->cam.scale - 1;
+				/* Under perspective there is no scale unknown to hold. */
+				t->pw[0] = c.focal > 0 ? 0 : t->cfg.scale_prior;
+				t->poff[0] = c.focal > 0 ? 0 : ldexp(c.scale, l) / t->cam.scale - 1;
 				for (int k = 0; k < t->n_dofs; k++) {
 					double w1 = t->cfg.prior * (t->cfg.dof_prior ? t->cfg.dof_prior[k] : 1);
 					double w2 = t->cfg.anchor ? t->cfg.anchor[k] : 0, w = w1 + w2;
@@ -706,6 +752,8 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 			trk_chain_apply(t->chain, t->phi, t->est, &c);
 			clamp_limits(t, t->est);
 			res->iterations++;
+			double ppu = c.focal > 0 ? px_per_unit(&c, trk_chain_world(t->chain)[0].t) : c.scale;
+
 			for (int k = 0; k < t->n_dofs; k++) {
 				double d = fabs(t->phi[1 + k]);
 
@@ -715,7 +763,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 					    (trk_body_dof_rotation(t->body, k) ? M_PI / 180 : 1.0);
 				/* Positions as the pixels they move, against 0.01 px. */
 				step = fmax(step, trk_body_dof_rotation(t->body, k) ? d * 180 / M_PI
-										 : d * c.scale * t->cfg.min_step_deg / 0.01);
+										 : d * ppu * t->cfg.min_step_deg / 0.01);
 			}
 			res->last_step_deg = step;
 			done = step < t->cfg.min_step_deg;
