@@ -124,6 +124,7 @@ static int parse(int argc, char **argv, struct options *o)
 
 static void to_trk_camera(const struct rnd_camera *rc, const double x[3], struct trk_camera *tc)
 {
+	memset(tc, 0, sizeof(*tc)); /* unset fields (focal 0) mean scaled orthographic */
 	rnd_camera_scaled_ortho(rc, x, tc->r, tc->t, &tc->scale);
 	tc->cx = rc->cx;
 	tc->cy = rc->cy;

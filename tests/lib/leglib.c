@@ -29,6 +29,7 @@ void test_leg_camera(unsigned width, unsigned height, struct rnd_camera *rc, str
 	double eye[3] = { 60, -8, 0 }, target[3] = { 0, -8, 0 }, up[3] = { 0, 1, 0 };
 
 	memset(rc, 0, sizeof(*rc));
+	memset(tc, 0, sizeof(*tc)); /* fields it does not set (focal) mean scaled orthographic */
 	rc->proj = RND_ORTHO;
 	rc->width = width;
 	rc->height = height;

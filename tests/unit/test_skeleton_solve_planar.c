@@ -21,6 +21,7 @@ static uint8_t *img[N];
 
 static void to_trk_camera(const struct rnd_camera *rc, struct trk_camera *tc)
 {
+	memset(tc, 0, sizeof(*tc)); /* unset fields (focal 0) mean scaled orthographic */
 	rnd_camera_scaled_ortho(rc, rc->pos, tc->r, tc->t, &tc->scale); /* orthographic: exact */
 	tc->cx = rc->cx;
 	tc->cy = rc->cy;
