@@ -35,6 +35,9 @@ struct clip {
 	const char *hold;        /* channels the tracker holds (trk_body_create_held) by default */
 	unsigned seed;
 	const char *render_args; /* non-NULL: render it first with these mocap render options */
+	double seconds;          /* > 0: the take played forward and back (ping-pong) until it
+				  * lasts this long, rendered once and kept in $TMPDIR */
+	int shapes_off;          /* the tracker's capsule radii 10-15 % off the renderer's */
 };
 
 static double now_cpu(void)
@@ -139,12 +142,69 @@ struct opts {
 	double twist_anchor, twist_prior; /* per-DOF priors: gain times trk_twist_share^2 */
 	double noise;                     /* --noise: sensor noise sigma of the new render */
 	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
+	int ortho;                        /* --ortho: the scaled orthographic camera on any render */
+	int shapes_off;                   /* --shapes-off 0/1; -1: per clip */
 	const char *mocap, *tmp, *hold;
 };
 
+/* The take from its frame 1 forward, then backward, then forward... (no jump in any channel:
+ * the body walks back the way it came) until it lasts `seconds`; written as a BVH for mocap
+ * render. */
+static int pingpong_bvh(const char *src, double seconds, const char *out)
+{
+	struct mo_motion *m = NULL, *pp;
+	int rc = -1;
+
+	if (mo_bvh_read(src, NULL, &m) || m->n_frames < 3)
+		goto done;
+	/* Frame 0 of a CMU take is its calibration T-pose, not part of the motion. */
+	size_t len = m->n_frames - 1, n = (size_t)ceil(seconds / m->frame_time) + 2, period = 2 * (len - 1);
+
+	pp = mo_motion_clone(m);
+	mo_motion_set_frames(pp, n);
+	for (size_t f = 0; f < n; f++) {
+		size_t p = f % period, g = 1 + (p < len ? p : period - p);
+
+		memcpy(mo_frame(pp, f), mo_frame(m, g), (size_t)m->n_channels * sizeof(double));
+	}
+	rc = mo_bvh_write(pp, out) ? -1 : 0;
+	mo_motion_destroy(pp);
+done:
+	mo_motion_destroy(m);
+	return rc;
+}
+
+/* Radius factor of capsule i for --shapes-off: alternately fatter and thinner by 10-15 %. */
+static double shape_factor(int i)
+{
+	double mag = 0.10 + 0.05 * (double)((i * 7) % 5) / 4;
+
+	return i % 2 ? 1 + mag : 1 - mag;
+}
+
+static unsigned long hash_str(const char *str)
+{
+	unsigned long h = 5381;
+
+	while (*str)
+		h = h * 33 + (unsigned char)*str++;
+	return h;
+}
+
+static int file_exists(const char *path)
+{
+	FILE *fp = fopen(path, "rb");
+
+	if (fp)
+		fclose(fp);
+	return fp != NULL;
+}
+
 static int run_clip(const struct clip *c, const struct opts *o)
 {
-	char video[512], truth_path[512], cmd[2048], uri[600];
+	char video[512], truth_path[512], cmd[4096], uri[600], bvh_path[512];
+	const char *bvh = c->bvh;
+	int cached = 0;
 	struct mo_motion *m = NULL;
 	struct rnd_truth *truth = NULL;
 	struct rnd_body *rb = NULL;
@@ -157,7 +217,25 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	int rc = -1, nlim = 0;
 
 	snprintf(video, sizeof(video), "%s/track_bench_%s.y4m", o->tmp, c->name);
-	if (c->render_args) {
+	if (c->seconds > 0) {
+		/* Long clips: rendered once per render command, kept (renders take minutes). */
+		unsigned long h;
+
+		snprintf(bvh_path, sizeof(bvh_path), "%s/track_bench_%s.bvh", o->tmp, c->name);
+		if (pingpong_bvh(c->bvh, c->seconds, bvh_path)) {
+			fprintf(stderr, "%s: cannot write %s\n", c->name, bvh_path);
+			return -1;
+		}
+		bvh = bvh_path;
+		h = hash_str(c->render_args) ^ (unsigned long)(c->seconds * 1000);
+		snprintf(video, sizeof(video), "%s/track_bench_%s_%lx.y4m", o->tmp, c->name, h);
+		snprintf(truth_path, sizeof(truth_path), "%s/track_bench_%s_%lx.json", o->tmp, c->name, h);
+		snprintf(cmd, sizeof(cmd), "%s render '%s' -q -o '%s.tmp' --truth '%s.tmp' %s && mv '%s.tmp' '%s' && mv '%s.tmp' '%s'",
+			 o->mocap, bvh, video, truth_path, c->render_args, video, video, truth_path, truth_path);
+		cached = 1;
+		if (file_exists(video) && file_exists(truth_path))
+			snprintf(cmd, sizeof(cmd), "true");
+	} else if (c->render_args) {
 		snprintf(truth_path, sizeof(truth_path), "%s/track_bench_%s.json", o->tmp, c->name);
 		snprintf(cmd, sizeof(cmd), "%s render '%s' -q -o '%s' --truth '%s' %s", o->mocap, c->bvh, video,
 			 truth_path, c->render_args);
@@ -169,7 +247,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		fprintf(stderr, "%s: '%s' failed\n", c->name, cmd);
 		return -1;
 	}
-	if (mo_bvh_read(c->bvh, NULL, &m) || rnd_truth_read(truth_path, &truth) ||
+	if (mo_bvh_read(bvh, NULL, &m) || rnd_truth_read(truth_path, &truth) ||
 	    truth->n_channels != m->n_channels || !truth->n_frames)
 		goto done;
 	if (rnd_body_create(m, 0, c->shape, &rb) || trk_body_create(m, &tb))
@@ -190,7 +268,15 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	double *e2d = calloc(nf, sizeof(double)), *eang = calloc(nf, sizeof(double));
 	double *all2d = calloc(nf * (size_t)nj, sizeof(double)), *ms = calloc(nf, sizeof(double));
 	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0;
-	double iou_sum = 0;
+	double iou_sum = 0, sq_sum = 0, root_sum = 0;
+	size_t sq_n = 0;
+	/* Angle RMS per major joint (its rotation channels), over frames 1.. */
+	static const char *const major_names[] = { "Spine", "Neck", "LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg",
+						   "LeftArm", "RightArm", "LeftForeArm", "RightForeArm" };
+	enum { N_MAJOR = sizeof(major_names) / sizeof(major_names[0]) };
+	double jsq[N_MAJOR] = { 0 };
+	size_t jn[N_MAJOR] = { 0 };
+	int *major_of = calloc((size_t)nc + 1, sizeof(int));
 	struct trk_camera cam, cam0;
 	uint8_t *prev = NULL;
 	int *map = NULL, nfree;
@@ -202,19 +288,30 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
 		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
 		caps[i].radius = rb->seg[i].radius * o->radius_scale;
+		if (o->shapes_off > 0 || (o->shapes_off < 0 && c->shapes_off))
+			caps[i].radius *= shape_factor(i);
 		owns[caps[i].joint] = 1;
 	}
-	for (int k = 0; k < nc; k++)
+	for (int k = 0; k < nc; k++) {
 		major[k] = trk_body_dof_rotation(tb, k) && owns[trk_body_dof_joint(tb, k)];
-	rnd_camera_scaled_ortho(rcam, rcam->pos, cam.r, cam.t, &cam.scale); /* ortho only, below */
+		major_of[k] = -1;
+		for (int i = 0; i < N_MAJOR; i++)
+			if (trk_body_dof_rotation(tb, k) && !strcmp(m->joints[trk_body_dof_joint(tb, k)].name, major_names[i]))
+				major_of[k] = i;
+	}
+	memcpy(values, truth->channels, (size_t)nc * sizeof(double));
+	/* The exact camera (perspective for perspective renders), or with --ortho the scaled
+	 * orthographic one matched at the body's depth in frame 0 (the tracker before it had a
+	 * perspective camera). */
+	memset(&cam, 0, sizeof(cam));
+	trk_body_pose(tb, values, world);
+	if (o->ortho)
+		rnd_camera_scaled_ortho(rcam, world[0].t, cam.r, cam.t, &cam.scale);
+	else
+		rnd_camera_exact(rcam, world[0].t, cam.r, cam.t, &cam.scale, &cam.focal);
 	cam.cx = rcam->cx;
 	cam.cy = rcam->cy;
 	cam0 = cam;
-	if (rcam->proj != RND_ORTHO) {
-		fprintf(stderr, "%s: perspective truth camera; the tracker is scaled orthographic only\n", c->name);
-		goto cleanup;
-	}
-	memcpy(values, truth->channels, (size_t)nc * sizeof(double));
 	/* The tracker's body: the skeleton without the held channels; rv its values. */
 	nfree = 0;
 	map = calloc((size_t)nc + 1, sizeof(int));
@@ -301,12 +398,27 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		double sa = 0, s2 = 0;
 		int na = 0, np = 0;
 
-		for (int k = 0; k < nc; k++)
+		for (int k = 0; k < nc; k++) {
+			double e = wrap180(values[k] - truth->channels[n * (size_t)nc + (size_t)k]);
+
 			if (major[k]) {
-				sa += fabs(wrap180(values[k] - truth->channels[n * (size_t)nc + (size_t)k]));
+				sa += fabs(e);
 				na++;
+				if (n) {
+					sq_sum += e * e;
+					sq_n++;
+				}
 			}
+			if (n && major_of[k] >= 0) {
+				jsq[major_of[k]] += e * e;
+				jn[major_of[k]]++;
+			}
+		}
 		trk_body_pose(tb, values, world);
+		if (n)
+			root_sum += sqrt(pow(world[0].t[0] - truth->xyz[n * (size_t)nj * 3 + 0], 2) +
+					 pow(world[0].t[1] - truth->xyz[n * (size_t)nj * 3 + 1], 2) +
+					 pow(world[0].t[2] - truth->xyz[n * (size_t)nj * 3 + 2], 2));
 		for (int j = 0; j < nj; j++) {
 			double uv[2];
 			const double *tuv = truth->uv + (n * (size_t)nj + (size_t)j) * 2;
@@ -332,8 +444,17 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	if (n < 2)
 		goto cleanup;
 	{
-		double ma = 0, xa = 0, m2 = 0, x2 = 0, mt = 0, xt = 0, first = 0, last = 0;
+		double ma = 0, xa = 0, m2 = 0, x2 = 0, mt = 0, xt = 0, first = 0, last = 0, first_s = 0, last_s = 0;
 		size_t q = n / 6 ? n / 6 : 1;
+		/* One second of frames (at most a third of the clip). */
+		size_t sec = (size_t)lround(1 / (truth->frame_time > 0 ? truth->frame_time : 1 / 30.0));
+
+		if (sec > (n - 1) / 3)
+			sec = (n - 1) / 3 ? (n - 1) / 3 : 1;
+		for (size_t i = 1; i <= sec; i++)
+			first_s += e2d[i] / (double)sec;
+		for (size_t i = n - sec; i < n; i++)
+			last_s += e2d[i] / (double)sec;
 
 		for (size_t i = 1; i < n; i++) {
 			ma += eang[i];
@@ -355,9 +476,20 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		       n2d ? all2d[(size_t)(0.95 * (double)(n2d - 1))] : 0, x2, first, last, st[TRK_CONVERGED],
 		       st[TRK_MAX_ITERATIONS], st[TRK_DEGENERATE], st[TRK_OUT_OF_VIEW], nlost, nrec,
 		       iou_sum / (double)(n - 1), mt / (double)(n - 1), xt);
+		printf("  %s: %s camera | first second %.2f px, last second %.2f px (x%.2f) | angle RMS %.2f deg | root %.3f units off"
+		       " (mean 3D) | shapes %s\n  angle RMS per joint:",
+		       c->name, cam.focal > 0 ? "perspective" : "scaled orthographic", first_s, last_s,
+		       first_s > 0 ? last_s / first_s : 0, sq_n ? sqrt(sq_sum / (double)sq_n) : 0,
+		       root_sum / (double)(n - 1),
+		       (o->shapes_off > 0 || (o->shapes_off < 0 && c->shapes_off)) ? "10-15 % off" : "the renderer's");
+		for (int i = 0; i < N_MAJOR; i++)
+			if (jn[i])
+				printf(" %s %.1f", major_names[i], sqrt(jsq[i] / (double)jn[i]));
+		printf("\n");
 		rc = 0;
 	}
 cleanup:
+	free(major_of);
 	free(map);
 	free(rv);
 	free(share);
@@ -384,13 +516,15 @@ done:
 	rnd_body_destroy(rb);
 	rnd_truth_destroy(truth);
 	mo_motion_destroy(m);
-	remove(video);
+	if (!cached)
+		remove(video);
 	return rc;
 }
 
 int main(int argc, char **argv)
 {
-	struct opts o = { .radius_scale = 1, .iterations = 8, .mocap = "build/mocap", .bg_level = 90, .ambient = -1 };
+	struct opts o = { .radius_scale = 1, .iterations = 8, .mocap = "build/mocap", .bg_level = 90, .ambient = -1,
+			  .shapes_off = -1 };
 	const char *data = getenv("MOCAP_DATA") ? getenv("MOCAP_DATA") : "/work/shared/data";
 	char walk[512], dance[512];
 	int only = -1;
@@ -435,6 +569,10 @@ int main(int argc, char **argv)
 			o.plain = 1;
 		else if (!strcmp(argv[i], "--noise") && i + 1 < argc)
 			o.noise = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--ortho"))
+			o.ortho = 1;
+		else if (!strcmp(argv[i], "--shapes-off") && i + 1 < argc)
+			o.shapes_off = atoi(argv[++i]);
 		else if (!strcmp(argv[i], "--limits"))
 			o.limits = 1;
 		else if (!strcmp(argv[i], "--oracle"))
@@ -446,7 +584,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--limits] [--plain] [--noise SIGMA]"
+				" [--twist-anchor G] [--twist-prior G] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}
@@ -455,12 +593,19 @@ int main(int argc, char **argv)
 	snprintf(dance, sizeof(dance), "%s/bvh/cmu_05_02_dance-expressive-arms-pirouette.bvh", data);
 	const struct clip clips[] = {
 		{ "planar_hop", "tests/fixtures/planar_hop_320x240.y4m.xz", "tests/fixtures/planar_hop_320x240.truth.json",
-		  "tests/fixtures/planar_hop.bvh", "tests/fixtures/planar_hop.shape", 0.6, HOLD_PLANAR, 3, NULL },
+		  "tests/fixtures/planar_hop.bvh", "tests/fixtures/planar_hop.shape", 0.6, HOLD_PLANAR, 3, NULL, 0, 0 },
 		{ "walk_cmu07", "tests/fixtures/walk_cmu07_320x240.y4m.xz", "tests/fixtures/walk_cmu07_320x240.truth.json",
-		  walk, NULL, 0.5, HOLD_CMU, 7, NULL },
+		  walk, NULL, 0.5, HOLD_CMU, 7, NULL, 0, 0 },
 		{ "dance_cmu05", "tests/fixtures/dance_cmu05_320x240.y4m.xz", "tests/fixtures/dance_cmu05_320x240.truth.json",
-		  dance, NULL, 0.5, HOLD_CMU, 11, NULL },
-		{ "walk_cmu07_640", NULL, NULL, walk, NULL, 0.5, HOLD_CMU, 7, "--size 640x480 --fps 30 --frames 1:61 --view 30,5 --seed 7" },
+		  dance, NULL, 0.5, HOLD_CMU, 11, NULL, 0, 0 },
+		{ "walk_cmu07_640", NULL, NULL, walk, NULL, 0.5, HOLD_CMU, 7, "--size 640x480 --fps 30 --frames 1:61 --view 30,5 --seed 7", 0, 0 },
+		/* The issue's benchmark: 10 s at 640x480, 30 fps, textured, perspective, the
+		 * tracker's shapes 10-15 % off. The takes last 2.6 s (walk) and 9.4 s (dance), so
+		 * they are played forward and back. */
+		{ "walk_persp_10s", NULL, NULL, walk, NULL, 0.5, HOLD_CMU, 7,
+		  "--size 640x480 --fps 30 --frames 0:300 --camera persp --view 30,5 --seed 7", 10, 1 },
+		{ "dance_persp_10s", NULL, NULL, dance, NULL, 0.5, HOLD_CMU, 11,
+		  "--size 640x480 --fps 30 --frames 0:300 --camera persp --view 20,5 --seed 11", 10, 1 },
 	};
 	int fails = 0;
 
@@ -469,6 +614,8 @@ int main(int argc, char **argv)
 	       o.radius_scale, o.robust, o.iterations, o.predict, o.prior, o.scale_prior, o.silhouette, o.coverage,
 	       o.fg_threshold, o.sil_cutoff, o.twist_anchor, o.twist_prior, o.limits, o.plain, o.noise, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
 	       o.guess_truth ? ", steps start at the true pose" : "");
+	if (o.ortho)
+		printf("track_bench: --ortho: the scaled orthographic tracker camera, matched at the body in frame 0\n");
 	for (size_t i = 0; i < sizeof(clips) / sizeof(clips[0]); i++)
 		if (only < 0 || (size_t)only == i)
 			fails += run_clip(&clips[i], &o) != 0;
