@@ -253,10 +253,16 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	if (rnd_body_create(m, 0, c->shape, &rb) || trk_body_create(m, &tb))
 		goto done;
 	/* --plain and --noise render again too, at the renders' ambient 0.3 unless told. */
-	if ((o->ambient >= 0 || o->plain || o->noise > 0) &&
-	    rerender(c, m, truth, truth_path, o->ambient >= 0 ? o->ambient : 0.3, o->plain, o->noise, video)) {
-		fprintf(stderr, "%s: cannot render again\n", c->name);
-		goto done;
+	if (o->ambient >= 0 || o->plain || o->noise > 0) {
+		/* Beside a kept render, not over it. */
+		if (cached) {
+			snprintf(video, sizeof(video), "%s/track_bench_%s_again.y4m", o->tmp, c->name);
+			cached = 0;
+		}
+		if (rerender(c, m, truth, truth_path, o->ambient >= 0 ? o->ambient : 0.3, o->plain, o->noise, video)) {
+			fprintf(stderr, "%s: cannot render again\n", c->name);
+			goto done;
+		}
 	}
 
 	int nj = m->n_joints, nc = m->n_channels, n_caps = rb->n_segments < 254 ? rb->n_segments : 254;
