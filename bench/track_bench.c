@@ -16,7 +16,18 @@
  * DOF towards the start pose with G times its twist share squared (trk_twist_share),
  * --twist-prior G multiplies the prior towards frame t by 1 + G share^2, --limits clamps to
  * trk_cmu_limits (CMU skeletons). The silhouette's
- * background is the renders' flat level (--bg-level, 90). */
+ * background is the renders' flat level (--bg-level, 90).
+ *
+ * Cases 4 and 5 are the issue's benchmark: 10 s (300 frames) at 640x480, 30 fps, textured,
+ * perspective camera (mocap render --camera persp, focal 0.9 x width), the tracker's capsule
+ * radii alternately 10-15 % fatter and thinner than the renderer's (--shapes-off 0 turns that
+ * off). The CMU takes are shorter (walk 2.6 s, dance 9.4 s), so each is played from its frame
+ * 1 (frame 0 is the calibration T-pose) forward and back until it lasts 10 s; the renders are
+ * kept in $TMPDIR under a name hashed from the render options. The tracker gets the exact
+ * perspective camera (rnd_camera_exact), or with --ortho the scaled orthographic one matched
+ * at the body in frame 0 (the tracker as it was). Besides the line above, per clip: the mean
+ * 2D error of the first and the last second, the angle RMS over the major joints' rotation
+ * channels and per joint, and the root's mean 3D position error (world units). */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>

@@ -7,8 +7,8 @@
  * is sampled there (bilinear, with its gradients), It = I(t) - I(t+1)(moved), and the rows of
  * eq 2.23-2.26 (trk_chain_add, linearized at the estimate) give an update: Gauss-Newton on the
  * brightness constancy of eq 2.1 with the warp of the whole body. Coarse to fine over the
- * pyramid: the level camera is the full one with scale (or focal) and centre halved per level. Every
- * buffer is made in trk_track_create; a step allocates nothing. */
+ * pyramid: the level camera is the full one with scale (or focal) and centre halved per
+ * level. Every buffer is made in trk_track_create; a step allocates nothing. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
