@@ -64,20 +64,33 @@ struct trk_chain {
 	 * u's joint before u and those of its ancestors), and those after it (its descendants). */
 	int *anc_start, *anc_len, *anc, *desc_start, *desc_len, *desc;
 };
-void trk_camera_project(const struct trk_camera *cam, const double x[3], double img[2], double *depth)
+
+static void __attribute__((noinline)) project_persp(const struct trk_camera *cam, const double x[3], double img[2],
+						     double *depth)
 {
 	double q[3];
 
 	mo_mat_vec(cam->r, x, q);
 	for (int i = 0; i < 3; i++)
 		q[i] += cam->t[i];
+	img[0] = cam->focal * q[0] / q[2] + cam->cx;
+	img[1] = cam->focal * q[1] / q[2] + cam->cy;
+	if (depth)
+		*depth = q[2];
+}
+
+void trk_camera_project(const struct trk_camera *cam, const double x[3], double img[2], double *depth)
+{
+	double q[3];
+
+	/* Out of line, so that the scaled orthographic path compiles (and rounds) as before. */
 	if (cam->focal > 0) {
-		img[0] = cam->focal * q[0] / q[2] + cam->cx;
-		img[1] = cam->focal * q[1] / q[2] + cam->cy;
-		if (depth)
-			*depth = q[2];
+		project_persp(cam, x, img, depth);
 		return;
 	}
+	mo_mat_vec(cam->r, x, q);
+	for (int i = 0; i < 3; i++)
+		q[i] += cam->t[i];
 	img[0] = cam->scale * q[0] + cam->cx;
 	img[1] = cam->scale * q[1] + cam->cy;
 	if (depth)
@@ -204,6 +217,34 @@ const struct mo_xform *trk_chain_world(const struct trk_chain *c)
 	return c->world;
 }
 
+static void __attribute__((noinline)) begin_persp(struct trk_chain *c, const struct trk_camera *cam)
+{
+	memset(c->coef_scale, 0, sizeof(c->coef_scale));
+	/* Perspective: the origin is the root's camera point P0 (world units), the pixel
+	 * vector a = (g, d x g) with d = P - P0, and c_k = (v + w x P0, w) in the camera
+	 * frame; the scale column stays zero (depth is the root's translation). */
+	mo_mat_vec(cam->r, c->world[0].t, c->ref);
+	for (int i = 0; i < 3; i++)
+		c->ref[i] += cam->t[i];
+	for (int k = 0; k < c->n_dofs; k++) {
+		double rv[3], rw[3], vc[3], *out = c->coef[k];
+		const double *q0 = c->ref, *t = cam->t;
+
+		mo_mat_vec(cam->r, c->twist[k], rv);
+		mo_mat_vec(cam->r, c->twist[k] + 3, rw);
+		/* v_cam = R v + t x R w (the twist moved by the camera transform). */
+		vc[0] = rv[0] + t[1] * rw[2] - t[2] * rw[1];
+		vc[1] = rv[1] + t[2] * rw[0] - t[0] * rw[2];
+		vc[2] = rv[2] + t[0] * rw[1] - t[1] * rw[0];
+		out[0] = vc[0] + rw[1] * q0[2] - rw[2] * q0[1];
+		out[1] = vc[1] + rw[2] * q0[0] - rw[0] * q0[2];
+		out[2] = vc[2] + rw[0] * q0[1] - rw[1] * q0[0];
+		out[3] = rw[0];
+		out[4] = rw[1];
+		out[5] = rw[2];
+	}
+}
+
 void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const double *values)
 {
 	c->cam = *cam;
@@ -217,36 +258,15 @@ void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const do
 	 * c_a^T M c_b then sums terms of the body's size, not of the camera distance, and keeps
 	 * the entries of barely seen DOFs to their own precision. With q = q0 + d,
 	 * w x q + v = w x d + (v + w x q0), and ix x + iy y = ix dx + iy dy + ix x0 + iy y0. */
-	memset(c->coef_scale, 0, sizeof(c->coef_scale));
 	if (cam->focal > 0) {
-		/* Perspective: the origin is the root's camera point P0 (world units), the pixel
-		 * vector a = (g, d x g) with d = P - P0, and c_k = (v + w x P0, w) in the camera
-		 * frame; the scale column stays zero (depth is the root's translation). */
-		mo_mat_vec(cam->r, c->world[0].t, c->ref);
-		for (int i = 0; i < 3; i++)
-			c->ref[i] += cam->t[i];
-		for (int k = 0; k < c->n_dofs; k++) {
-			double rv[3], rw[3], vc[3], *out = c->coef[k];
-			const double *q0 = c->ref, *t = cam->t;
-
-			mo_mat_vec(cam->r, c->twist[k], rv);
-			mo_mat_vec(cam->r, c->twist[k] + 3, rw);
-			/* v_cam = R v + t x R w (the twist moved by the camera transform). */
-			vc[0] = rv[0] + t[1] * rw[2] - t[2] * rw[1];
-			vc[1] = rv[1] + t[2] * rw[0] - t[0] * rw[2];
-			vc[2] = rv[2] + t[0] * rw[1] - t[1] * rw[0];
-			out[0] = vc[0] + rw[1] * q0[2] - rw[2] * q0[1];
-			out[1] = vc[1] + rw[2] * q0[0] - rw[0] * q0[2];
-			out[2] = vc[2] + rw[0] * q0[1] - rw[1] * q0[0];
-			out[3] = rw[0];
-			out[4] = rw[1];
-			out[5] = rw[2];
-		}
+		/* Out of line, so that the scaled orthographic path compiles (and rounds) as before. */
+		begin_persp(c, cam);
 		return;
 	}
 	trk_camera_project(cam, c->world[0].t, c->ref, &c->ref[2]);
 	c->ref[0] -= cam->cx;
 	c->ref[1] -= cam->cy;
+	memset(c->coef_scale, 0, sizeof(c->coef_scale));
 	c->coef_scale[0] = 1;
 	c->coef_scale[1] = c->ref[0];
 	c->coef_scale[2] = c->ref[1];
@@ -272,35 +292,40 @@ void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const do
 /* Four doubles (GCC/clang vector extension): one AVX2 register, two SSE2 ones. */
 typedef double v4d __attribute__((vector_size(32)));
 
-TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double depth, double ix,
-			   double iy, double it, double w)
+/* trk_chain_add under perspective: a = (g, d x g), g = (fl / Z) (ix, iy, -(ix X + iy Y) / Z),
+ * d = P - P0. */
+static TRK_HOT void __attribute__((noinline)) add_persp(struct trk_chain *c, int joint, const double img[2],
+							double depth, double ix, double iy, double it, double w)
 {
-	double f[6];
+	double fl = c->cam.focal, Z = depth, X = (img[0] - c->cam.cx) * Z / fl;
+	double Y = (img[1] - c->cam.cy) * Z / fl, s = fl / Z;
+	double g[3] = { s * ix, s * iy, -s * (ix * X + iy * Y) / Z };
+	double d[3] = { X - c->ref[0], Y - c->ref[1], Z - c->ref[2] };
+	const double f[6] = { g[0], g[1], g[2], d[1] * g[2] - d[2] * g[1], d[2] * g[0] - d[0] * g[2],
+			      d[0] * g[1] - d[1] * g[0] };
+	const v4d g0 = { f[0], f[1], f[2], f[3] }, g1 = { f[4], f[5], it, 0 };
+	v4d *m = (v4d *)(c->mom + (size_t)joint * MOM_STRIDE);
 
-	if (c->cam.focal > 0) {
-		/* Perspective: a = (g, d x g), g = (fl / Z) (ix, iy, -(ix X + iy Y) / Z). */
-		double fl = c->cam.focal, Z = depth, X = (img[0] - c->cam.cx) * Z / fl;
-		double Y = (img[1] - c->cam.cy) * Z / fl, s = fl / Z;
-		double g[3] = { s * ix, s * iy, -s * (ix * X + iy * Y) / Z };
-		double d[3] = { X - c->ref[0], Y - c->ref[1], Z - c->ref[2] };
+#pragma GCC unroll 6
+	for (int a = 0; a < 6; a++) {
+		double wa = w * f[a];
+		v4d wv = { wa, wa, wa, wa };
 
-		f[0] = g[0];
-		f[1] = g[1];
-		f[2] = g[2];
-		f[3] = d[1] * g[2] - d[2] * g[1];
-		f[4] = d[2] * g[0] - d[0] * g[2];
-		f[5] = d[0] * g[1] - d[1] * g[0];
-	} else {
-		double x = img[0] - c->cam.cx - c->ref[0], y = img[1] - c->cam.cy - c->ref[1], z = depth - c->ref[2];
-
-		/* The features eq 2.24's and eq 2.26's entries are combinations of (about c->ref). */
-		f[0] = ix * x + iy * y;
-		f[1] = ix;
-		f[2] = iy;
-		f[3] = -iy * z;
-		f[4] = ix * z;
-		f[5] = iy * x - ix * y;
+		m[2 * a] += wv * g0;
+		m[2 * a + 1] += wv * g1;
 	}
+	c->pending = 1;
+}
+
+/* trk_chain_add, scaled orthographic: its own function, compiled (and rounded: the build
+ * reassociates sums) exactly as before the perspective camera; a rounding change moves a
+ * chaotic track by pixels. */
+static TRK_HOT void __attribute__((noinline)) add_ortho(struct trk_chain *c, int joint, const double img[2],
+							double depth, double ix, double iy, double it, double w)
+{
+	double x = img[0] - c->cam.cx - c->ref[0], y = img[1] - c->cam.cy - c->ref[1], z = depth - c->ref[2];
+	/* The features eq 2.24's and eq 2.26's entries are combinations of (about c->ref). */
+	const double f[6] = { ix * x + iy * y, ix, iy, -iy * z, ix * z, iy * x - ix * y };
 	const v4d g0 = { f[0], f[1], f[2], f[3] }, g1 = { f[4], f[5], it, 0 };
 	v4d *m = (v4d *)(c->mom + (size_t)joint * MOM_STRIDE); /* 64-byte aligned rows of 8 */
 
@@ -315,13 +340,22 @@ TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], 
 	c->pending = 1;
 }
 
-/* Adds the moments gathered since the last fold to B^T B and B^T z, and clears them. */
-static void fold(struct trk_chain *c)
+TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double depth, double ix,
+			   double iy, double it, double w)
+{
+	if (c->cam.focal > 0)
+		add_persp(c, joint, img, depth, ix, iy, it, w);
+	else
+		add_ortho(c, joint, img, depth, ix, iy, it, w);
+}
+
+/* Adds the moments gathered since the last fold to B^T B and B^T z, and clears them (scaled
+ * orthographic; its own function so that its arithmetic compiles exactly as before). */
+static void fold_ortho(struct trk_chain *c)
 {
 	int n = c->n, nj = c->n_joints;
 	double *btb = c->btb, tot[3][4] = { { 0 } }; /* all pixels: M's first 3 x 3, and b */
 	const double *cs = c->coef_scale;
-	int persp = c->cam.focal > 0, b0 = persp ? 0 : 1;
 
 	if (!c->pending)
 		return;
@@ -348,8 +382,8 @@ static void fold(struct trk_chain *c)
 		}
 		s[42] = s[0] + s[7] + s[14] + s[21] + s[28] + s[35];
 	}
-	/* The scale column: c_s = (1, x0, y0, 0, 0, 0); none under perspective. */
-	for (int a = 0; a < (persp ? 0 : 3); a++) {
+	/* The scale column: c_s = (1, x0, y0, 0, 0, 0). */
+	for (int a = 0; a < 3; a++) {
 		c->btz[0] += cs[a] * tot[a][3];
 		for (int b = 0; b < 3; b++)
 			btb[0] += cs[a] * tot[a][b] * cs[b];
@@ -362,19 +396,17 @@ static void fold(struct trk_chain *c)
 
 		if (!(s[42] > 0))
 			continue;
-		/* mc = M_sub c_b; c_a^T mc is the (a, b) entry. Scaled orthographic c_k[0] is 0
-		 * (and the scale's c_s has 3 entries); perspective uses all six. */
+		/* mc = M_sub c_b; c_a^T mc is the (a, b) entry. */
 		for (int a = 0; a < 6; a++) {
 			double v = 0;
 
-			for (int b = b0; b < 6; b++)
+			for (int b = 1; b < 6; b++)
 				v += s[6 * a + b] * cb[b];
 			mc[a] = v;
 			zb += s[36 + a] * cb[a];
 		}
 		c->btz[1 + kb] += zb;
-		if (!persp)
-			btb[1 + kb] += mc[0] + cs[1] * mc[1] + cs[2] * mc[2];
+		btb[1 + kb] += mc[0] + cs[1] * mc[1] + cs[2] * mc[2];
 		for (int i = 0; i < c->chain_len[J]; i++) {
 			int ka = dofs[i], lo, hi;
 			const double *ca = c->coef[ka];
@@ -383,7 +415,7 @@ static void fold(struct trk_chain *c)
 			/* Pairs within one joint once; DOFs of ancestors see b's subtree only. */
 			if (c->dof_joint[ka] == J && ka > kb)
 				continue;
-			for (int a = b0; a < 6; a++)
+			for (int a = 1; a < 6; a++)
 				v += ca[a] * mc[a];
 			lo = ka < kb ? ka : kb;
 			hi = ka < kb ? kb : ka;
@@ -392,6 +424,78 @@ static void fold(struct trk_chain *c)
 	}
 	memset(c->mom, 0, (size_t)nj * MOM_STRIDE * sizeof(double));
 	c->pending = 0;
+}
+
+/* The same under perspective: c_k uses all six entries and there is no scale column. */
+static void fold_persp(struct trk_chain *c)
+{
+	int n = c->n, nj = c->n_joints;
+	double *btb = c->btb;
+
+	if (!c->pending)
+		return;
+	/* Subtree sums: M (6 x 6) in 0..35, b in 36..41, and the trace in 42 (0: no pixel, or
+	 * only pixels of weight 0, which add nothing). */
+	for (int J = 0; J < nj; J++) {
+		double *s = c->sub[J];
+
+		if (!c->sub_len[J])
+			continue;
+		memset(s, 0, sizeof(c->sub[J]));
+		for (int i = 0; i < c->sub_len[J]; i++) {
+			const double *m = c->mom + (size_t)c->sub_joints[c->sub_start[J] + i] * MOM_STRIDE;
+
+			for (int a = 0; a < 6; a++) {
+				for (int b = 0; b < 6; b++)
+					s[6 * a + b] += m[MOM_ROW * a + b];
+				s[36 + a] += m[MOM_ROW * a + 6];
+			}
+		}
+		s[42] = s[0] + s[7] + s[14] + s[21] + s[28] + s[35];
+	}
+	for (int kb = 0; kb < c->n_dofs; kb++) {
+		int J = c->dof_joint[kb];
+		const double *s = c->sub[J], *cb = c->coef[kb];
+		const int *dofs = c->chain_dofs + c->chain_start[J];
+		double mc[6], zb = 0;
+
+		if (!(s[42] > 0))
+			continue;
+		/* mc = M_sub c_b; c_a^T mc is the (a, b) entry. */
+		for (int a = 0; a < 6; a++) {
+			double v = 0;
+
+			for (int b = 0; b < 6; b++)
+				v += s[6 * a + b] * cb[b];
+			mc[a] = v;
+			zb += s[36 + a] * cb[a];
+		}
+		c->btz[1 + kb] += zb;
+		for (int i = 0; i < c->chain_len[J]; i++) {
+			int ka = dofs[i], lo, hi;
+			const double *ca = c->coef[ka];
+			double v = 0;
+
+			/* Pairs within one joint once; DOFs of ancestors see b's subtree only. */
+			if (c->dof_joint[ka] == J && ka > kb)
+				continue;
+			for (int a = 0; a < 6; a++)
+				v += ca[a] * mc[a];
+			lo = ka < kb ? ka : kb;
+			hi = ka < kb ? kb : ka;
+			btb[(size_t)(1 + lo) * n + 1 + hi] += v;
+		}
+	}
+	memset(c->mom, 0, (size_t)nj * MOM_STRIDE * sizeof(double));
+	c->pending = 0;
+}
+
+static void fold(struct trk_chain *c)
+{
+	if (c->cam.focal > 0)
+		fold_persp(c);
+	else
+		fold_ortho(c);
 }
 
 void trk_chain_prior(struct trk_chain *c, double weight, double scale_weight, const double *offset)

@@ -101,16 +101,18 @@ static struct trk_camera level_camera(const struct trk_camera *cam, unsigned l)
 static inline void project_point(const double *m, const float *p, const struct trk_camera *c, double img[2],
 				 double *z)
 {
-	double x = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9];
-	double y = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10];
-
 	*z = m[6] * p[0] + m[7] * p[1] + m[8] * p[2] + m[11];
 	if (c->focal > 0) {
+		double x = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9];
+		double y = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10];
+
 		img[0] = c->focal * x / *z + c->cx;
 		img[1] = c->focal * y / *z + c->cy;
 	} else {
-		img[0] = x + c->cx;
-		img[1] = y + c->cy;
+		/* The expressions as they were: the build reassociates sums, and a rounding change
+		 * moves a chaotic track by pixels. */
+		img[0] = m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[9] + c->cx;
+		img[1] = m[3] * p[0] + m[4] * p[1] + m[5] * p[2] + m[10] + c->cy;
 	}
 }
 
