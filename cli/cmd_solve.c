@@ -192,10 +192,10 @@ static int run(const struct options *o)
 	m = bm.skel;
 	const struct rnd_camera *rcam = bm.camera;
 	const double *values0 = mo_frame(m, (size_t)o->init_frame);
-	struct trk_camera cam;
+	struct trk_camera cam = { 0 }; /* focal 0: scaled orthographic unless set */
 	world = xcalloc((size_t)m->n_joints, sizeof(*world));
 	mo_fk(m, values0, world);
-	body_model_camera(&bm, world[0].t, rcam->width, rcam->height, &cam);
+	body_model_camera(&bm, world[0].t, rcam->width, rcam->height, 0, &cam);
 
 	size_t ulen = strlen(o->video) + 8;
 	uri = xmalloc(ulen);

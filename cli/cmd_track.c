@@ -351,7 +351,7 @@ static int run(const struct options *o)
 	struct cap_source *src = NULL;
 	struct atomic_file out = { 0 }, logf = { 0 }, ovf = { 0 };
 	struct mo_xform *world = NULL;
-	struct trk_camera cam;
+	struct trk_camera cam = { 0 }; /* focal 0: scaled orthographic unless set */
 	double *values = NULL, *rv = NULL, *anchor = NULL, *lo = NULL, *hi = NULL;
 	const int *map = NULL;
 	int n_free = 0, n_limited = 0;
@@ -387,7 +387,7 @@ static int run(const struct options *o)
 	mo_fk(m, values, world);
 	if (bm.camera) {
 		rc_cam = bm.camera;
-		body_model_camera(&bm, world[0].t, rc_cam->width, rc_cam->height, &cam);
+		body_model_camera(&bm, world[0].t, rc_cam->width, rc_cam->height, 1, &cam);
 	}
 	for (int k = 0; k < n_free; k++)
 		rv[k] = values[map[k]];

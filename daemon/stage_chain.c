@@ -179,7 +179,7 @@ static int chain_frame(void *state, const struct frame *f, struct stage_result *
 		body_model_start_pose(s->bm, f->sequence, s->values);
 		mo_fk(s->bm->skel, s->values, s->world);
 		if (s->bm->camera) {
-			body_model_camera(s->bm, s->world[0].t, f->width, f->height, &s->cam);
+			body_model_camera(s->bm, s->world[0].t, f->width, f->height, 0, &s->cam);
 		} else {
 			/* The dancer stands in the calibration pose: the camera that puts the body's
 			 * box on the foreground's (mocap track --calibrate). No dancer yet: no pose,

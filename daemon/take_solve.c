@@ -247,7 +247,7 @@ int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned so
 	struct skel_take st = { 0 };
 	struct mo_xform *world = xcalloc((size_t)bm->skel->n_joints, sizeof(*world));
 	double *values0 = xcalloc((size_t)bm->skel->n_channels + 1, sizeof(double));
-	struct trk_camera cam;
+	struct trk_camera cam = { 0 }; /* focal 0: scaled orthographic unless set */
 	char path[2200];
 	int got = 0, err;
 	int64_t t0;
@@ -284,7 +284,7 @@ int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned so
 	body_model_start_pose(bm, info->first_seq, values0);
 	mo_fk(bm->skel, values0, world);
 	if (bm->camera) {
-		body_model_camera(bm, world[0].t, frames[0].width, frames[0].height, &cam);
+		body_model_camera(bm, world[0].t, frames[0].width, frames[0].height, 0, &cam);
 	} else if (cam0) {
 		cam = *cam0;   /* fitted to the calibration pose by the live track */
 	} else {

@@ -149,15 +149,20 @@ void body_model_start_pose(const struct body_model *bm, unsigned long long frame
 }
 
 void body_model_camera(const struct body_model *bm, const double x[3], unsigned width, unsigned height,
-		       struct trk_camera *tc)
+		       int exact, struct trk_camera *tc)
 {
 	const struct rnd_camera *rc = bm->camera;
 	double k = rc->width ? (double)width / rc->width : 1;
 
 	(void)height;
-	rnd_camera_scaled_ortho(rc, x, tc->r, tc->t, &tc->scale);
+	memset(tc, 0, sizeof(*tc));
+	if (exact)
+		rnd_camera_exact(rc, x, tc->r, tc->t, &tc->scale, &tc->focal);
+	else
+		rnd_camera_scaled_ortho(rc, x, tc->r, tc->t, &tc->scale);
 	/* Pixel centres: x' + 0.5 = k (x + 0.5) when the image is resized by k. */
 	tc->scale *= k;
+	tc->focal *= k;
 	tc->cx = k * (rc->cx + 0.5) - 0.5;
 	tc->cy = k * (rc->cy + 0.5) - 0.5;
 }

@@ -64,12 +64,14 @@ void body_model_destroy(struct body_model *bm);   /* a zeroed model is fine */
  * has skel->n_channels entries. */
 void body_model_start_pose(const struct body_model *bm, unsigned long long frame, double *values);
 
-/* The tracker's camera for frames of width x height: the render camera as the scaled
- * orthographic camera that matches it at the depth of world point x (the body's root),
- * scaled to the frame size when it differs from the camera's (same aspect assumed: a
- * resized clip). bm->camera must be set. */
+/* The tracker's camera for frames of width x height: with exact 0, the render camera as the
+ * scaled orthographic camera that matches it at the depth of world point x (the body's
+ * root; what the skeleton solver's planar side needs), with exact 1 the render camera
+ * itself (rnd_camera_exact: a perspective one stays perspective); scaled to the frame size
+ * when it differs from the camera's (same aspect assumed: a resized clip). Every field of
+ * *tc is set. bm->camera must be set. */
 void body_model_camera(const struct body_model *bm, const double x[3], unsigned width, unsigned height,
-		       struct trk_camera *tc);
+		       int exact, struct trk_camera *tc);
 
 /* The calibration pose: the dancer stands facing the camera (looking along -Z, +Y up) in
  * the pose `world`; the scaled orthographic camera is the one that puts the body's image box

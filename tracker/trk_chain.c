@@ -16,7 +16,12 @@
  * c_a^T M_sub(b) c_b with M_sub the moments summed over that subtree. The same numbers as
  * adding the rows one by one (exact algebra, double throughout; the positions are taken
  * about the root joint so that the regrouping costs no precision, see trk_chain_begin), at
- * 12 vector multiply-adds per pixel instead of (chain length)^2 / 2 scalar ones. */
+ * 12 vector multiply-adds per pixel instead of (chain length)^2 / 2 scalar ones.
+ *
+ * A perspective camera only changes the six numbers: a pixel at camera point P (world units)
+ * has f = (g, P x g) with g = (fl / Z) (ix, iy, -(ix X + iy Y) / Z), the transpose of the
+ * projection's Jacobian applied to the gradient, and c_k = (v, w) in the camera frame (all six
+ * non-zero: v_z now moves pixels). Positions are again taken about the root. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -59,10 +64,30 @@ struct trk_chain {
 	 * u's joint before u and those of its ancestors), and those after it (its descendants). */
 	int *anc_start, *anc_len, *anc, *desc_start, *desc_len, *desc;
 };
+
+static void __attribute__((noinline)) project_persp(const struct trk_camera *cam, const double x[3], double img[2],
+						     double *depth)
+{
+	double q[3];
+
+	mo_mat_vec(cam->r, x, q);
+	for (int i = 0; i < 3; i++)
+		q[i] += cam->t[i];
+	img[0] = cam->focal * q[0] / q[2] + cam->cx;
+	img[1] = cam->focal * q[1] / q[2] + cam->cy;
+	if (depth)
+		*depth = q[2];
+}
+
 void trk_camera_project(const struct trk_camera *cam, const double x[3], double img[2], double *depth)
 {
 	double q[3];
 
+	/* Out of line, so that the scaled orthographic path compiles (and rounds) as before. */
+	if (cam->focal > 0) {
+		project_persp(cam, x, img, depth);
+		return;
+	}
 	mo_mat_vec(cam->r, x, q);
 	for (int i = 0; i < 3; i++)
 		q[i] += cam->t[i];
@@ -192,6 +217,34 @@ const struct mo_xform *trk_chain_world(const struct trk_chain *c)
 	return c->world;
 }
 
+static void __attribute__((noinline)) begin_persp(struct trk_chain *c, const struct trk_camera *cam)
+{
+	memset(c->coef_scale, 0, sizeof(c->coef_scale));
+	/* Perspective: the origin is the root's camera point P0 (world units), the pixel
+	 * vector a = (g, d x g) with d = P - P0, and c_k = (v + w x P0, w) in the camera
+	 * frame; the scale column stays zero (depth is the root's translation). */
+	mo_mat_vec(cam->r, c->world[0].t, c->ref);
+	for (int i = 0; i < 3; i++)
+		c->ref[i] += cam->t[i];
+	for (int k = 0; k < c->n_dofs; k++) {
+		double rv[3], rw[3], vc[3], *out = c->coef[k];
+		const double *q0 = c->ref, *t = cam->t;
+
+		mo_mat_vec(cam->r, c->twist[k], rv);
+		mo_mat_vec(cam->r, c->twist[k] + 3, rw);
+		/* v_cam = R v + t x R w (the twist moved by the camera transform). */
+		vc[0] = rv[0] + t[1] * rw[2] - t[2] * rw[1];
+		vc[1] = rv[1] + t[2] * rw[0] - t[0] * rw[2];
+		vc[2] = rv[2] + t[0] * rw[1] - t[1] * rw[0];
+		out[0] = vc[0] + rw[1] * q0[2] - rw[2] * q0[1];
+		out[1] = vc[1] + rw[2] * q0[0] - rw[0] * q0[2];
+		out[2] = vc[2] + rw[0] * q0[1] - rw[1] * q0[0];
+		out[3] = rw[0];
+		out[4] = rw[1];
+		out[5] = rw[2];
+	}
+}
+
 void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const double *values)
 {
 	c->cam = *cam;
@@ -205,6 +258,11 @@ void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const do
 	 * c_a^T M c_b then sums terms of the body's size, not of the camera distance, and keeps
 	 * the entries of barely seen DOFs to their own precision. With q = q0 + d,
 	 * w x q + v = w x d + (v + w x q0), and ix x + iy y = ix dx + iy dy + ix x0 + iy y0. */
+	if (cam->focal > 0) {
+		/* Out of line, so that the scaled orthographic path compiles (and rounds) as before. */
+		begin_persp(c, cam);
+		return;
+	}
 	trk_camera_project(cam, c->world[0].t, c->ref, &c->ref[2]);
 	c->ref[0] -= cam->cx;
 	c->ref[1] -= cam->cy;
@@ -234,8 +292,36 @@ void trk_chain_begin(struct trk_chain *c, const struct trk_camera *cam, const do
 /* Four doubles (GCC/clang vector extension): one AVX2 register, two SSE2 ones. */
 typedef double v4d __attribute__((vector_size(32)));
 
-TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double depth, double ix,
-			   double iy, double it, double w)
+/* trk_chain_add under perspective: a = (g, d x g), g = (fl / Z) (ix, iy, -(ix X + iy Y) / Z),
+ * d = P - P0. */
+static TRK_HOT void __attribute__((noinline)) add_persp(struct trk_chain *c, int joint, const double img[2],
+							double depth, double ix, double iy, double it, double w)
+{
+	double fl = c->cam.focal, Z = depth, X = (img[0] - c->cam.cx) * Z / fl;
+	double Y = (img[1] - c->cam.cy) * Z / fl, s = fl / Z;
+	double g[3] = { s * ix, s * iy, -s * (ix * X + iy * Y) / Z };
+	double d[3] = { X - c->ref[0], Y - c->ref[1], Z - c->ref[2] };
+	const double f[6] = { g[0], g[1], g[2], d[1] * g[2] - d[2] * g[1], d[2] * g[0] - d[0] * g[2],
+			      d[0] * g[1] - d[1] * g[0] };
+	const v4d g0 = { f[0], f[1], f[2], f[3] }, g1 = { f[4], f[5], it, 0 };
+	v4d *m = (v4d *)(c->mom + (size_t)joint * MOM_STRIDE);
+
+#pragma GCC unroll 6
+	for (int a = 0; a < 6; a++) {
+		double wa = w * f[a];
+		v4d wv = { wa, wa, wa, wa };
+
+		m[2 * a] += wv * g0;
+		m[2 * a + 1] += wv * g1;
+	}
+	c->pending = 1;
+}
+
+/* trk_chain_add, scaled orthographic: its own function, compiled (and rounded: the build
+ * reassociates sums) exactly as before the perspective camera; a rounding change moves a
+ * chaotic track by pixels. */
+static TRK_HOT void __attribute__((noinline)) add_ortho(struct trk_chain *c, int joint, const double img[2],
+							double depth, double ix, double iy, double it, double w)
 {
 	double x = img[0] - c->cam.cx - c->ref[0], y = img[1] - c->cam.cy - c->ref[1], z = depth - c->ref[2];
 	/* The features eq 2.24's and eq 2.26's entries are combinations of (about c->ref). */
@@ -254,8 +340,18 @@ TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], 
 	c->pending = 1;
 }
 
-/* Adds the moments gathered since the last fold to B^T B and B^T z, and clears them. */
-static void fold(struct trk_chain *c)
+TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], double depth, double ix,
+			   double iy, double it, double w)
+{
+	if (c->cam.focal > 0)
+		add_persp(c, joint, img, depth, ix, iy, it, w);
+	else
+		add_ortho(c, joint, img, depth, ix, iy, it, w);
+}
+
+/* Adds the moments gathered since the last fold to B^T B and B^T z, and clears them (scaled
+ * orthographic; its own function so that its arithmetic compiles exactly as before). */
+static void fold_ortho(struct trk_chain *c)
 {
 	int n = c->n, nj = c->n_joints;
 	double *btb = c->btb, tot[3][4] = { { 0 } }; /* all pixels: M's first 3 x 3, and b */
@@ -328,6 +424,78 @@ static void fold(struct trk_chain *c)
 	}
 	memset(c->mom, 0, (size_t)nj * MOM_STRIDE * sizeof(double));
 	c->pending = 0;
+}
+
+/* The same under perspective: c_k uses all six entries and there is no scale column. */
+static void fold_persp(struct trk_chain *c)
+{
+	int n = c->n, nj = c->n_joints;
+	double *btb = c->btb;
+
+	if (!c->pending)
+		return;
+	/* Subtree sums: M (6 x 6) in 0..35, b in 36..41, and the trace in 42 (0: no pixel, or
+	 * only pixels of weight 0, which add nothing). */
+	for (int J = 0; J < nj; J++) {
+		double *s = c->sub[J];
+
+		if (!c->sub_len[J])
+			continue;
+		memset(s, 0, sizeof(c->sub[J]));
+		for (int i = 0; i < c->sub_len[J]; i++) {
+			const double *m = c->mom + (size_t)c->sub_joints[c->sub_start[J] + i] * MOM_STRIDE;
+
+			for (int a = 0; a < 6; a++) {
+				for (int b = 0; b < 6; b++)
+					s[6 * a + b] += m[MOM_ROW * a + b];
+				s[36 + a] += m[MOM_ROW * a + 6];
+			}
+		}
+		s[42] = s[0] + s[7] + s[14] + s[21] + s[28] + s[35];
+	}
+	for (int kb = 0; kb < c->n_dofs; kb++) {
+		int J = c->dof_joint[kb];
+		const double *s = c->sub[J], *cb = c->coef[kb];
+		const int *dofs = c->chain_dofs + c->chain_start[J];
+		double mc[6], zb = 0;
+
+		if (!(s[42] > 0))
+			continue;
+		/* mc = M_sub c_b; c_a^T mc is the (a, b) entry. */
+		for (int a = 0; a < 6; a++) {
+			double v = 0;
+
+			for (int b = 0; b < 6; b++)
+				v += s[6 * a + b] * cb[b];
+			mc[a] = v;
+			zb += s[36 + a] * cb[a];
+		}
+		c->btz[1 + kb] += zb;
+		for (int i = 0; i < c->chain_len[J]; i++) {
+			int ka = dofs[i], lo, hi;
+			const double *ca = c->coef[ka];
+			double v = 0;
+
+			/* Pairs within one joint once; DOFs of ancestors see b's subtree only. */
+			if (c->dof_joint[ka] == J && ka > kb)
+				continue;
+			for (int a = 0; a < 6; a++)
+				v += ca[a] * mc[a];
+			lo = ka < kb ? ka : kb;
+			hi = ka < kb ? kb : ka;
+			btb[(size_t)(1 + lo) * n + 1 + hi] += v;
+		}
+	}
+	memset(c->mom, 0, (size_t)nj * MOM_STRIDE * sizeof(double));
+	c->pending = 0;
+}
+
+static void fold(struct trk_chain *c)
+{
+	if (c->cam.focal > 0)
+		fold_persp(c);
+	else
+		fold_ortho(c);
 }
 
 void trk_chain_prior(struct trk_chain *c, double weight, double scale_weight, const double *offset)
@@ -439,7 +607,8 @@ int trk_chain_solve(struct trk_chain *c, double damping, double *phi)
 void trk_chain_apply(const struct trk_chain *c, const double *phi, double *values,
 		     struct trk_camera *cam)
 {
-	cam->scale *= 1 + phi[0];
+	if (!(cam->focal > 0))
+		cam->scale *= 1 + phi[0];
 	for (int k = 0; k < c->n_dofs; k++)
 		values[k] += phi[1 + k] * (trk_body_dof_rotation(c->body, k) ? 180 / M_PI : 1.0);
 }

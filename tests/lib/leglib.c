@@ -30,6 +30,7 @@ void test_leg_camera(unsigned width, unsigned height, struct rnd_camera *rc, str
 	double eye[3] = { 60, -8, 0 }, target[3] = { 0, -8, 0 }, up[3] = { 0, 1, 0 };
 
 	memset(rc, 0, sizeof(*rc));
+	memset(tc, 0, sizeof(*tc)); /* fields it does not set (focal) mean scaled orthographic */
 	rc->proj = RND_ORTHO;
 	rc->width = width;
 	rc->height = height;
@@ -100,7 +101,7 @@ void test_leg_track(const struct mo_motion *m, const struct test_leg_clip *clip,
 	struct trk_body *tb;
 	struct trk_track *tt;
 	struct trk_bg *bg = NULL;
-	struct trk_camera est;
+	struct trk_camera est = { 0 }; /* focal 0: scaled orthographic unless set */
 	size_t n = (size_t)clip->width * clip->height;
 	struct frame fr = { .width = clip->width, .height = clip->height, .stride = clip->width, .luma = clip->frames };
 	double *values;

@@ -40,7 +40,7 @@ int main(void)
 {
 	struct mo_motion *m = test_leg_skeleton(false, N), *still = test_leg_skeleton(false, N);
 	struct rnd_camera rc;
-	struct trk_camera cam;
+	struct trk_camera cam = { 0 }; /* focal 0: scaled orthographic unless set */
 	struct rnd_body *rb, *pb;
 	struct rnd_renderer *rr;
 	struct rnd_look look;

@@ -55,7 +55,7 @@ static void check_step(void *ctx, struct trk_track *tt, size_t f, const struct t
 	struct frame fr = { .width = W, .height = H, .stride = W, .luma = c->clip->frames + (size_t)W * H };
 	const double *truth = f < FRAMES ? mo_frame(c->m, f) : NULL;
 	double v[4];
-	struct trk_camera cam;
+	struct trk_camera cam = { 0 }; /* focal 0: scaled orthographic unless set */
 
 	if (!res) {
 		if (f > 0)
