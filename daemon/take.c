@@ -268,6 +268,18 @@ static bool process_solve(struct daemon *d, struct take *t, const char *dir, cha
 		log_warn("take %s: %s; take.bvh is the live track", t->name, si.why);
 		return false;
 	}
+	/* A solved skeleton that tracks worse than the configured one (its model covers the
+	 * silhouette less well) would make the take worse: keep the live track then. */
+	if (si.iou_n && si.live_iou_n && si.mean_iou < si.live_mean_iou - 0.005) {
+		size_t n = strlen(retrack_json);
+
+		if (n && retrack_json[n - 1] == '}')
+			snprintf(retrack_json + n - 1, retrack_len - (n - 1), ", \"kept\": \"live: the re-track "
+				 "fitted the silhouette worse\"}");
+		log_warn("take %s: the re-track on the solved skeleton fitted the silhouette worse (mean IoU %.3f "
+			 "against %.3f); take.bvh is the live track", t->name, si.mean_iou, si.live_mean_iou);
+		return false;
+	}
 	snprintf(from, sizeof(from), "%s/take.bvh", dir);
 	snprintf(to, sizeof(to), "%s/take-live.bvh", dir);
 	if (link(from, to)) {

@@ -32,8 +32,29 @@ take() {
 	PID=
 }
 
-take hop "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90
+# The hop's skeleton with every bone alternately 20 % long and short (as skeleton_solve's
+# tests perturb it): the solved skeleton should track better than this one, so the re-track
+# replaces take.bvh. With the exact skeleton the solve has less to gain, and the re-track is
+# kept only if it covers the silhouette about as well as the live track did.
+python3 - "$fx/planar_hop.bvh" > "$TMPDIR/hop_off.bvh" <<'PY' || fail "perturbed hop skeleton"
+import sys
+s, k, end = 0, 0, False
+for l in open(sys.argv[1]):
+    w = l.split()
+    if w and w[0] == "End":
+        end = True
+    if w and w[0] == "OFFSET":
+        if k > 0 and not end:
+            f = 0.8 if s & 1 else 1.2
+            s += 1
+            l = l[: len(l) - len(l.lstrip())] + "OFFSET " + " ".join("%.6g" % (float(x) * f) for x in w[1:4]) + "\n"
+        k += 1
+        end = False
+    sys.stdout.write(l)
+PY
+take hop "$hop" --body-init="$TMPDIR/hop_off.bvh" --body-background=flat:90
 grep -q "take hop: [0-9]* joints solved in" "$LOG" || fail "the log does not report the solve"
+take hopexact "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90
 take rest "$walk" --body-init="$MOCAP_ROOT/data/cmu_skeleton.bvh" --body-camera="$fx/walk_cmu07_320x240.truth.json" \
 	--body-background=flat:90
 take noframes "$walk" --record-frames=no --body-background=flat:90
@@ -130,13 +151,27 @@ assert meta["background"] == {"body_background": "flat:90", "used": "flat:90", "
 # of the live track's (measured 16.0 vs 13.9 px: the planar figure loses the 3D tracker
 # either way, docs/daemon.md).
 tr = truth2d.Truth(f"{fx}/planar_hop_320x240.truth.json")
-e_live = truth2d.track_errors(tr, f"{d}/track.jsonl")
+e_live = truth2d.track_errors(tr, f"{d}/track.jsonl", truth2d.bvh_offsets(f"{d}/skeleton.bvh"))
 e_re = truth2d.track_errors(tr, f"{d}/retrack.jsonl", truth2d.bvh_offsets(f"{d}/skeleton-solved.bvh"))
 e_start = truth2d.track_errors(tr, f"{d}/retrack.jsonl")
 assert e_start["start_errors"] and max(e_start["start_errors"]) < 0.01, max(e_start["start_errors"])
 print("hop live:", truth2d.summary(e_live))
 print("hop re-track:", truth2d.summary(e_re))
 assert truth2d.mean(e_re) < 1.5 * truth2d.mean(e_live) + 2, (truth2d.mean(e_re), truth2d.mean(e_live))
+
+# -- the exact skeleton: the re-track replaces take.bvh only if its mean IoU is not under the
+# live track's (less 0.005); otherwise meta.json says the live one was kept
+d = f"{takes}/hopexact"
+st = json.load(open(f"{d}/meta.json"))["steps"]["process"]
+rt = st["retrack"]
+worse = rt["mean_iou"] < rt["live_mean_iou"] - 0.005
+print("hopexact: re-track IoU %.4f, live %.4f: %s" % (rt["mean_iou"], rt["live_mean_iou"], "kept live" if worse else "re-track"))
+if worse:
+    assert st["from"] == "track.jsonl" and "kept" in rt and "of the live track" in st["result"], st
+    same_poses(f"{d}/take.bvh", f"{d}/skeleton.bvh", f"{d}/track.jsonl")
+else:
+    assert st["from"] == "retrack.jsonl" and "kept" not in rt, st
+    same_poses(f"{d}/take.bvh", f"{d}/skeleton-solved.bvh", f"{d}/retrack.jsonl")
 
 # -- not solved: the live track stays, and meta.json says why
 def kept(name, solve_has):
@@ -160,7 +195,7 @@ assert st["solve"]["joints_solved"] == 0 and st["solve"]["frames"] == 30 and "no
 kept("noframes", "no frames.y4m")
 kept("off", "solve_frames=0")
 EOF
-for n in hop rest noframes off; do
+for n in hop hopexact rest noframes off; do
 	"$MOCAP" bvh info "$TAKES/$n/take.bvh" >/dev/null || fail "$n/take.bvh does not parse"
 done
 exit 0
