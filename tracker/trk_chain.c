@@ -351,21 +351,12 @@ TRK_HOT void trk_chain_add(struct trk_chain *c, int joint, const double img[2], 
 
 /* Adds the moments gathered since the last fold to B^T B and B^T z, and clears them (scaled
  * orthographic; its own function so that its arithmetic compiles exactly as before). */
-static void fold_ortho(struct trk_chain *c)
+/* Subtree sums of the per-joint moments: c->sub[J] gets M (6 x 6) in 0..35, b in 36..41,
+ * and the trace in 42 (0: no pixel, or only pixels of weight 0, which add nothing), summed
+ * over J's subtree, the pixels a DOF of J sees. Both cameras' folds start here. */
+static void subtree_sums(struct trk_chain *c)
 {
-	int n = c->n, nj = c->n_joints;
-	double *btb = c->btb, tot[3][4] = { { 0 } }; /* all pixels: M's first 3 x 3, and b */
-	const double *cs = c->coef_scale;
-
-	if (!c->pending)
-		return;
-	for (int j = 0; j < nj; j++)
-		for (int a = 0; a < 3; a++)
-			for (int b = 0; b < 4; b++)
-				tot[a][b] += c->mom[(size_t)j * MOM_STRIDE + MOM_ROW * a + (b < 3 ? b : 6)];
-	/* Subtree sums: M (6 x 6) in 0..35, b in 36..41, and the trace in 42 (0: no pixel, or
-	 * only pixels of weight 0, which add nothing). */
-	for (int J = 0; J < nj; J++) {
+	for (int J = 0; J < c->n_joints; J++) {
 		double *s = c->sub[J];
 
 		if (!c->sub_len[J])
@@ -382,6 +373,21 @@ static void fold_ortho(struct trk_chain *c)
 		}
 		s[42] = s[0] + s[7] + s[14] + s[21] + s[28] + s[35];
 	}
+}
+
+static void fold_ortho(struct trk_chain *c)
+{
+	int n = c->n, nj = c->n_joints;
+	double *btb = c->btb, tot[3][4] = { { 0 } }; /* all pixels: M's first 3 x 3, and b */
+	const double *cs = c->coef_scale;
+
+	if (!c->pending)
+		return;
+	for (int j = 0; j < nj; j++)
+		for (int a = 0; a < 3; a++)
+			for (int b = 0; b < 4; b++)
+				tot[a][b] += c->mom[(size_t)j * MOM_STRIDE + MOM_ROW * a + (b < 3 ? b : 6)];
+	subtree_sums(c);
 	/* The scale column: c_s = (1, x0, y0, 0, 0, 0). */
 	for (int a = 0; a < 3; a++) {
 		c->btz[0] += cs[a] * tot[a][3];
@@ -434,25 +440,7 @@ static void fold_persp(struct trk_chain *c)
 
 	if (!c->pending)
 		return;
-	/* Subtree sums: M (6 x 6) in 0..35, b in 36..41, and the trace in 42 (0: no pixel, or
-	 * only pixels of weight 0, which add nothing). */
-	for (int J = 0; J < nj; J++) {
-		double *s = c->sub[J];
-
-		if (!c->sub_len[J])
-			continue;
-		memset(s, 0, sizeof(c->sub[J]));
-		for (int i = 0; i < c->sub_len[J]; i++) {
-			const double *m = c->mom + (size_t)c->sub_joints[c->sub_start[J] + i] * MOM_STRIDE;
-
-			for (int a = 0; a < 6; a++) {
-				for (int b = 0; b < 6; b++)
-					s[6 * a + b] += m[MOM_ROW * a + b];
-				s[36 + a] += m[MOM_ROW * a + 6];
-			}
-		}
-		s[42] = s[0] + s[7] + s[14] + s[21] + s[28] + s[35];
-	}
+	subtree_sums(c);
 	for (int kb = 0; kb < c->n_dofs; kb++) {
 		int J = c->dof_joint[kb];
 		const double *s = c->sub[J], *cb = c->coef[kb];
