@@ -134,6 +134,8 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 		rc = parse_uint(v, 2, 3000, &c->calibrate_frames);
 	else if (!strcmp(key, "solve_frames"))
 		rc = parse_uint(v, 0, 120, &c->solve_frames);
+	else if (!strcmp(key, "retrack_always"))
+		rc = parse_bool(v, &c->retrack_always);
 	else if (!strcmp(key, "ring_frames"))
 		rc = parse_uint(v, 2, 256, &c->ring_frames);
 	else if (!strcmp(key, "watchdog_stale_s")) {

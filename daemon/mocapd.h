@@ -41,6 +41,8 @@ struct mocapd_config {
 	unsigned calibrate_frames; /* empty-scene frames in the background model */
 	unsigned solve_frames;    /* process step: skeleton solved on a take's first N frames,
 				   * then the take re-tracked with it; 0: neither */
+	bool retrack_always;      /* the re-track replaces the live take.bvh even when it fits
+				   * the silhouette worse (default: only when not worse) */
 };
 
 void config_defaults(struct mocapd_config *c);

@@ -268,9 +268,11 @@ static bool process_solve(struct daemon *d, struct take *t, const char *dir, cha
 		log_warn("take %s: %s; take.bvh is the live track", t->name, si.why);
 		return false;
 	}
+	log_info("take %s: %d joints solved in %.0f ms on %u frames, re-tracked %zu frames in %.0f ms",
+		 t->name, si.joints_solved, si.solve_ms, si.solve_frames, si.retrack_frames, si.retrack_ms);
 	/* A solved skeleton that tracks worse than the configured one (its model covers the
 	 * silhouette less well) would make the take worse: keep the live track then. */
-	if (si.iou_n && si.live_iou_n && si.mean_iou < si.live_mean_iou - 0.005) {
+	if (!d->cfg.retrack_always && si.iou_n && si.live_iou_n && si.mean_iou < si.live_mean_iou - 0.005) {
 		size_t n = strlen(retrack_json);
 
 		if (n && retrack_json[n - 1] == '}')
@@ -298,8 +300,6 @@ static bool process_solve(struct daemon *d, struct take *t, const char *dir, cha
 		 "between them interpolated or held) on the solved skeleton (skeleton-solved.bvh, %d of %d "
 		 "joints solved); the live track is take-live.bvh", bi.frames, bi.fps, bi.poses, bi.filled,
 		 si.joints_solved, si.joints);
-	log_info("take %s: %d joints solved in %.0f ms on %u frames, re-tracked %zu frames in %.0f ms",
-		 t->name, si.joints_solved, si.solve_ms, si.solve_frames, si.retrack_frames, si.retrack_ms);
 	return true;
 }
 

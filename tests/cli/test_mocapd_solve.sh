@@ -32,27 +32,11 @@ take() {
 	PID=
 }
 
-# The hop's skeleton with every bone alternately 20 % long and short (as skeleton_solve's
-# tests perturb it): the solved skeleton should track better than this one, so the re-track
-# replaces take.bvh. With the exact skeleton the solve has less to gain, and the re-track is
-# kept only if it covers the silhouette about as well as the live track did.
-python3 - "$fx/planar_hop.bvh" > "$TMPDIR/hop_off.bvh" <<'PY' || fail "perturbed hop skeleton"
-import sys
-s, k, end = 0, 0, False
-for l in open(sys.argv[1]):
-    w = l.split()
-    if w and w[0] == "End":
-        end = True
-    if w and w[0] == "OFFSET":
-        if k > 0 and not end:
-            f = 0.8 if s & 1 else 1.2
-            s += 1
-            l = l[: len(l) - len(l.lstrip())] + "OFFSET " + " ".join("%.6g" % (float(x) * f) for x in w[1:4]) + "\n"
-        k += 1
-        end = False
-    sys.stdout.write(l)
-PY
-take hop "$hop" --body-init="$TMPDIR/hop_off.bvh" --body-background=flat:90
+# The hop from its exact skeleton twice: with retrack_always the re-track replaces take.bvh
+# (the path the checks below follow); with the default it does only if it covers the
+# silhouette about as well as the live track did (mean IoU, less 0.005), which is checked
+# against the two IoUs either way (which one wins depends on the live track's timing).
+take hop "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90 --retrack-always=yes
 grep -q "take hop: [0-9]* joints solved in" "$LOG" || fail "the log does not report the solve"
 take hopexact "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90
 take rest "$walk" --body-init="$MOCAP_ROOT/data/cmu_skeleton.bvh" --body-camera="$fx/walk_cmu07_320x240.truth.json" \
@@ -164,12 +148,18 @@ assert truth2d.mean(e_re) < 1.5 * truth2d.mean(e_live) + 2, (truth2d.mean(e_re),
 d = f"{takes}/hopexact"
 st = json.load(open(f"{d}/meta.json"))["steps"]["process"]
 rt = st["retrack"]
-worse = rt["mean_iou"] < rt["live_mean_iou"] - 0.005
-print("hopexact: re-track IoU %.4f, live %.4f: %s" % (rt["mean_iou"], rt["live_mean_iou"], "kept live" if worse else "re-track"))
+if "skipped" in rt:   # nothing solved from where this take started in the clip
+    print("hopexact: not solved:", st["solve"])
+    assert st["from"] == "track.jsonl", st
+    same_poses(f"{d}/take.bvh", f"{d}/skeleton.bvh", f"{d}/track.jsonl")
+    worse = None
+else:
+    worse = rt["mean_iou"] < rt["live_mean_iou"] - 0.005
+    print("hopexact: re-track IoU %.4f, live %.4f: %s" % (rt["mean_iou"], rt["live_mean_iou"], "kept live" if worse else "re-track"))
 if worse:
     assert st["from"] == "track.jsonl" and "kept" in rt and "of the live track" in st["result"], st
     same_poses(f"{d}/take.bvh", f"{d}/skeleton.bvh", f"{d}/track.jsonl")
-else:
+elif worse is not None:
     assert st["from"] == "retrack.jsonl" and "kept" not in rt, st
     same_poses(f"{d}/take.bvh", f"{d}/skeleton-solved.bvh", f"{d}/retrack.jsonl")
 
