@@ -150,7 +150,7 @@ done:
 
 struct opts {
 	double radius_scale, robust, prior, scale_prior, silhouette, coverage, fg_threshold, sil_cutoff, bg_level, ambient;
-	double twist_anchor, twist_prior; /* per-DOF priors: gain times trk_twist_share^2 */
+	double twist_anchor, twist_prior, reference, refresh; /* per-DOF priors: gain times trk_twist_share^2 */
 	double noise;                     /* --noise: sensor noise sigma of the new render */
 	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
 	int ortho;                        /* --ortho: the scaled orthographic camera on any render */
@@ -363,7 +363,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.prior = o->prior, .scale_prior = o->scale_prior,
 							.silhouette = o->silhouette, .fg_threshold = o->fg_threshold,
 							.sil_cutoff = o->sil_cutoff, .coverage = o->coverage,
-							.anchor = o->twist_anchor > 0 ? anchor : NULL,
+							.anchor = o->twist_anchor > 0 ? anchor : NULL, .reference = o->reference, .reference_refresh = o->refresh,
 							.dof_prior = o->twist_prior > 0 ? dprior : NULL,
 							.lo = nlim ? lo : NULL, .hi = nlim ? hi : NULL };
 
@@ -582,6 +582,10 @@ int main(int argc, char **argv)
 			o.twist_anchor = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--twist-prior") && i + 1 < argc)
 			o.twist_prior = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--reference") && i + 1 < argc)
+			o.reference = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--refresh") && i + 1 < argc)
+			o.refresh = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--plain"))
 			o.plain = 1;
 		else if (!strcmp(argv[i], "--noise") && i + 1 < argc)
@@ -601,7 +605,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
+				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}
@@ -631,6 +635,8 @@ int main(int argc, char **argv)
 	       o.radius_scale, o.robust, o.iterations, o.predict, o.prior, o.scale_prior, o.silhouette, o.coverage,
 	       o.fg_threshold, o.sil_cutoff, o.twist_anchor, o.twist_prior, o.limits, o.plain, o.noise, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
 	       o.guess_truth ? ", steps start at the true pose" : "");
+	if (o.reference > 0)
+		printf("track_bench: reference (appearance anchor at frame 0) weight %g, keyframe refresh %g deg\n", o.reference, o.refresh);
 	if (o.ortho)
 		printf("track_bench: --ortho: the scaled orthographic tracker camera, matched at the body in frame 0\n");
 	for (size_t i = 0; i < sizeof(clips) / sizeof(clips[0]); i++)

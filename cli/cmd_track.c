@@ -70,6 +70,10 @@ static const char usage_text[] =
     "      --twist-anchor G      pull of each limb's twist about its own axis (which the image\n"
     "                            barely sees) towards the starting pose (0: none; 0.001\n"
     "                            helped the rendered walks and hurt the dance)\n"
+    "      --reference W[,DEG]   weight of the rows that hold every segment to its appearance in\n"
+    "                            the first frame (drift control without a background; 0: off,\n"
+    "                            3 measured best); with DEG the reference is taken again from\n"
+    "                            a good frame once a joint has turned DEG degrees from it\n"
     "      --no-limits           no anatomical joint limits (default: CMU joint names limited)\n"
     "      --log L.jsonl         per frame: status, iterations, residual, quality, IoU with the\n"
     "                            silhouette, lost/recovered, per-joint quality, 2D joints, channels\n"
@@ -81,6 +85,7 @@ struct options {
 	double box[4];
 	int have_box;
 	double radius_scale, robust, prior, silhouette, coverage, fg_threshold, twist_anchor;
+	double reference, reference_refresh;
 	int no_limits;
 	int predict, quiet, free_scale;
 };
@@ -90,7 +95,7 @@ static int parse(int argc, char **argv, struct options *o)
 {
 	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE,
 	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX, O_SKELETON,
-	       O_ANCHOR, O_NOLIM };
+	       O_ANCHOR, O_NOLIM, O_REF };
 	static const struct option opts[] = {
 		{ "output", required_argument, NULL, 'o' },     { "init", required_argument, NULL, O_INIT },
 		{ "init-frame", required_argument, NULL, O_INIT_FRAME },
@@ -106,6 +111,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "overlay", required_argument, NULL, O_OVERLAY }, { "init-box", required_argument, NULL, O_BOX },
 		{ "skeleton", required_argument, NULL, O_SKELETON },
 		{ "twist-anchor", required_argument, NULL, O_ANCHOR }, { "no-limits", no_argument, NULL, O_NOLIM },
+		{ "reference", required_argument, NULL, O_REF },
 		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -158,6 +164,17 @@ static int parse(int argc, char **argv, struct options *o)
 			if (o->twist_anchor < 0)
 				return cli_usage_error("track", "--twist-anchor %s: expected G >= 0", optarg);
 			break;
+		case O_REF: {
+			char *end, *end2 = NULL;
+
+			o->reference = strtod(optarg, &end);
+			o->reference_refresh = *end == ',' ? strtod(end + 1, &end2) : 0;
+			if (end == optarg || (*end && (*end != ',' || end2 == end + 1 || *end2)) ||
+			    !(o->reference >= 0) || !(o->reference_refresh >= 0) || !isfinite(o->reference) ||
+			    !isfinite(o->reference_refresh))
+				return cli_usage_error("track", "--reference %s: expected W or W,DEG, numbers >= 0", optarg);
+			break;
+		}
 		case O_PRIOR:
 			if (cli_parse_double("--prior", optarg, &o->prior))
 				return 2;
@@ -453,6 +470,7 @@ static int run(const struct options *o)
 							.silhouette = sil ? (o->silhouette < 0 ? 1 : o->silhouette) : 0,
 							.coverage = o->coverage, .fg_threshold = o->fg_threshold,
 							.anchor = o->twist_anchor > 0 ? anchor : NULL,
+							.reference = o->reference, .reference_refresh = o->reference_refresh,
 							.lo = n_limited ? lo : NULL, .hi = n_limited ? hi : NULL };
 
 			if (rc_cam && (f->width != rc_cam->width || f->height != rc_cam->height)) {

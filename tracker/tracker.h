@@ -296,6 +296,17 @@ struct trk_track_config {
 	double good_iou;         /* a frame at least this good is remembered as the last good
 				  * pose; 0: 0.7 */
 	int no_smoothing;        /* 1: level 0 is the raw luma */
+	double reference;        /* > 0: weight of the appearance anchor's rows (1: a reference
+				  * pixel counts as much as a frame-t pixel): every support pixel of
+				  * the start frame, moved with its segment to the estimate, should
+				  * show frame t+1 its start brightness (Tukey, cut-off robust_k or
+				  * 20 grey levels), unless frame t shows another segment or the far
+				  * side there, or its normal turned over 45 degrees; it holds the
+				  * track against drift while the body looks as it did; 0: none */
+	double reference_refresh; /* > 0 (with reference): a keyframe: once a rotation DOF is this
+				  * many degrees from the reference's pose and the frame is good
+				  * (quality >= 0.5, and with the silhouette not lost), the reference is
+				  * taken again from that frame; 0: the start frame for good */
 	/* Per-DOF priors and joint limits (arrays of trk_body_n_dofs entries, borrowed: they
 	 * must outlive the tracker; NULL: none). */
 	const double *dof_prior; /* multiplies `prior` for each DOF; NULL: 1 each */
@@ -323,6 +334,7 @@ struct trk_track_result {
 	int recovered;           /* the frame was lost and the pose was reset to the last good
 				  * one, moved with the foreground's centroid (values and cam say
 				  * where); the next step starts there */
+	int keyframe;            /* the reference was taken again from this frame (reference_refresh) */
 };
 
 struct trk_track; /* opaque: both frames' pyramids and gradients, the support data per level */

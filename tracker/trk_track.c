@@ -28,12 +28,33 @@ struct level_support {
 	size_t n;        /* support pixels kept */
 	float *p;        /* 3 per pixel: the point in its joint's frame */
 	int *joint;
+	int *cap;        /* the capsule seen there */
 	float *i0;       /* I(t) at the pixel */
 	size_t *count;   /* support pixels per joint */
 	size_t nb;       /* outline pixels (a 4-neighbour is background), for the silhouette rows */
 	float *bp;       /* 3 per outline pixel: the point in its joint's frame */
 	int *bjoint;
 };
+
+/* The appearance anchor (cfg.reference): the support pixels of the reference frame (the
+ * start), each with its point and outward surface normal in its joint's frame, its brightness
+ * there and the normal in camera coordinates at the reference pose. */
+struct ref_support {
+	size_t n;
+	float *p, *nj, *nc; /* 3 per pixel */
+	int *joint;
+	float *i0;
+	uint8_t *use;       /* per step: still seen (same segment, not turned away) at frame t */
+};
+
+/* Reference rows: Tukey cut-off (grey levels) when robust_k is not set, as the affine
+ * tracker's for real frames; a point whose normal turned more than acos(REF_MIN_COS) from
+ * the reference's is dropped (its shading and foreshortening changed). */
+#define REF_TUKEY_K 20.0
+#define REF_MIN_COS 0.7
+/* Occlusion: the point's depth at frame t must be within this share of its capsule's radius
+ * of the support map's front surface there. */
+#define REF_DEPTH_TOL 0.25
 
 /* A segment with fewer support pixels at a level (a hand at the coarsest) does not vote
  * there: a few pixels cannot fix its DOFs and only add noise. */
@@ -73,6 +94,8 @@ struct trk_track {
 	double (*twist)[6];
 	double *start;              /* the pose given to trk_track_start (the anchor's target) */
 	double *pw, *poff;          /* per unknown: the prior's weight and offset */
+	struct ref_support ref[TRK_MAX_LEVELS];
+	double *ref_values;         /* the reference's pose */
 };
 
 /* The joint limits: v clamped into [lo, hi] per DOF. */
@@ -230,6 +253,7 @@ static void build_support(struct trk_track *t)
 				for (int i = 0; i < 3; i++)
 					s->p[3 * s->n + i] = (float)p[i];
 				s->joint[s->n] = cp->joint;
+				s->cap[s->n] = lab - 1;
 				s->count[cp->joint]++;
 				s->i0[s->n] = img->data[(size_t)y * img->stride + x];
 				s->n++;
@@ -240,9 +264,105 @@ static void build_support(struct trk_track *t)
 			if (s->count[s->joint[i]] >= TRK_MIN_SEGMENT_PIXELS) {
 				memmove(s->p + 3 * kept, s->p + 3 * i, 3 * sizeof(float));
 				s->joint[kept] = s->joint[i];
+				s->cap[kept] = s->cap[i];
 				s->i0[kept++] = s->i0[i];
 			}
 		s->n = kept;
+	}
+}
+
+/* A direction of joint j's frame in camera coordinates at the world transforms `world`. */
+static void to_camera(const struct trk_camera *c, const struct mo_xform *world, int j, const float *v, float out[3])
+{
+	double r[9];
+
+	mo_mat_mul(c->r, world[j].r, r);
+	for (int i = 0; i < 3; i++)
+		out[i] = (float)(r[3 * i] * v[0] + r[3 * i + 1] * v[1] + r[3 * i + 2] * v[2]);
+}
+
+/* Keeps frame t's support pixels (pyr[cur], sup, world at its pose) as the reference. */
+static void capture_reference(struct trk_track *t)
+{
+	memcpy(t->ref_values, t->values, (size_t)t->n_dofs * sizeof(double));
+	for (unsigned l = 0; l < t->levels; l++) {
+		const struct level_support *s = &t->sup[l];
+		struct ref_support *r = &t->ref[l];
+
+		r->n = s->n;
+		memcpy(r->p, s->p, 3 * s->n * sizeof(float));
+		memcpy(r->joint, s->joint, s->n * sizeof(int));
+		memcpy(r->i0, s->i0, s->n * sizeof(float));
+		for (size_t i = 0; i < s->n; i++) {
+			const struct trk_capsule *cp = &t->caps[s->cap[i]];
+			const float *p = s->p + 3 * i;
+			double ab[3], ap[3], ab2 = 0, u = 0, d[3], len = 0;
+
+			/* Outward normal: from the nearest point of the capsule's axis. */
+			for (int k = 0; k < 3; k++) {
+				ab[k] = cp->b[k] - cp->a[k];
+				ap[k] = p[k] - cp->a[k];
+				ab2 += ab[k] * ab[k];
+				u += ab[k] * ap[k];
+			}
+			u = ab2 > 0 ? fmin(fmax(u / ab2, 0), 1) : 0;
+			for (int k = 0; k < 3; k++) {
+				d[k] = ap[k] - u * ab[k];
+				len += d[k] * d[k];
+			}
+			len = len > 0 ? sqrt(len) : 1;
+			for (int k = 0; k < 3; k++)
+				r->nj[3 * i + k] = (float)(d[k] / len);
+			to_camera(&t->cam, t->world, r->joint[i], r->nj + 3 * i, r->nc + 3 * i);
+		}
+	}
+}
+
+/* Which reference points frame t still shows as they were: projected at frame t's pose onto
+ * its support map, the pixel must show the point's own segment at the point's depth (not
+ * occluded, not on the far side), and the normal must not have turned far from the
+ * reference's. Once per step: frame t's pose is fixed during it. */
+static void reference_visibility(struct trk_track *t)
+{
+	for (unsigned l = 0; l < t->levels; l++) {
+		const struct level_support *s = &t->sup[l];
+		struct ref_support *r = &t->ref[l];
+		struct trk_camera c = level_camera(&t->cam, l);
+
+		for (int j = 0; j < t->n_joints; j++) {
+			double rr[9], tt[3], sc = c.focal > 0 ? 1 : c.scale;
+
+			mo_mat_mul(c.r, t->world[j].r, rr);
+			mo_mat_vec(c.r, t->world[j].t, tt);
+			for (int i = 0; i < 9; i++)
+				t->m[j][i] = sc * rr[i];
+			for (int i = 0; i < 3; i++)
+				t->m[j][9 + i] = sc * (tt[i] + c.t[i]);
+		}
+		for (size_t i = 0; i < r->n; i++) {
+			double img[2], z;
+			float n[3];
+
+			r->use[i] = 0;
+			project_point(t->m[r->joint[i]], r->p + 3 * i, &c, img, &z);
+			long x = lround(img[0]), y = lround(img[1]);
+
+			if (x < 0 || y < 0 || x >= (long)s->w || y >= (long)s->h)
+				continue;
+			size_t k = (size_t)y * s->w + (size_t)x;
+			uint8_t lab = s->labels[k];
+
+			if (!lab || lab == 255 || t->caps[lab - 1].joint != r->joint[i])
+				continue;
+			double tol = REF_DEPTH_TOL * t->caps[lab - 1].radius * (c.focal > 0 ? 1 : c.scale);
+
+			if (!(fabs(z - s->depth[k]) < tol))
+				continue;
+			to_camera(&t->cam, t->world, r->joint[i], r->nj + 3 * i, n);
+			if (n[0] * r->nc[3 * i] + n[1] * r->nc[3 * i + 1] + n[2] * r->nc[3 * i + 2] < REF_MIN_COS)
+				continue;
+			r->use[i] = 1;
+		}
 	}
 }
 
@@ -298,7 +418,18 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 		s->depth = xcalloc(n, sizeof(float));
 		s->p = xcalloc(3 * n, sizeof(float));
 		s->joint = xcalloc(n, sizeof(int));
+		s->cap = xcalloc(n, sizeof(int));
 		s->i0 = xcalloc(n, sizeof(float));
+		if (cfg->reference > 0) {
+			struct ref_support *r = &t->ref[l];
+
+			r->p = xcalloc(3 * n, sizeof(float));
+			r->nj = xcalloc(3 * n, sizeof(float));
+			r->nc = xcalloc(3 * n, sizeof(float));
+			r->joint = xcalloc(n, sizeof(int));
+			r->i0 = xcalloc(n, sizeof(float));
+			r->use = xcalloc(n, 1);
+		}
 		s->count = xcalloc((size_t)nj, sizeof(size_t));
 		s->bp = xcalloc(3 * n, sizeof(float));
 		s->bjoint = xcalloc(n, sizeof(int));
@@ -334,6 +465,7 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 	t->start = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->pw = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->poff = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+	t->ref_values = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->world = xcalloc((size_t)nj, sizeof(*t->world));
 	t->m = xcalloc((size_t)nj, sizeof(*t->m));
 	*out = t;
@@ -353,7 +485,14 @@ void trk_track_destroy(struct trk_track *t)
 		free(t->sup[l].depth);
 		free(t->sup[l].p);
 		free(t->sup[l].joint);
+		free(t->sup[l].cap);
 		free(t->sup[l].i0);
+		free(t->ref[l].p);
+		free(t->ref[l].nj);
+		free(t->ref[l].nc);
+		free(t->ref[l].joint);
+		free(t->ref[l].i0);
+		free(t->ref[l].use);
 		free(t->sup[l].count);
 		free(t->sup[l].bp);
 		free(t->sup[l].bjoint);
@@ -381,6 +520,7 @@ void trk_track_destroy(struct trk_track *t)
 	free(t->start);
 	free(t->pw);
 	free(t->poff);
+	free(t->ref_values);
 	free(t->world);
 	free(t->m);
 	free(t);
@@ -412,6 +552,8 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
 	t->have_guess = 0;
 	t->have_good = 0;
 	build_support(t);
+	if (t->cfg.reference > 0)
+		capture_reference(t);
 	return 0;
 }
 
@@ -598,6 +740,11 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 			est_cam.scale *= t->cam.scale / t->prev_cam.scale;
 	}
 	clamp_limits(t, t->est);
+	int use_ref = t->cfg.reference > 0;
+	double rk = t->cfg.robust_k > 0 ? t->cfg.robust_k : REF_TUKEY_K, rk2 = rk * rk;
+
+	if (use_ref)
+		reference_visibility(t);
 	for (int l = (int)t->levels - 1; l >= 0; l--) {
 		const struct level_support *s = &t->sup[l];
 		const struct trk_image *i1 = trk_pyramid_level(t->pyr[nxt], (unsigned)l);
@@ -610,7 +757,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 
 		for (unsigned it = 0; it < t->cfg.iterations && !done; it++) {
 			size_t inside = 0, good = 0;
-			double ss = 0, step = 0, cost, g2 = 0, ssb = 0;
+			double ss = 0, step = 0, cost, g2 = 0, ssb = 0, ssr = 0;
 
 			trk_chain_begin(t->chain, &c, t->est);
 			joint_maps(t, &c);
@@ -637,6 +784,35 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 					w = (1 - u) * (1 - u);
 				}
 				trk_chain_add(t->chain, s->joint[i], img, z, v[1], v[2], r, w);
+			}
+			/* Reference rows: the same rows against the reference frame's brightness,
+			 * It = I_ref(x_ref) - I(t+1)(W(x_ref)), with frame t+1's gradients at the
+			 * warped point; Tukey-weighted, only for points frame t still shows as they
+			 * were (reference_visibility). They tie the track to fixed appearance, so
+			 * frame-to-frame errors do not add up. */
+			if (use_ref) {
+				const struct ref_support *rs = &t->ref[l];
+
+				for (size_t i = 0; i < rs->n; i++) {
+					if (!rs->use[i])
+						continue;
+					double img[2], z;
+					float v[3];
+
+					project_point(t->m[rs->joint[i]], rs->p + 3 * i, &c, img, &z);
+					if (!sample3(i1, &t->gx[l], &t->gy[l], img[0], img[1], v))
+						continue;
+					double r = rs->i0[i] - v[0], u = r * r / rk2;
+
+					if (u >= 1) {
+						ssr += rk2 / 3;
+						continue;
+					}
+					ssr += rk2 / 3 * (1 - (1 - u) * (1 - u) * (1 - u));
+					trk_chain_add(t->chain, rs->joint[i], img, z, v[1], v[2], r,
+						      t->cfg.reference * (1 - u) * (1 - u));
+				}
+				ssr *= t->cfg.reference;
 			}
 			/* Silhouette rows: each model outline pixel, moved with its joint, should land
 			 * on the foreground's outline pixels (signed distance -0.5 there, at this
@@ -739,7 +915,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 			}
 			/* Levenberg-Marquardt: an update that raised the mean squared It is undone
 			 * and retried with more damping (the step is re-solved at the best point). */
-			cost = (ss + ssb) / (double)inside;
+			cost = (ss + ssb + ssr) / (double)inside;
 			if (cost > best_cost * (1 + 1e-4)) {
 				memcpy(t->est, t->best, (size_t)t->n_dofs * sizeof(double));
 				c = best_cam;
@@ -830,6 +1006,18 @@ out:
 			recover(t);
 			build_support(t);
 			res->recovered = 1;
+		}
+	}
+	if (t->cfg.reference > 0 && t->cfg.reference_refresh > 0 && !res->recovered && !res->lost &&
+	    res->quality >= 0.5 && (res->status == TRK_CONVERGED || res->status == TRK_MAX_ITERATIONS)) {
+		double far = 0;
+
+		for (int k = 0; k < t->n_dofs; k++)
+			if (trk_body_dof_rotation(t->body, k))
+				far = fmax(far, fabs(t->values[k] - t->ref_values[k]));
+		if (far > t->cfg.reference_refresh) {
+			capture_reference(t);
+			res->keyframe = 1;
 		}
 	}
 	memcpy(values, t->values, (size_t)t->n_dofs * sizeof(double));
