@@ -15,7 +15,8 @@
  * own, so --ambient 0.3 alone is their reference). Per-DOF priors: --twist-anchor G pulls each
  * DOF towards the start pose with G times its twist share squared (trk_twist_share),
  * --twist-prior G multiplies the prior towards frame t by 1 + G share^2, --limits clamps to
- * trk_cmu_limits (CMU skeletons). The silhouette's
+ * trk_cmu_limits (CMU skeletons). --reference W adds the appearance anchor's rows (the start
+ * frame's support, trk_track_config.reference) and --refresh DEG its keyframes. The silhouette's
  * background is the renders' flat level (--bg-level, 90).
  *
  * Cases 4 and 5 are the issue's benchmark: 10 s (300 frames) at 640x480, 30 fps, textured,

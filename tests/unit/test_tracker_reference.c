@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /* trk_track's appearance anchor (cfg.reference): its rows are exact (at the true pose they do
  * not move the estimate, and from a wrong guess they bring it back), and on a leg swinging
- * back and forth they hold a track that frame-to-frame alone lets drift.
+ * back and forth they hold a track that frame-to-frame alone lets drift, also when the
+ * reference is taken again (keyframes) as the leg turns away from it.
  *
  * The clip: tests/lib/leglib's rendered leg (hip and knee, 320x240, scaled orthographic),
  * the hip swinging 20 degrees either way and the knee bending with it, two periods, so the leg
@@ -43,9 +44,10 @@ struct tracker {
 };
 
 static void tracker_make(const struct mo_motion *m, const struct test_leg_clip *clip, double reference,
-			 const struct trk_capsule *caps, struct tracker *tr)
+			 double refresh, const struct trk_capsule *caps, struct tracker *tr)
 {
-	struct trk_track_config cfg = { .width = W, .height = H, .reference = reference };
+	struct trk_track_config cfg = { .width = W, .height = H, .reference = reference,
+					.reference_refresh = refresh };
 
 	CHECK(trk_body_create(m, &tr->tb) == 0);
 	CHECK(trk_track_create(&cfg, tr->tb, caps, clip->n_caps, &tr->tt) == 0);
@@ -82,7 +84,7 @@ static void check_exact(const struct mo_motion *m)
 	double v[4];
 
 	test_leg_clip_render(m, W, H, 1.0, &clip);
-	tracker_make(m, &clip, 100, clip.caps, &tr);
+	tracker_make(m, &clip, 100, 0, clip.caps, &tr);
 	struct frame fr = clip_frame(&clip, 0);
 
 	CHECK(trk_track_start(tr.tt, &fr, mo_frame(m, 0), &clip.tc) == 0);
@@ -116,7 +118,7 @@ static void check_exact(const struct mo_motion *m)
  * model error that the frame-to-frame track accumulates), with and without the reference;
  * errors in degrees, at the frames where the leg is back at its start pose and over all. */
 static void track_drift(const struct mo_motion *m, const struct test_leg_clip *clip, double reference,
-			double *mean, double *at_start)
+			double refresh, double *mean, double *at_start, int *keyframes)
 {
 	struct trk_capsule caps[TEST_LEG_MAX_CAPS];
 	struct tracker tr;
@@ -127,7 +129,8 @@ static void track_drift(const struct mo_motion *m, const struct test_leg_clip *c
 	memcpy(caps, clip->caps, sizeof(caps));
 	for (int i = 0; i < clip->n_caps; i++)
 		caps[i].radius *= 1.15;
-	tracker_make(m, clip, reference, caps, &tr);
+	tracker_make(m, clip, reference, refresh, caps, &tr);
+	*keyframes = 0;
 	struct frame fr = clip_frame(clip, 0);
 
 	CHECK(trk_track_start(tr.tt, &fr, mo_frame(m, 0), &clip->tc) == 0);
@@ -137,6 +140,8 @@ static void track_drift(const struct mo_motion *m, const struct test_leg_clip *c
 		fr = clip_frame(clip, f);
 		CHECK(trk_track_step(tr.tt, &fr, v, &cam, &res) == 0);
 		double e = max_error(v, mo_frame(m, f));
+
+		*keyframes += res.keyframe;
 		if (getenv("REF_VERBOSE"))
 			fprintf(stderr, "  ref %g frame %zu: %s err %.3f  v %.2f %.2f %.2f %.2f\n", reference, f, trk_status_name(res.status), e, v[0], v[1], v[2], v[3]);
 
@@ -148,8 +153,8 @@ static void track_drift(const struct mo_motion *m, const struct test_leg_clip *c
 	}
 	*mean = sum / (FRAMES - 1);
 	*at_start = back / n_back;
-	fprintf(stderr, "drift, reference %g: mean error %.3f deg, back at the start pose %.3f deg\n", reference,
-		*mean, *at_start);
+	fprintf(stderr, "drift, reference %g, keyframe at %g deg: mean error %.3f deg, back at the start pose "
+		"%.3f deg, %d keyframes\n", reference, refresh, *mean, *at_start, *keyframes);
 	tracker_free(&tr);
 }
 
@@ -157,13 +162,22 @@ int main(void)
 {
 	struct mo_motion *m = make_leg();
 	struct test_leg_clip clip;
-	double mean0, start0, mean1, start1;
+	double mean0, start0, mean1, start1, mean2, start2;
+	int kf0, kf1, kf2;
 
 	check_exact(m);
 
 	test_leg_clip_render(m, W, H, -1, &clip);
-	track_drift(m, &clip, 0, &mean0, &start0);
-	track_drift(m, &clip, 1, &mean1, &start1);
+	track_drift(m, &clip, 0, 0, &mean0, &start0, &kf0);
+	track_drift(m, &clip, 1, 0, &mean1, &start1, &kf1);
+	/* Keyframes: the hip swings 10 degrees either way, so at 8 degrees from the reference
+	 * it is taken again several times a period (measured 8 in all). Each keyframe is taken
+	 * at the estimate and keeps its error, so the track is worse than with the start frame
+	 * kept (measured mean 0.73 deg), but it must stay better than frame-to-frame alone. */
+	track_drift(m, &clip, 1, 8, &mean2, &start2, &kf2);
+	CHECK(kf0 == 0 && kf1 == 0);
+	CHECK(kf2 >= 2);
+	CHECK(mean2 < mean0);
 	/* The frame-to-frame track must drift for the comparison to mean anything. */
 	CHECK(start0 > 0.5);
 	CHECK(start1 < 0.5 * start0); /* measured 0.04 against 1.46 deg */
