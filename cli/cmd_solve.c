@@ -25,7 +25,8 @@
 #include "tracker/tracker.h"
 
 static const char usage_text[] =
-    "usage: mocap solve F.y4m --init-bvh B.bvh --camera C.json [options] -o SKELETON.bvh\n"
+    "usage: mocap solve F.y4m --init-bvh B.bvh (--camera C.json | --calibrate N) [options]\n"
+    "                   -o SKELETON.bvh\n"
     "Solves the joint locations of the filmed body from frame pairs of the video by the\n"
     "multi-frame factorization of thesis 2.3 (planar case: motion in the image plane), starting\n"
     "from the skeleton and pose of B.bvh, and writes B's hierarchy with the solved offsets.\n"
@@ -34,6 +35,13 @@ static const char usage_text[] =
     "      --init-frame N         the pose of frame N of B.bvh is the pose at the first frame\n"
     "                             used (0)\n"
     "      --camera C.json        the camera, from a file in the render truth format\n"
+    "      --calibrate N          kiosk start, as mocap track --calibrate: video frames 0..N-1\n"
+    "                             are the empty scene (the background); the camera is fitted\n"
+    "                             to the dancer's silhouette at the first frame used, in the\n"
+    "                             pose of --init-frame (facing the camera); --frames then\n"
+    "                             counts from frame N\n"
+    "      --fg-threshold T       --calibrate: a pixel is the dancer's if it differs from the\n"
+    "                             background by T grey levels + 3 sigma (10, as mocap track)\n"
     "      --frames A:B           video frames A (inclusive) to B (exclusive) are used (0:10);\n"
     "                             at least 3, and the limbs must move in them\n"
     "      --shape FILE           capsule radius overrides, as mocap render --shape\n"
@@ -42,14 +50,12 @@ static const char usage_text[] =
     "      --min-pixels N         segments with fewer support pixels are not followed (70)\n"
     "      --report R.json        per joint: status, solved and prior image position,\n"
     "                             confidence (1 - s2/s1), axis, pixels, offsets\n"
-    "      --calibrate N          (not available: it needs the tracker's automatic initial\n"
-    "                             pose, which is being written on another branch)\n"
     "  -q, --quiet                no summary line\n";
 
 struct options {
 	const char *video, *init, *camera, *out, *shape, *report;
-	long init_frame, first, last, min_pixels;
-	double joint_margin;
+	long init_frame, first, last, min_pixels, calibrate;
+	double joint_margin, fg_threshold;
 	int quiet;
 };
 
@@ -61,12 +67,13 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "frames", required_argument, NULL, 'f' },	{ "shape", required_argument, NULL, 's' },
 		{ "report", required_argument, NULL, 'r' },	{ "calibrate", required_argument, NULL, 'C' },
 		{ "joint-margin", required_argument, NULL, 'm' }, { "min-pixels", required_argument, NULL, 'p' },
-		{ "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
+		{ "fg-threshold", required_argument, NULL, 'T' }, { "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
 	};
 	int c;
 
 	memset(o, 0, sizeof(*o));
 	o->last = 10;
+	o->fg_threshold = 10;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "o:q", opts, NULL)) != -1) {
 		switch (c) {
@@ -105,8 +112,15 @@ static int parse(int argc, char **argv, struct options *o)
 			break;
 		}
 		case 'C':
-			return cli_usage_error("solve", "--calibrate is not available yet: it needs the "
-							"tracker's automatic initial pose; give --init-bvh and --camera");
+			if (cli_parse_long("--calibrate", optarg, 1, 100000, &o->calibrate))
+				return 2;
+			break;
+		case 'T':
+			if (cli_parse_double("--fg-threshold", optarg, &o->fg_threshold))
+				return 2;
+			if (!(o->fg_threshold > 0))
+				return cli_usage_error("solve", "--fg-threshold %s: expected T > 0", optarg);
+			break;
 		default:
 			return cli_usage_error("solve", "unknown option '%s' (see mocap solve --help)", argv[optind - 1]);
 		}
@@ -118,8 +132,10 @@ static int parse(int argc, char **argv, struct options *o)
 		return cli_usage_error("solve", "no output: give -o SKELETON.bvh");
 	if (!o->init)
 		return cli_usage_error("solve", "no prior skeleton: give --init-bvh B.bvh");
-	if (!o->camera)
-		return cli_usage_error("solve", "no camera: give --camera C.json");
+	if (!o->camera && !o->calibrate)
+		return cli_usage_error("solve", "no camera: give --camera C.json or --calibrate N");
+	if (o->camera && o->calibrate)
+		return cli_usage_error("solve", "--calibrate fits the camera: not with --camera");
 	return 0;
 }
 
@@ -132,7 +148,8 @@ static void write_vec(FILE *fp, const double *v, int n)
 }
 
 static void write_report(FILE *fp, const struct options *o, const struct mo_motion *prior,
-			 const struct mo_motion *solved, const struct skel_joint_fit *fits, double ms)
+			 const struct mo_motion *solved, const struct skel_joint_fit *fits, double ms,
+			 const struct trk_camera *cam)
 {
 	fputs("{\n\"format\":\"mocap-solve-report\",\"version\":1,\n\"video\":", fp);
 	json_write_string(fp, o->video);
@@ -140,6 +157,9 @@ static void write_report(FILE *fp, const struct options *o, const struct mo_moti
 	json_write_string(fp, o->init);
 	fprintf(fp, ",\"frames\":[%ld,%ld],\"init_frame\":%ld,\"model\":\"planar\",\"solve_ms\":%.1f,\n",
 		o->first, o->last, o->init_frame, ms);
+	/* the camera the solve used: the file's, or the one --calibrate fitted */
+	fprintf(fp, "\"calibrate\":%ld,\"camera\":{\"scale\":%.6g,\"cx\":%.6g,\"cy\":%.6g},\n", o->calibrate,
+		cam->scale, cam->cx, cam->cy);
 	fputs("\"units\":{\"uv\":\"pixels at the first frame used\",\"offset\":\"BVH file units\"},\n"
 	      "\"joints\":[\n", fp);
 	for (int k = 0; k < prior->n_joints; k++) {
@@ -183,7 +203,11 @@ static int run(const struct options *o)
 	char *uri = NULL, why[1200];
 	/* The prior skeleton, its camera and capsules: the setup mocap track and mocapd use. */
 	struct body_options bo = { .skeleton = o->init, .camera = o->camera, .shape = o->shape,
-				   .init_frame = (size_t)o->init_frame, .no_chain = true };
+				   .init_frame = (size_t)o->init_frame, .no_chain = true,
+				   .camera_later = o->calibrate > 0 };
+	struct trk_bg *bg = NULL;
+	uint8_t *fg = NULL;
+	unsigned fw = 0, fh = 0;
 
 	if (body_model_load(&bo, &bm, why, sizeof(why))) {
 		fprintf(stderr, "mocap solve: %s\n", why);
@@ -195,7 +219,8 @@ static int run(const struct options *o)
 	struct trk_camera cam = { 0 }; /* focal 0: scaled orthographic unless set */
 	world = xcalloc((size_t)m->n_joints, sizeof(*world));
 	mo_fk(m, values0, world);
-	body_model_camera(&bm, world[0].t, rcam->width, rcam->height, 0, &cam);
+	if (rcam)
+		body_model_camera(&bm, world[0].t, rcam->width, rcam->height, 0, &cam);
 
 	size_t ulen = strlen(o->video) + 8;
 	uri = xmalloc(ulen);
@@ -205,16 +230,54 @@ static int run(const struct options *o)
 	luma = xcalloc((size_t)n, sizeof(*luma));
 	frames = xcalloc((size_t)n, sizeof(*frames));
 	fp = xcalloc((size_t)n, sizeof(*fp));
-	for (long idx = 0; idx < o->last; idx++) {
+	for (long vidx = 0; vidx < o->last + o->calibrate; vidx++) {
 		const struct frame *f;
+		long idx = vidx - o->calibrate; /* the take's frame (the video's without --calibrate) */
 		int r = cap_next(src, -1, &f);
 		if (r == -ENODATA)
 			break;
 		if (r) {
-			fprintf(stderr, "mocap solve: %s: cannot read frame %ld\n", o->video, idx);
+			fprintf(stderr, "mocap solve: %s: cannot read frame %ld\n", o->video, vidx);
 			goto done;
 		}
-		if (f->width != rcam->width || f->height != rcam->height) {
+		if (o->calibrate && !bg) {
+			if (trk_bg_create(f->width, f->height, &bg)) {
+				cap_release(src, f);
+				goto done;
+			}
+			fg = xcalloc((size_t)f->width * f->height, 1);
+		}
+		if (idx < 0) {
+			/* the empty scene: the background model, not a frame of the solve */
+			r = trk_bg_add(bg, f);
+			cap_release(src, f);
+			if (r) {
+				fprintf(stderr, "mocap solve: %s: frame %ld: frame size changed\n", o->video, vidx);
+				goto done;
+			}
+			continue;
+		}
+		if (o->calibrate && idx == o->first) {
+			/* the dancer in the pose of --init-frame: the camera from the silhouette */
+			int nfg = trk_bg_foreground(bg, f, o->fg_threshold, fg);
+			if (nfg < 0 || body_fit_camera(bm.caps, bm.n_caps, world, fg, f->width, f->height, &cam)) {
+				fprintf(stderr, "mocap solve: %s: frame %ld: no dancer to calibrate on "
+					"(%d foreground pixels after %ld empty frames)\n", o->video, vidx, nfg,
+					o->calibrate);
+				cap_release(src, f);
+				goto done;
+			}
+		}
+		if (!rcam && !fw) {
+			fw = f->width;
+			fh = f->height;
+		}
+		if (!rcam && (f->width != fw || f->height != fh)) {
+			fprintf(stderr, "mocap solve: %s: frame %ld: frame size changed\n", o->video, vidx);
+			cap_release(src, f);
+			goto done;
+		}
+		if (rcam && (f->width != rcam->width || f->height != rcam->height)) {
 			fprintf(stderr, "mocap solve: %s: frames are %ux%u, the camera of %s is %ux%u\n", o->video,
 				f->width, f->height, o->camera, rcam->width, rcam->height);
 			cap_release(src, f);
@@ -233,12 +296,17 @@ static int run(const struct options *o)
 		cap_release(src, f);
 	}
 	if (got < n) {
-		fprintf(stderr, "mocap solve: %s: --frames %ld:%ld, but the video ends after %ld frames\n",
-			o->video, o->first, o->last, o->first + got);
+		if (o->calibrate)
+			fprintf(stderr, "mocap solve: %s: --calibrate %ld --frames %ld:%ld, but the video ends "
+				"after %ld frames\n", o->video, o->calibrate, o->first, o->last,
+				o->calibrate + o->first + got);
+		else
+			fprintf(stderr, "mocap solve: %s: --frames %ld:%ld, but the video ends after %ld frames\n",
+				o->video, o->first, o->last, o->first + got);
 		goto done;
 	}
 
-	struct skel_planar_config cfg = { .width = rcam->width, .height = rcam->height,
+	struct skel_planar_config cfg = { .width = rcam ? rcam->width : fw, .height = rcam ? rcam->height : fh,
 					  .joint_margin = o->joint_margin, .min_pixels = (size_t)o->min_pixels };
 	struct timespec t0, t1;
 	fits = xcalloc((size_t)m->n_joints, sizeof(*fits));
@@ -269,7 +337,7 @@ static int run(const struct options *o)
 	if (o->report) {
 		if (atomic_file_open(&rep, o->report))
 			goto done;
-		write_report(rep.fp, o, m, solved, fits, ms);
+		write_report(rep.fp, o, m, solved, fits, ms, &cam);
 		if (atomic_file_commit(&rep))
 			goto done;
 	}
@@ -285,6 +353,8 @@ done:
 	atomic_file_abort(&rep);
 	cap_close(src);
 	skel_planar_destroy(sp);
+	trk_bg_destroy(bg);
+	free(fg);
 	for (int i = 0; luma && i < n; i++)
 		free(luma[i]);
 	free(luma);

@@ -61,8 +61,58 @@ grep -q "missing.bvh" "$t/err" || fail "missing prior error: $(cat "$t/err")"
 "$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --frames 85:95 -o "$t/keep.bvh" 2> "$t/err" \
 	&& fail "frames past the end accepted"
 grep -q "video ends" "$t/err" || fail "short video error: $(cat "$t/err")"
-"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --calibrate 5 -o "$t/keep.bvh" 2> "$t/err" \
-	&& fail "--calibrate accepted"
+"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --calibrate 5 -o "$t/keep.bvh" 2>/dev/null
+[ $? = 2 ] || fail "--calibrate with --camera: usage error"
+"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" -o "$t/keep.bvh" 2>/dev/null
+[ $? = 2 ] || fail "no camera and no --calibrate: usage error"
+
+# Kiosk start (--calibrate, as mocap track's test): 4 frames of the empty scene (every bone
+# hidden but a speck; the renderer's flat background), then source frames 20..29 of the hop
+# seen by the fixture's camera; no camera file: it is fitted to the silhouette of the prior
+# (bones 20 % off) in the pose of --init-frame 20.
+rcam="--eye -2.3116,43.4449,413.78 --look-at -2.3116,43.4449,0 --scale 1.41584 --size 320x240 --seed 3"
+printf 'TailTip 0.001\n* 0\n' > "$t/empty.shape"
+"$MOCAP" render "$fx/planar_hop.bvh" --shape "$t/empty.shape" --frames 0:4 $rcam -q -o "$t/empty4.y4m" \
+	|| fail "render the empty scene"
+"$MOCAP" render "$fx/planar_hop.bvh" --shape "$fx/planar_hop.shape" --texture noise:0.6 --frames 20:30 $rcam -q \
+	-o "$t/hop10.y4m" --truth "$t/hop10.json" || fail "render the hop"
+{ cat "$t/empty4.y4m"; tail -c +$(( $(head -n1 "$t/hop10.y4m" | wc -c) + 1 )) "$t/hop10.y4m"; } > "$t/calib.y4m"
+"$MOCAP" solve "$t/calib.y4m" --calibrate 4 --init-bvh "$t/prior.bvh" --init-frame 20 --shape "$fx/planar_hop.shape" \
+	--joint-margin 0.1 -o "$t/calib.bvh" --report "$t/calib.json" -q || fail "solve with --calibrate"
+"$MOCAP" bvh info "$t/calib.bvh" | grep -q "frames:    1" || fail "calibrated skeleton frames"
+if command -v python3 >/dev/null; then
+	# Measured: the fitted scale 1.4068 px/unit against the render's 1.4158 (the prior's
+	# capsules, bones 20 % off, set the body's box); 5 joints solved, each 0.5-2.4 px from
+	# the truth against the prior's 3.2-4.5 (at most 0.53 of it). A camera not fitted (the
+	# prior's 0.34 px placement lost) or a solve that does not move the joints fails.
+	python3 - "$t/calib.json" "$t/hop10.json" <<'PY' || fail "solve with --calibrate: $(cat "$t/calib.json")"
+import json, math, sys
+r = json.load(open(sys.argv[1]))
+uv = json.load(open(sys.argv[2]))["frames"][0]["uv"]
+assert r["calibrate"] == 4, r["calibrate"]
+s = r["camera"]["scale"]
+if not abs(s / 1.41584 - 1) < 0.02:
+    sys.exit(f"fitted scale {s}")
+solved = 0
+for k, j in enumerate(r["joints"]):
+    if j["status"] != "solved":
+        continue
+    solved += 1
+    e, e0 = math.dist(j["uv"], uv[k]), math.dist(j["prior_uv"], uv[k])
+    if not e < 0.75 * e0:
+        sys.exit(f"{j['name']}: {e:.2f} px from the truth, the prior {e0:.2f}")
+if solved < 4:
+    sys.exit(f"{solved} joints solved")
+PY
+fi
+out=$("$MOCAP" solve "$t/empty4.y4m" --calibrate 2 --init-bvh "$t/prior.bvh" --frames 0:2 -o "$t/keep.bvh" 2>&1)
+[ $? = 2 ] || fail "--frames 0:2 with --calibrate: usage error ($out)"
+out=$("$MOCAP" solve "$t/empty4.y4m" --calibrate 1 --init-bvh "$t/prior.bvh" --frames 0:3 -o "$t/keep.bvh" 2>&1) \
+	&& fail "empty dancer accepted"
+echo "$out" | grep -q "no dancer" || fail "no dancer message: $out"
+out=$("$MOCAP" solve "$t/calib.y4m" --calibrate 4 --init-bvh "$t/prior.bvh" --frames 5:15 -o "$t/keep.bvh" 2>&1) \
+	&& fail "--calibrate past the end accepted"
+echo "$out" | grep -q "video ends" || fail "calibrate short video message: $out"
 
 if command -v python3 >/dev/null; then
 # mocap track --skeleton: the solved offsets, copied by name into the prior (--init), drive
