@@ -144,7 +144,9 @@ static void render(struct scene *s, int n, double first, double step, double noi
 /* Solves n frames; prints one table row. Returns the solve's CPU ms. */
 static double solve_row(struct scene *s, int n, double noise, const char *label)
 {
-	struct skel_planar_config cfg = { .width = s->w, .height = s->h };
+	/* SOLVE_BENCH_REFINE=N: the Gauss-Newton refinement, N steps at most */
+	struct skel_planar_config cfg = { .width = s->w, .height = s->h,
+					  .refine = getenv("SOLVE_BENCH_REFINE") ? (unsigned)atoi(getenv("SOLVE_BENCH_REFINE")) : 0 };
 	struct skel_planar *sp;
 	int nj = s->m->n_joints;
 	struct skel_joint_fit *fits = calloc((size_t)nj, sizeof(*fits));

@@ -27,7 +27,9 @@ struct skel_planar {
 	struct trk_image gx[TRK_MAX_LEVELS], gy[TRK_MAX_LEVELS];
 	uint8_t *labels;
 	float *depth, *dist;
-	double *rows;  /* track_segment's rows of one level, 8 per pixel (max_pixels of them) */
+	double *rows;  /* segment_cost's residuals (max_pixels * 8 of them) */
+	float *soa;    /* track_segment's pixels and rows of one level, 8 arrays of soa_cap */
+	size_t soa_cap;
 };
 
 /* The per-pixel loops get an AVX2/FMA clone where the CPU has it (as tracker/'s do). */
@@ -37,11 +39,6 @@ struct skel_planar {
 #define HOT
 #endif
 
-/* Two doubles (GCC/Clang vector extension): the upper triangle of the 6x6 normal matrix is
- * 12 of them and the right side 3, all in registers, 15 multiply-adds a pixel. (Four-wide
- * vectors were measured slower overall: GCC left no vzeroupper in the AVX2 clone, and the
- * SSE code after it, trk_gradient and libm, ran 4-5 times slower.) */
-typedef double v2d __attribute__((vector_size(16)));
 
 int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar **out)
 {
@@ -93,6 +90,8 @@ int skel_planar_create(const struct skel_planar_config *cfg, struct skel_planar 
 	sp->depth = xmalloc(n * sizeof(float));
 	sp->dist = xmalloc(n * sizeof(float));
 	sp->rows = xmalloc(sp->cfg.max_pixels * 8 * sizeof(double));
+	sp->soa_cap = (sp->cfg.max_pixels + 3) & ~(size_t)3;
+	sp->soa = xmalloc(8 * sp->soa_cap * sizeof(float));
 	*out = sp;
 	return 0;
 }
@@ -111,6 +110,7 @@ void skel_planar_destroy(struct skel_planar *sp)
 	free(sp->depth);
 	free(sp->dist);
 	free(sp->rows);
+	free(sp->soa);
 	free(sp);
 }
 
@@ -132,6 +132,16 @@ struct seg_px {
 	double r0;      /* largest distance of a pixel from it */
 };
 
+/* The per-pixel sums of a fit run four pixels a step in float (skel_sample4) and are added
+ * into doubles every FLUSH pixels, which keeps the sums' rounding far under the fit's (the
+ * joints move by under 0.01 px against double sums). */
+#define FLUSH 256
+
+/* The sums of one fit: the upper triangle of the 6x6 normal matrix (h[3][3] is the weight
+ * sum, column 3 of the rows being 1), the right side, the weighted squared residual and the
+ * count of pixels used. */
+enum { N_SUM = 21 + 6 + 2 };
+
 /* Follows one segment from frame j-1 (its pixels carried there, in s) to frame j (sp->p1):
  * the rigid step m (level-0 pixels; the prediction on entry) and the brightness change
  * b0 + b1 ex + b2 ey (ex, ey: position across the segment in units of its size), inverse
@@ -145,7 +155,9 @@ static HOT double track_segment(const struct skel_planar *sp, const struct seg_p
 {
 	double br[3] = { 0, 0, 0 }, rms = -1;
 	int used = 0;
-	double *rows = sp->rows;
+	size_t cap = sp->soa_cap;
+	float *sx = sp->soa, *sy = sx + cap, *st = sy + cap, *g0 = st + cap, *g1 = g0 + cap, *g2 = g1 + cap,
+	      *g4 = g2 + cap, *g5 = g4 + cap;
 
 	for (int l = (int)sp->levels - 1; l >= 0; l--) {
 		if (s->n[l] < level_min(sp, l))
@@ -155,74 +167,101 @@ static HOT double track_segment(const struct skel_planar *sp, const struct seg_p
 		double c[2] = { s->c0[0] * sc, s->c0[1] * sc }, rad = s->r0 * sc + 1;
 		struct skel_rigid2 ml = { m->angle, { m->d[0] * sc, m->d[1] * sc } };
 		size_t np = s->n[l] < sp->cfg.max_pixels ? s->n[l] : sp->cfg.max_pixels;
+		size_t np4 = (np + 3) & ~(size_t)3;
 
-		/* The rows are the template's (inverse compositional): the same every iteration. */
-		for (size_t i = 0; i < np; i++) {
+		/* The rows are the template's (inverse compositional): the same every iteration.
+		 * Padding pixels sit at NaN, outside every frame. */
+		for (size_t i = 0; i < np4; i++) {
+			if (i >= np) {
+				sx[i] = sy[i] = NAN;
+				st[i] = g0[i] = g1[i] = g2[i] = g4[i] = g5[i] = 0;
+				continue;
+			}
 			const struct px *p = &s->p[l][i];
-			double *row = rows + 8 * i;
-			row[0] = p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]);
-			row[1] = p->gx;
-			row[2] = p->gy;
-			row[3] = 1;
-			row[4] = (p->x - c[0]) / rad;
-			row[5] = (p->y - c[1]) / rad;
-			row[6] = row[7] = 0;
+			sx[i] = p->x;
+			sy[i] = p->y;
+			st[i] = p->t;
+			g0[i] = (float)(p->gy * (p->x - c[0]) - p->gx * (p->y - c[1]));
+			g1[i] = p->gx;
+			g2[i] = p->gy;
+			g4[i] = (float)((p->x - c[0]) / rad);
+			g5[i] = (float)((p->y - c[1]) / rad);
 		}
+		const skel_v4f zero = { 0, 0, 0, 0 }, one = { 1, 1, 1, 1 };
 		for (unsigned it = 0; it < sp->cfg.iterations; it++) {
-			double h[36], b[6], ss = 0, wsum = 0;
+			double h[36], b[6], sum[N_SUM], ss = 0, wsum = 0;
 			size_t inside = 0;
 			double co = cos(ml.angle), si = sin(ml.angle);
 			int robust = it > 0 && sp->cfg.robust_k > 0;
 			double k2 = sp->cfg.robust_k * sp->cfg.robust_k, ik2 = 1 / k2;
-			v2d h0a, h0b, h0c, h1a, h1b, h1c, h2b, h2c, h3b, h3c, h4c, h5c, b01, b23, b45;
+			const skel_v4f vco = zero + (float)co, vsi = zero + (float)si;
+			const skel_v4f vdx = zero + (float)ml.d[0], vdy = zero + (float)ml.d[1];
+			const skel_v4f vk2 = zero + (float)k2, vik2 = zero + (float)ik2;
+			const skel_v4f vb0 = zero + (float)br[0], vb1 = zero + (float)br[1], vb2 = zero + (float)br[2];
 
 			for (int pass = 0; pass < 2; pass++) {
-				const v2d zero = { 0, 0 };
-				h0a = h0b = h0c = h1a = h1b = h1c = h2b = h2c = h3b = h3c = h4c = h5c = zero;
-				b01 = b23 = b45 = zero;
-				ss = wsum = 0;
-				inside = 0;
-				for (size_t i = 0; i < np; i++) {
-					const struct px *p = &s->p[l][i];
-					const double *row = rows + 8 * i;
-					double wx = co * p->x - si * p->y + ml.d[0];
-					double wy = si * p->x + co * p->y + ml.d[1];
-					double v;
-					if (!skel_sample(im, wx, wy, &v))
-						continue;
-					double r = v - (p->t + br[0] + br[1] * row[4] + br[2] * row[5]);
-					double w = 1;
-					if (robust) {
-						if (r * r >= k2)
-							continue;
-						double u = 1 - r * r * ik2;
-						w = u * u;
+				for (int q = 0; q < N_SUM; q++)
+					sum[q] = 0;
+				for (size_t i0 = 0; i0 < np4; i0 += FLUSH) {
+					size_t i1 = i0 + FLUSH < np4 ? i0 + FLUSH : np4;
+					skel_v4f acc[N_SUM];
+					for (int q = 0; q < N_SUM; q++)
+						acc[q] = zero;
+					for (size_t i = i0; i < i1; i += 4) {
+						skel_v4f X = skel_ld4(sx + i), Y = skel_ld4(sy + i);
+						skel_v4f wx = vco * X - vsi * Y + vdx;
+						skel_v4f wy = vsi * X + vco * Y + vdy;
+						skel_v4i in;
+						skel_v4f v = skel_sample4(im, wx, wy, &in);
+						skel_v4f R0 = skel_ld4(g0 + i), R1 = skel_ld4(g1 + i), R2 = skel_ld4(g2 + i);
+						skel_v4f R4 = skel_ld4(g4 + i), R5 = skel_ld4(g5 + i);
+						skel_v4f r = v - (skel_ld4(st + i) + vb0 + vb1 * R4 + vb2 * R5);
+						skel_v4f w;
+						if (robust) {
+							skel_v4f u = one - r * r * vik2;
+							in &= r * r < vk2;
+							w = (skel_v4f)((skel_v4i)(u * u) & in);
+						} else {
+							w = (skel_v4f)((skel_v4i)one & in);
+						}
+						skel_v4f wr = w * r, w0 = w * R0, w1 = w * R1, w2 = w * R2;
+						acc[0] += w0 * R0;
+						acc[1] += w0 * R1;
+						acc[2] += w0 * R2;
+						acc[3] += w0;
+						acc[4] += w0 * R4;
+						acc[5] += w0 * R5;
+						acc[6] += w1 * R1;
+						acc[7] += w1 * R2;
+						acc[8] += w1;
+						acc[9] += w1 * R4;
+						acc[10] += w1 * R5;
+						acc[11] += w2 * R2;
+						acc[12] += w2;
+						acc[13] += w2 * R4;
+						acc[14] += w2 * R5;
+						acc[15] += w;
+						acc[16] += w * R4;
+						acc[17] += w * R5;
+						acc[18] += w * R4 * R4;
+						acc[19] += w * R4 * R5;
+						acc[20] += w * R5 * R5;
+						acc[21] += wr * R0;
+						acc[22] += wr * R1;
+						acc[23] += wr * R2;
+						acc[24] += wr;
+						acc[25] += wr * R4;
+						acc[26] += wr * R5;
+						acc[27] += wr * r;
+						acc[28] += (skel_v4f)((skel_v4i)one & in);
 					}
-					v2d r01, r23, r45;
-					memcpy(&r01, row, sizeof(r01));
-					memcpy(&r23, row + 2, sizeof(r23));
-					memcpy(&r45, row + 4, sizeof(r45));
-					double wr = w * r, w0 = w * row[0], w1 = w * row[1], w2 = w * row[2];
-					double w3 = w * row[3], w4 = w * row[4], w5 = w * row[5];
-					b01 += wr * r01;
-					b23 += wr * r23;
-					b45 += wr * r45;
-					h0a += w0 * r01;
-					h0b += w0 * r23;
-					h0c += w0 * r45;
-					h1a += w1 * r01;
-					h1b += w1 * r23;
-					h1c += w1 * r45;
-					h2b += w2 * r23;
-					h2c += w2 * r45;
-					h3b += w3 * r23;
-					h3c += w3 * r45;
-					h4c += w4 * r45;
-					h5c += w5 * r45;
-					ss += wr * r;
-					wsum += w;
-					inside++;
+					for (int q = 0; q < N_SUM; q++)
+						sum[q] += (double)acc[q][0] + (double)acc[q][1] + (double)acc[q][2] +
+							  (double)acc[q][3];
 				}
+				wsum = sum[15];
+				ss = sum[27];
+				inside = (size_t)sum[28];
 				/* Tukey rejected nearly everything (a bad start): least squares once */
 				if (robust && wsum < 0.2 * (double)np) {
 					robust = 0;
@@ -232,17 +271,12 @@ static HOT double track_segment(const struct skel_planar *sp, const struct seg_p
 			}
 			{
 				/* the upper triangle, row by row, then mirrored */
-				const v2d *up[6][3] = { { &h0a, &h0b, &h0c }, { &h1a, &h1b, &h1c }, { NULL, &h2b, &h2c },
-							{ NULL, &h3b, &h3c }, { NULL, NULL, &h4c }, { NULL, NULL, &h5c } };
+				int q = 0;
 				for (int a = 0; a < 6; a++)
-					for (int q = a; q < 6; q++)
-						h[a * 6 + q] = h[q * 6 + a] = (*up[a][q / 2])[q % 2];
-				b[0] = b01[0];
-				b[1] = b01[1];
-				b[2] = b23[0];
-				b[3] = b23[1];
-				b[4] = b45[0];
-				b[5] = b45[1];
+					for (int e = a; e < 6; e++)
+						h[a * 6 + e] = h[e * 6 + a] = sum[q++];
+				for (int a = 0; a < 6; a++)
+					b[a] = sum[21 + a];
 			}
 			if (inside < level_min(sp, l) / 2 + 6)
 				break;
@@ -282,19 +316,30 @@ static HOT double segment_cost(const struct skel_planar *sp, const struct seg_px
 	const struct trk_image *im = trk_pyramid_level(sp->p1, (unsigned)l);
 	double sc = 1.0 / (double)(1u << l), co = cos(m->angle), si = sin(m->angle);
 	double k2 = 400, sum = 0, mean = 0;
-	double *res = sp->rows; /* free between segment fits; max_pixels * 8 entries */
-	size_t n = 0;
+	float *res = sp->soa; /* free between segment fits; 8 * soa_cap entries */
+	size_t n = 0, np = s->n[l] < 8 * sp->soa_cap ? s->n[l] : 8 * sp->soa_cap;
+	const skel_v4f zero = { 0, 0, 0, 0 };
+	const skel_v4f vco = zero + (float)co, vsi = zero + (float)si;
+	const skel_v4f vdx = zero + (float)(m->d[0] * sc), vdy = zero + (float)(m->d[1] * sc);
 
 	/* the offset first (shading), so that a brightness change does not pick the angle;
-	 * the residuals are kept for the second sweep */
-	for (size_t i = 0; i < s->n[l] && i < sp->cfg.max_pixels * 8; i++) {
-		const struct px *p = &s->p[l][i];
-		double v;
-		if (!skel_sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
-			continue;
-		res[n] = v - p->t;
-		mean += res[n];
-		n++;
+	 * the residuals of the pixels inside are kept (packed) for the second sweep */
+	for (size_t i = 0; i < np; i += 4) {
+		skel_v4f X, Y, T;
+		for (int k = 0; k < 4; k++) {
+			const struct px *p = &s->p[l][i + (size_t)k < np ? i + (size_t)k : i];
+			X[k] = i + (size_t)k < np ? p->x : NAN;
+			Y[k] = p->y;
+			T[k] = p->t;
+		}
+		skel_v4i in;
+		skel_v4f v = skel_sample4(im, vco * X - vsi * Y + vdx, vsi * X + vco * Y + vdy, &in);
+		skel_v4f r = v - T;
+		for (int k = 0; k < 4; k++)
+			if (in[k]) {
+				res[n++] = r[k];
+				mean += r[k];
+			}
 	}
 	if (n < s->n[l] / 2 + 1)
 		return 1e9;
@@ -418,6 +463,11 @@ static HOT void carry_pixels(const struct skel_planar *sp, const struct seg_px *
 		for (size_t i = 0; i < base->n[l]; i++) {
 			const struct px *b = &base->p[l][i];
 			double x = co * b->x - si * b->y + dx, y = si * b->x + co * b->y + dy, v, gx, gy;
+			float fv, fgx, fgy;
+			if (skel_sample_grad_inner(im, x, y, &fv, &fgx, &fgy)) {
+				out->p[l][n++] = (struct px){ (float)x, (float)y, fv, fgx, fgy };
+				continue;
+			}
 			if (!skel_sample_grad(im, x, y, &v, &gx, &gy))
 				continue;
 			out->p[l][n++] = (struct px){ (float)x, (float)y, (float)v, (float)gx, (float)gy };
@@ -430,9 +480,12 @@ static HOT void carry_pixels(const struct skel_planar *sp, const struct seg_px *
 	}
 	out->c0[0] = out->n[0] ? sx / (double)out->n[0] : 0;
 	out->c0[1] = out->n[0] ? sy / (double)out->n[0] : 0;
-	out->r0 = 0;
-	for (size_t i = 0; i < out->n[0]; i++)
-		out->r0 = fmax(out->r0, hypot(out->p[0][i].x - out->c0[0], out->p[0][i].y - out->c0[1]));
+	double r2 = 0;
+	for (size_t i = 0; i < out->n[0]; i++) {
+		double ex = out->p[0][i].x - out->c0[0], ey = out->p[0][i].y - out->c0[1];
+		r2 = fmax(r2, ex * ex + ey * ey);
+	}
+	out->r0 = sqrt(r2);
 }
 
 static void build_level_gradients(struct skel_planar *sp)
@@ -509,6 +562,58 @@ static void apply_offsets(struct mo_motion *m, const struct mo_xform *world, con
 	}
 	free(pos);
 	free(old);
+}
+
+/* The Gauss-Newton refinement of every solved hinge (skel_refine_hinge), from its SVD
+ * location and its tracked angles relative to the parent; kept only where it lowers the
+ * cost and stays within the checks' reach of the SVD location. */
+static void refine_joints(const struct skel_planar *sp, const struct frame *const *frames, int n_frames,
+			  const struct mo_motion *cur, const struct seg_px *segs, const struct skel_rigid2 *mot,
+			  const int *ok, struct skel_joint_fit *fits)
+{
+	double *theta = xmalloc((size_t)n_frames * sizeof(double));
+	float *px = NULL;
+
+	for (int k = 0; k < cur->n_joints; k++) {
+		struct skel_joint_fit *f = &fits[k];
+		int p = cur->joints[k].parent;
+		if (f->status != SKEL_SOLVED || p < 0 || !ok[p] || !ok[k] || segs[k].n[0] < 8)
+			continue;
+		const struct skel_rigid2 *mp = &mot[(size_t)p * n_frames], *mk = &mot[(size_t)k * n_frames];
+		for (int j = 0; j < n_frames; j++) {
+			struct skel_rigid2 inv, rel;
+			skel_rigid2_invert(&mp[j], &inv);
+			skel_rigid2_compose(&inv, &mk[j], &rel);
+			theta[j] = rel.angle;
+		}
+		/* the template: frame 0's raw luma at the segment's pixels (the pyramid's level 0
+		 * is smoothed; the refinement samples the raw frames) */
+		const struct frame *f0 = frames[0];
+		size_t n = segs[k].n[0];
+		px = xreallocarray(px, n * 3, sizeof(float));
+		for (size_t i = 0; i < n; i++) {
+			const struct px *q = &segs[k].p[0][i];
+			px[3 * i] = q->x;
+			px[3 * i + 1] = q->y;
+			px[3 * i + 2] = f0->luma[(size_t)q->y * f0->stride + (size_t)q->x];
+		}
+		double q[2] = { f->uv[0], f->uv[1] }, cost[2];
+		if (skel_refine_hinge(frames, n_frames, px, n, 3, mp, q, theta, sp->cfg.refine,
+				      sp->cfg.robust_k > 0 ? sp->cfg.robust_k : 20, cost))
+			continue;
+		double shift = hypot(q[0] - f->uv[0], q[1] - f->uv[1]);
+		f->refine_cost[0] = cost[0];
+		f->refine_cost[1] = cost[1];
+		if (!(cost[1] < cost[0]) || shift > 3 + 0.1 * segs[k].r0)
+			continue;
+		f->refine_shift = shift;
+		f->uv[0] = q[0];
+		f->uv[1] = q[1];
+		f->hinge.q[0] = f->uv[0] - f->prior_uv[0];
+		f->hinge.q[1] = f->uv[1] - f->prior_uv[1];
+	}
+	free(px);
+	free(theta);
 }
 
 int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames, int n_frames,
@@ -756,6 +861,8 @@ int skel_planar_solve(struct skel_planar *sp, const struct frame *const *frames,
 			f->hinge.q[1] = f->uv[1] - f->prior_uv[1];
 			n_solved++;
 		}
+		if (sp->cfg.refine && pass + 1 == sp->cfg.passes)
+			refine_joints(sp, frames, n_frames, cur, segs, mot, ok, fits);
 		/* a joint solved on an earlier pass and not on this one keeps that solution (the
 		 * redrawn maps sharpen most joints but can starve one) */
 		for (int k = 0; pass > 0 && k < nj; k++)

@@ -139,6 +139,11 @@ struct skel_planar_config {
 	double min_confidence;   /* a fit below this (1 - s2/s1) is rejected, 0: 0.75 */
 	double max_move;         /* a joint moving further from the prior than this share of the
 				  * prior's distance to its parent joint (+ 3 px) is rejected, 0: 0.5 */
+	unsigned refine;         /* > 0: after the last pass every solved hinge's location and
+				  * per-frame angles are refined together, at most this many
+				  * Gauss-Newton steps on the brightness of its segment's frame-0
+				  * pixels over all frames (parent motion as tracked); 0: none
+				  * (see docs/skeleton_solve.md for what it gains) */
 };
 
 struct skel_joint_fit {
@@ -150,6 +155,9 @@ struct skel_joint_fit {
 	struct skel_hinge hinge; /* q relative to prior_uv, image pixels */
 	size_t pixels;           /* support pixels of the joint's segment at level 0 */
 	double rms_residual;     /* of the segment's fits over the frames, grey levels */
+	double refine_cost[2];   /* with cfg.refine: the mean Tukey cost before and after (0 0:
+				  * not refined) */
+	double refine_shift;     /* with cfg.refine: how far the refinement moved uv, pixels */
 };
 
 struct skel_planar;
