@@ -364,7 +364,37 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 		int lab = sp->labels[i];
 		seg[i] = lab ? (uint8_t)(caps[lab - 1].joint % 255 + 1) : 0;
 	}
-	skel_distance_map(seg, w, h, sp->dist);
+	/* The distance map over the labels' box and a pixel around it only (the figure is a
+	 * small part of the frame): the same distances, the box's edge being background or the
+	 * frame's border. Pixels outside it have no label and are not looked at. */
+	unsigned bx0 = w, by0 = h, bx1 = 0, by1 = 0;
+	for (unsigned y = 0; y < h; y++)
+		for (unsigned x = 0; x < w; x++)
+			if (seg[(size_t)y * w + x]) {
+				bx0 = x < bx0 ? x : bx0;
+				bx1 = x > bx1 ? x : bx1;
+				by0 = y < by0 ? y : by0;
+				by1 = y > by1 ? y : by1;
+			}
+	if (bx0 > bx1) {
+		bx0 = by0 = 1;
+		bx1 = by1 = 0; /* no label: empty box */
+	} else {
+		bx0 = bx0 ? bx0 - 1 : 0;
+		by0 = by0 ? by0 - 1 : 0;
+		bx1 = bx1 + 1 < w ? bx1 + 1 : w - 1;
+		by1 = by1 + 1 < h ? by1 + 1 : h - 1;
+		unsigned bw = bx1 - bx0 + 1, bh = by1 - by0 + 1;
+		uint8_t *sub = xmalloc((size_t)bw * bh);
+		float *sd = xmalloc((size_t)bw * bh * sizeof(float));
+		for (unsigned y = 0; y < bh; y++)
+			memcpy(sub + (size_t)y * bw, seg + (size_t)(y + by0) * w + bx0, bw);
+		skel_distance_map(sub, bw, bh, sd);
+		for (unsigned y = 0; y < bh; y++)
+			memcpy(sp->dist + (size_t)(y + by0) * w + bx0, sd + (size_t)y * bw, bw * sizeof(float));
+		free(sub);
+		free(sd);
+	}
 	/* around each joint the prior's labels are least sure (a bone 20 % off moves the border
 	 * between parent and child): no segment uses pixels there */
 	for (int k = 0; excl && k < n_joints; k++) {
@@ -386,8 +416,8 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 		double thr = sp->cfg.erode_px + 0.5 * (double)((1u << l) - 1);
 		size_t *count = xcalloc((size_t)n_joints, sizeof(size_t));
 		for (int pass = 0; pass < 2; pass++) {
-			for (unsigned y = 0; y < im->height; y++)
-				for (unsigned x = 0; x < im->width; x++) {
+			for (unsigned y = by0 >> l; y <= (by1 >> l) && y < im->height; y++)
+				for (unsigned x = bx0 >> l; x <= (bx1 >> l) && x < im->width; x++) {
 					unsigned x0 = x << l, y0 = y << l;
 					if (x0 >= w || y0 >= h)
 						continue;
