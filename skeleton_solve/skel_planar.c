@@ -27,7 +27,8 @@ struct skel_planar {
 	struct trk_image gx[TRK_MAX_LEVELS], gy[TRK_MAX_LEVELS];
 	uint8_t *labels;
 	float *depth, *dist;
-	double *rows;  /* segment_cost's residuals (max_pixels * 8 of them) */
+	double *rows;  /* segment_cost's residuals (max_pixels * 8 of them; in double: a float
+			* version of its loop, gathering the pixels four at a time, measured slower) */
 	float *soa;    /* track_segment's pixels and rows of one level, 8 arrays of soa_cap */
 	size_t soa_cap;
 };
@@ -316,30 +317,19 @@ static HOT double segment_cost(const struct skel_planar *sp, const struct seg_px
 	const struct trk_image *im = trk_pyramid_level(sp->p1, (unsigned)l);
 	double sc = 1.0 / (double)(1u << l), co = cos(m->angle), si = sin(m->angle);
 	double k2 = 400, sum = 0, mean = 0;
-	float *res = sp->soa; /* free between segment fits; 8 * soa_cap entries */
-	size_t n = 0, np = s->n[l] < 8 * sp->soa_cap ? s->n[l] : 8 * sp->soa_cap;
-	const skel_v4f zero = { 0, 0, 0, 0 };
-	const skel_v4f vco = zero + (float)co, vsi = zero + (float)si;
-	const skel_v4f vdx = zero + (float)(m->d[0] * sc), vdy = zero + (float)(m->d[1] * sc);
+	double *res = sp->rows; /* free between segment fits; max_pixels * 8 entries */
+	size_t n = 0;
 
 	/* the offset first (shading), so that a brightness change does not pick the angle;
-	 * the residuals of the pixels inside are kept (packed) for the second sweep */
-	for (size_t i = 0; i < np; i += 4) {
-		skel_v4f X, Y, T;
-		for (int k = 0; k < 4; k++) {
-			const struct px *p = &s->p[l][i + (size_t)k < np ? i + (size_t)k : i];
-			X[k] = i + (size_t)k < np ? p->x : NAN;
-			Y[k] = p->y;
-			T[k] = p->t;
-		}
-		skel_v4i in;
-		skel_v4f v = skel_sample4(im, vco * X - vsi * Y + vdx, vsi * X + vco * Y + vdy, &in);
-		skel_v4f r = v - T;
-		for (int k = 0; k < 4; k++)
-			if (in[k]) {
-				res[n++] = r[k];
-				mean += r[k];
-			}
+	 * the residuals are kept for the second sweep */
+	for (size_t i = 0; i < s->n[l] && i < sp->cfg.max_pixels * 8; i++) {
+		const struct px *p = &s->p[l][i];
+		double v;
+		if (!skel_sample(im, co * p->x - si * p->y + m->d[0] * sc, si * p->x + co * p->y + m->d[1] * sc, &v))
+			continue;
+		res[n] = v - p->t;
+		mean += res[n];
+		n++;
 	}
 	if (n < s->n[l] / 2 + 1)
 		return 1e9;
