@@ -48,13 +48,16 @@ static const char usage_text[] =
     "      --joint-margin F       pixels nearer a joint than F times its bone are used by no\n"
     "                             segment (0.3; lower for small figures)\n"
     "      --min-pixels N         segments with fewer support pixels are not followed (70)\n"
+    "      --refine N             then at most N Gauss-Newton steps refining every solved\n"
+    "                             joint's place and angles on the brightness of all frames\n"
+    "                             (0: none, the default; gains on 30+ frames, costs 2-3x)\n"
     "      --report R.json        per joint: status, solved and prior image position,\n"
     "                             confidence (1 - s2/s1), axis, pixels, offsets\n"
     "  -q, --quiet                no summary line\n";
 
 struct options {
 	const char *video, *init, *camera, *out, *shape, *report;
-	long init_frame, first, last, min_pixels, calibrate;
+	long init_frame, first, last, min_pixels, calibrate, refine;
 	double joint_margin, fg_threshold;
 	int quiet;
 };
@@ -67,7 +70,8 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "frames", required_argument, NULL, 'f' },	{ "shape", required_argument, NULL, 's' },
 		{ "report", required_argument, NULL, 'r' },	{ "calibrate", required_argument, NULL, 'C' },
 		{ "joint-margin", required_argument, NULL, 'm' }, { "min-pixels", required_argument, NULL, 'p' },
-		{ "fg-threshold", required_argument, NULL, 'T' }, { "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
+		{ "fg-threshold", required_argument, NULL, 'T' }, { "refine", required_argument, NULL, 'R' },
+		{ "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
 	};
 	int c;
 
@@ -115,6 +119,10 @@ static int parse(int argc, char **argv, struct options *o)
 			if (cli_parse_long("--calibrate", optarg, 1, 100000, &o->calibrate))
 				return 2;
 			break;
+		case 'R':
+			if (cli_parse_long("--refine", optarg, 0, 100, &o->refine))
+				return 2;
+			break;
 		case 'T':
 			if (cli_parse_double("--fg-threshold", optarg, &o->fg_threshold))
 				return 2;
@@ -158,7 +166,8 @@ static void write_report(FILE *fp, const struct options *o, const struct mo_moti
 	fprintf(fp, ",\"frames\":[%ld,%ld],\"init_frame\":%ld,\"model\":\"planar\",\"solve_ms\":%.1f,\n",
 		o->first, o->last, o->init_frame, ms);
 	/* the camera the solve used: the file's, or the one --calibrate fitted */
-	fprintf(fp, "\"calibrate\":%ld,\"camera\":{\"scale\":%.6g,\"cx\":%.6g,\"cy\":%.6g},\n", o->calibrate,
+	fprintf(fp, "\"refine\":%ld,\"calibrate\":%ld,\"camera\":{\"scale\":%.6g,\"cx\":%.6g,\"cy\":%.6g},\n",
+		o->refine, o->calibrate,
 		cam->scale, cam->cx, cam->cy);
 	fputs("\"units\":{\"uv\":\"pixels at the first frame used\",\"offset\":\"BVH file units\"},\n"
 	      "\"joints\":[\n", fp);
@@ -177,8 +186,10 @@ static void write_report(FILE *fp, const struct options *o, const struct mo_moti
 		write_vec(fp, f->prior_uv, 2);
 		fprintf(fp, ",\"confidence\":%.6g,\"axis_camera\":", f->hinge.confidence);
 		write_vec(fp, f->hinge.omega, 3);
-		fprintf(fp, ",\"max_rotation_deg\":%.4g,\"pixels\":%zu,\"rms_residual\":%.4g,\"prior_offset\":",
+		fprintf(fp, ",\"max_rotation_deg\":%.4g,\"pixels\":%zu,\"rms_residual\":%.4g,\"refine_cost\":",
 			f->hinge.max_rotation_rad * 180 / M_PI, f->pixels, f->rms_residual);
+		write_vec(fp, f->refine_cost, 2);
+		fprintf(fp, ",\"refine_shift\":%.6g,\"prior_offset\":", f->refine_shift);
 		write_vec(fp, prior->joints[k].offset, 3);
 		fputs(",\"offset\":", fp);
 		write_vec(fp, solved->joints[k].offset, 3);
@@ -307,7 +318,8 @@ static int run(const struct options *o)
 	}
 
 	struct skel_planar_config cfg = { .width = rcam ? rcam->width : fw, .height = rcam ? rcam->height : fh,
-					  .joint_margin = o->joint_margin, .min_pixels = (size_t)o->min_pixels };
+					  .joint_margin = o->joint_margin, .min_pixels = (size_t)o->min_pixels,
+					  .refine = (unsigned)o->refine };
 	struct timespec t0, t1;
 	fits = xcalloc((size_t)m->n_joints, sizeof(*fits));
 	if (skel_planar_create(&cfg, &sp))

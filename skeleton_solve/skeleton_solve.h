@@ -157,7 +157,9 @@ struct skel_joint_fit {
 	double rms_residual;     /* of the segment's fits over the frames, grey levels */
 	double refine_cost[2];   /* with cfg.refine: the mean Tukey cost before and after (0 0:
 				  * not refined) */
-	double refine_shift;     /* with cfg.refine: how far the refinement moved uv, pixels */
+	double refine_shift;     /* with cfg.refine: how far the refinement moved uv, pixels; 0:
+				  * not kept (the cost did not fall, or it moved further than
+				  * 3 px + 0.1 of the segment's radius from the SVD's location) */
 };
 
 struct skel_planar;

@@ -105,6 +105,36 @@ if solved < 4:
     sys.exit(f"{solved} joints solved")
 PY
 fi
+# --refine 10: the Gauss-Newton refinement on the same kiosk start. Measured: all 5 joints
+# refined (cost 10-41 -> 9.8-37), moved 0.7-2.0 px, now 0.37-2.07 px from the truth (tail tip
+# 2.39 -> 0.37, tail 0.50 -> 1.31); 2.5 px fails a refinement that runs away.
+"$MOCAP" solve "$t/calib.y4m" --calibrate 4 --init-bvh "$t/prior.bvh" --init-frame 20 --shape "$fx/planar_hop.shape" \
+	--joint-margin 0.1 --refine 10 -o "$t/refined.bvh" --report "$t/refined.json" -q || fail "solve with --refine"
+if command -v python3 >/dev/null; then
+	python3 - "$t/refined.json" "$t/hop10.json" <<'PY' || fail "solve with --refine: $(cat "$t/refined.json")"
+import json, math, sys
+r = json.load(open(sys.argv[1]))
+uv = json.load(open(sys.argv[2]))["frames"][0]["uv"]
+assert r["refine"] == 10, r["refine"]
+refined = 0
+for k, j in enumerate(r["joints"]):
+    if j["status"] != "solved":
+        assert j["refine_shift"] == 0, j
+        continue
+    if j["refine_shift"] > 0:
+        refined += 1
+        c0, c1 = j["refine_cost"]
+        if not c1 < c0:
+            sys.exit(f"{j['name']}: kept a refinement whose cost rose ({c0} -> {c1})")
+    e = math.dist(j["uv"], uv[k])
+    if not e < 2.5:
+        sys.exit(f"{j['name']}: {e:.2f} px from the truth after the refinement")
+if refined < 2:
+    sys.exit(f"{refined} joints refined")
+PY
+fi
+"$MOCAP" solve "$t/calib.y4m" --calibrate 4 --init-bvh "$t/prior.bvh" --refine -1 -o "$t/keep.bvh" 2>/dev/null
+[ $? = 2 ] || fail "--refine -1: usage error"
 out=$("$MOCAP" solve "$t/empty4.y4m" --calibrate 2 --init-bvh "$t/prior.bvh" --frames 0:2 -o "$t/keep.bvh" 2>&1)
 [ $? = 2 ] || fail "--frames 0:2 with --calibrate: usage error ($out)"
 out=$("$MOCAP" solve "$t/empty4.y4m" --calibrate 1 --init-bvh "$t/prior.bvh" --frames 0:3 -o "$t/keep.bvh" 2>&1) \
