@@ -10,7 +10,8 @@
 #      process step's skeleton solve and re-track of the whole take inside.
 # Usage: bench/daemon_soak.sh [BUILD_DIR]   (env: SOAK_S, TAKE_S, KEEP=1 keeps the work dir,
 #   BODY_BACKGROUND=flat:90 for the drift control the bundled clip gets; the renders' level is 90;
-#   SIZE=WxH instead of 640x480; SOLVE_FRAMES=0 for no solve and re-track after the takes)
+#   SIZE=WxH instead of 640x480; SOLVE_FRAMES=0 for no solve and re-track after the takes;
+#   RETRACK_THREADS=N for the re-track's segments, default the daemon's)
 # Run it alone: it measures CPU, so the test suite in parallel would spoil the figures.
 set -euo pipefail
 build=${1:-build}
@@ -38,7 +39,8 @@ echo "clip: $bvh rendered at $size, 30 fps, $frames frames, looped (each loop re
 
 "$build/mocapd" --headless --takes "$work/takes" --control "$work/control" --config=/dev/null \
 	--source "file:$work/walk640.y4m?realtime=1&loop=1" --max-size 640x480 ${BODY_BACKGROUND:+--body-background=$BODY_BACKGROUND} \
-	${SOLVE_FRAMES:+--solve-frames=$SOLVE_FRAMES} >"$work/mocapd.log" 2>&1 &
+	${SOLVE_FRAMES:+--solve-frames=$SOLVE_FRAMES} ${RETRACK_THREADS:+--retrack-threads=$RETRACK_THREADS} \
+	>"$work/mocapd.log" 2>&1 &
 pid=$!
 wait_for "ctl status >/dev/null 2>&1" || { cat "$work/mocapd.log"; exit 1; }
 ctl status | grep -q '"tracking_stage":"kinematic-chain"' || { echo "body tracker not running: $(ctl status)"; exit 1; }
@@ -68,7 +70,7 @@ ctl stop >/dev/null
 echo "soak CPU: $(awk -v t=$((c1 - c0)) -v hz="$hz" -v d="$(awk -v a="$t0" -v b="$t1" 'BEGIN {print b - a}')" 'BEGIN {printf "%.1f", 100 * t / hz / d}') % of a core on average (the xz-free replay reader included; load now $(cut -d' ' -f1-3 /proc/loadavg))"
 # The process step re-tracks the whole take (about as long as tracking it live took).
 wait_for "[ -d $work/takes/soak ]" 36000 || { echo "soak take not published"; exit 1; }
-wait_for "python3 -c 'import json, sys; sys.exit(\"pending\" in json.load(open(sys.argv[1]))[\"steps\"][\"process\"][\"retrack\"])' $work/takes/soak/meta.json 2>/dev/null" 36000
+wait_for "[ -f $work/takes/soak/meta.json ] && ! grep -q '\"retrack\": {\"pending\"' $work/takes/soak/meta.json" 36000
 echo "RSS after the take: $(rss_kb) kB"
 python3 - "$work/takes/soak" <<'PY'
 import json, sys
@@ -94,12 +96,13 @@ ts=$(date +%s%N)
 ctl stop >/dev/null
 wait_for "[ -d $work/takes/short ]" 6000
 tp=$(date +%s%N)
-# Published with the live take.bvh; the solve and re-track then replace it in place.
-wait_for "python3 -c 'import json, sys; sys.exit(\"pending\" in json.load(open(sys.argv[1]))[\"steps\"][\"process\"][\"retrack\"])' $work/takes/short/meta.json 2>/dev/null" 36000
+# Published with the live take.bvh; the solve and re-track then replace it in place. The
+# waits grep (a python3 start every 0.1 s took a share of a core from the re-track).
+wait_for "[ -f $work/takes/short/meta.json ] && ! grep -q '\"retrack\": {\"pending\"' $work/takes/short/meta.json" 36000
 tr=$(date +%s%N)
 # The texture step is done when meta.json records it (P results, fewer when the take
 # offers fewer distinct paths).
-wait_for "python3 -c 'import json, sys; json.load(open(sys.argv[1]))[\"texture\"][\"ms\"]' $work/takes/short/meta.json 2>/dev/null" 6000
+wait_for "grep -q '\"texture\": {\"ms\"' $work/takes/short/meta.json" 6000
 tt=$(date +%s%N)
 wait_for "grep -q '\"preview\": {\"ms\"' $work/takes/short/meta.json" 6000 || { echo "no preview"; cat "$work/takes/short/meta.json"; exit 1; }
 tv=$(date +%s%N)

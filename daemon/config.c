@@ -40,6 +40,8 @@ void config_defaults(struct mocapd_config *c)
 	/* 30 frames (1 s): on the bundled walk 10 and 20 frames solved one joint, 30 three
 	 * (mocap solve on the clip from its truth pose); the copies cost w x h bytes each. */
 	c->solve_frames = 30;
+	/* Both cores: after stop the live tracking thread is idle. */
+	c->retrack_threads = 2;
 }
 
 static int parse_bool(const char *v, bool *out)
@@ -134,6 +136,8 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 		rc = parse_uint(v, 2, 3000, &c->calibrate_frames);
 	else if (!strcmp(key, "solve_frames"))
 		rc = parse_uint(v, 0, 120, &c->solve_frames);
+	else if (!strcmp(key, "retrack_threads"))
+		rc = parse_uint(v, 1, 8, &c->retrack_threads);
 	else if (!strcmp(key, "ring_frames"))
 		rc = parse_uint(v, 2, 256, &c->ring_frames);
 	else if (!strcmp(key, "watchdog_stale_s")) {

@@ -68,6 +68,8 @@ static const char usage_text[] =
 	"  solve_frames=N        after a take: the skeleton solved on its first N frames (from\n"
 	"                        frames.y4m), the take re-tracked with it into take.bvh (30;\n"
 	"                        0: take.bvh is the live track)\n"
+	"  retrack_threads=N     the re-track as up to N segments at once, split where the\n"
+	"                        take has a gap (it restarts there anyway; 2; 1-8)\n"
 	"  preview_images=yes|no preview-1..3.png in each textured take (yes)\n"
 	"  sketch=FILE.bvh       sketch to texture takes with (the shipped default sketch)\n"
 	"  match=, texture=, synthesize=   channel selections for texturing (see mocap texture)\n"

@@ -41,6 +41,7 @@ struct mocapd_config {
 	unsigned calibrate_frames; /* empty-scene frames in the background model */
 	unsigned solve_frames;    /* process step: skeleton solved on a take's first N frames,
 				   * then the take re-tracked with it; 0: neither */
+	unsigned retrack_threads; /* the re-track in this many segments at once (1-8) */
 };
 
 void config_defaults(struct mocapd_config *c);
@@ -203,6 +204,9 @@ struct take_solve_info {
 	bool retracked;            /* retrack.jsonl and skeleton-solved.bvh written */
 	size_t retrack_frames, poses, lost, recovered, iou_n;
 	double mean_iou, retrack_ms;
+	/* The re-track's thread CPU time: reading frames.y4m, the tracker, the lines written. */
+	double read_cpu_ms, track_cpu_ms, write_cpu_ms;  /* summed over the segments */
+	unsigned retrack_segments; /* tracked at once (retrack_threads, fewer for a short take) */
 	double live_mean_iou;      /* of the live track's tracked poses, over live_iou_n */
 	size_t live_iou_n;
 	char why[400];             /* why the live track's take.bvh stays, "" if it does not */
@@ -211,12 +215,13 @@ struct take_solve_info {
  * from the take's start pose, then tracks every recorded frame again with the solved body
  * and the same background (bg_dir or bg_flat >= 0, as the live stage used; cam0: the live
  * track's first camera, used when the model has none, i.e. fitted to the calibration pose), writing
- * skeleton-solved.bvh and retrack.jsonl (track.jsonl's line format) into dir. Returns 0, or
+ * skeleton-solved.bvh and retrack.jsonl (track.jsonl's line format) into dir; the re-track
+ * runs as up to `threads` segments at once, split at gaps (where it restarts anyway). Returns 0, or
  * a negative errno with the reason in info->why (no frames, nothing solved, ...); the
  * files are then not written. */
 int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned solve_frames,
 		       const char *bg_dir, double bg_flat, double fps, const struct trk_camera *cam0,
-		       struct take_solve_info *info);
+		       unsigned threads, struct take_solve_info *info);
 
 /* preview.c: preview-1..3.png (sketch beside textured-1) rendered offscreen into the take;
  * record gets the step's JSON. Returns 0 or a negative errno (-EPERM: no JIT allowed). */

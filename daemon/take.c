@@ -239,7 +239,7 @@ static bool process_solve(struct daemon *d, struct take *t, const char *dir, cha
 	int err;
 
 	err = take_solve_retrack(&d->model, dir, d->cfg.solve_frames, t->bg_dir, t->bg_flat, t->fps,
-				 t->have_cam0 ? &t->cam0 : NULL, &si);
+				 t->have_cam0 ? &t->cam0 : NULL, d->cfg.retrack_threads, &si);
 	json_escape(si.why, esc, sizeof(esc));
 	if (si.solve_ran)
 		snprintf(solve_json, solve_len, "{\"ms\": %.1f, \"frames\": %u, \"first_seq\": %" PRIu64 ", "
@@ -255,9 +255,11 @@ static bool process_solve(struct daemon *d, struct take *t, const char *dir, cha
 			snprintf(iou, sizeof(iou), "%.4f", si.mean_iou);
 		if (si.live_iou_n)
 			snprintf(live_iou, sizeof(live_iou), "%.4f", si.live_mean_iou);
-		snprintf(retrack_json, retrack_len, "{\"ms\": %.1f, \"frames\": %zu, \"poses\": %zu, "
+		snprintf(retrack_json, retrack_len, "{\"ms\": %.1f, \"segments\": %u, \"frames\": %zu, \"poses\": %zu, "
+			 "\"cpu_ms\": {\"read\": %.1f, \"track\": %.1f, \"write\": %.1f}, "
 			 "\"mean_iou\": %s, \"live_mean_iou\": %s, \"lost\": %zu, \"recovered\": %zu%s%s%s}",
-			 si.retrack_ms, si.retrack_frames, si.poses, iou, live_iou, si.lost, si.recovered,
+			 si.retrack_ms, si.retrack_segments, si.retrack_frames, si.poses,
+			 si.read_cpu_ms, si.track_cpu_ms, si.write_cpu_ms, iou, live_iou, si.lost, si.recovered,
 			 err ? ", \"error\": \"" : "",
 			 err ? esc : "", err ? "\"" : "");
 	} else {

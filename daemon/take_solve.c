@@ -10,8 +10,11 @@
 
 #include <errno.h>
 #include <inttypes.h>
+#include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "common/atomic_file.h"
@@ -99,6 +102,16 @@ static double ms_since(int64_t t0)
 	return (double)(now_ns() - t0) * 1e-6;
 }
 
+/* This thread's CPU time: what each part of the re-track costs, whatever else the machine
+ * runs beside it. */
+static int64_t cpu_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
 /* Reads the solve's frames: from the first recorded frame the tracker also saw (its
  * sequence number gives the start pose), n of them at most, up to the first gap. Frames
  * are copied (luma only, all the solver reads). Returns how many, or a negative errno. */
@@ -139,104 +152,301 @@ static int read_solve_frames(const char *dir, const struct seen *seen, size_t n_
 	return got;
 }
 
+/* One recorded frame of the re-track, in frames.y4m's order: its place in the file, the
+ * source sequence and gap as the live track saw them, and its track.jsonl line (NULL: the
+ * tracking ring dropped it). */
+struct rec {
+	size_t file_index;
+	int64_t ts;
+	uint64_t seq;
+	bool gap;
+	const struct seen *s;
+};
+
+/* A run of recorded frames tracked by one tracker, on its own thread, into its own lines. */
+struct segment {
+	const struct body_model *sb;
+	const struct stage_config *sc;
+	const char *dir;
+	const struct rec *recs;
+	size_t first, end;        /* recs[first..end): from a gap (but the first) to one */
+	int64_t ts0;              /* of track.jsonl's first frame, for "t" */
+	/* out */
+	char *buf;                /* its retrack.jsonl lines */
+	size_t len;
+	size_t frames, poses, lost, recovered, iou_n;
+	double iou_sum, read_cpu_ms, track_cpu_ms, write_cpu_ms;
+	int err;
+	char why[200];
+};
+
+static void *segment_run(void *arg)
+{
+	struct segment *g = arg;
+	struct cap_source *src = NULL;
+	const struct frame *f;
+	void *state = NULL;
+	FILE *out = open_memstream(&g->buf, &g->len);
+	const int nc = g->sb->skel->n_channels;
+	size_t fi = 0, i = g->first;
+	int err;
+
+	if (!out) {
+		g->err = -errno;
+		snprintf(g->why, sizeof(g->why), "re-track: %s", strerror(errno));
+		return NULL;
+	}
+	if ((err = stage_kinematic_chain.create(g->sc, &state))) {
+		snprintf(g->why, sizeof(g->why), "re-track: cannot make the tracker on the solved body: %s",
+			 strerror(-err));
+		goto done;
+	}
+	if ((err = open_frames(g->dir, &src))) {
+		snprintf(g->why, sizeof(g->why), "re-track: frames.y4m: %s", strerror(-err));
+		goto done;
+	}
+	stage_kinematic_chain.reset(state);
+	int64_t c0 = cpu_ns(), c1, c2;
+
+	while (i < g->end && (err = cap_next(src, -1, &f)) == 0) {
+		const struct rec *r = &g->recs[i];
+
+		if (fi++ != r->file_index) {
+			cap_release(src, f);   /* before this segment */
+			continue;
+		}
+		c1 = cpu_ns();
+		g->read_cpu_ms += (double)(c1 - c0) * 1e-6;
+		if (f->timestamp_ns != r->ts) {
+			cap_release(src, f);
+			err = -EIO;
+			snprintf(g->why, sizeof(g->why), "re-track: frames.y4m changed while it was read");
+			goto done;
+		}
+		struct stage_result res = { .quality = -1 };
+		struct frame copy = *f;
+
+		copy.sequence = r->seq;
+		/* The segment's first frame is a start anyway, from the truth's pose at that gap,
+		 * as in one segment. */
+		copy.flags = (copy.flags & ~FRAME_GAP) | (r->gap && i > g->first ? FRAME_GAP : 0);
+		g->frames++;
+		int ferr = stage_kinematic_chain.frame(state, &copy, &res);
+
+		c2 = cpu_ns();
+		g->track_cpu_ms += (double)(c2 - c1) * 1e-6;
+		if (ferr == 0 && res.have_pose) {
+			fprintf(out, "{\"t\":%.6f,\"ts_ns\":%" PRId64 ",\"seq\":%" PRIu64 ",\"dropped\":0%s,"
+				"\"pose\":{\"status\":\"%s\",\"q\":%.3f,\"iter\":%u,\"rms\":%.3f,\"ch\":[",
+				(double)(f->timestamp_ns - g->ts0) * 1e-9, f->timestamp_ns, r->seq,
+				r->gap ? ",\"gap\":true" : "", res.pose_status, res.quality,
+				res.iterations, res.pose_rms);
+			for (int c = 0; c < nc; c++)
+				fprintf(out, "%s%.6g", c ? "," : "", res.pose[c]);
+			fputc(']', out);
+			if (res.have_iou) {
+				fprintf(out, ",\"iou\":%.3f,\"lost\":%s,\"recovered\":%s", res.iou,
+					res.lost ? "true" : "false", res.recovered ? "true" : "false");
+				g->iou_sum += res.iou;
+				g->iou_n++;
+				g->lost += res.lost;
+				g->recovered += res.recovered;
+			}
+			fputs("}}\n", out);
+			g->poses++;
+		}
+		cap_release(src, f);
+		i++;
+		c0 = cpu_ns();
+		g->write_cpu_ms += (double)(c0 - c2) * 1e-6;
+	}
+	if (i < g->end) {
+		if (!err)
+			err = -EIO;
+		snprintf(g->why, sizeof(g->why), "re-track: frames.y4m: %s", strerror(-err));
+	} else {
+		err = 0;
+	}
+done:
+	if (fclose(out) && !err) {
+		err = -ENOMEM;
+		snprintf(g->why, sizeof(g->why), "re-track: %s", strerror(-err));
+	}
+	cap_close(src);
+	stage_kinematic_chain.destroy(state);
+	g->err = err;
+	return NULL;
+}
+
+/* The recorded frames from the first one the tracker saw, with their sequence and gaps as
+ * the live track saw them (a frame the live track dropped follows the one before it). */
+static int list_frames(const char *dir, const struct seen *seen, size_t n_seen, struct rec **out, size_t *n)
+{
+	struct cap_source *src = NULL;
+	const struct frame *f;
+	struct rec *v = NULL;
+	size_t k = 0, cap = 0, fi = 0;
+	uint64_t seq = 0;
+	int err;
+
+	*n = 0;
+	if ((err = open_frames(dir, &src)))
+		return err;
+	while ((err = cap_next(src, -1, &f)) == 0) {
+		const struct seen *s = match(seen, n_seen, &k, f->timestamp_ns);
+
+		if (*n || s) {
+			if (*n == cap)
+				v = xreallocarray(v, cap = cap ? 2 * cap : 1024, sizeof(*v));
+			bool gap = s && s->gap && *n;
+
+			seq = s ? s->seq : seq + 1;
+			v[(*n)++] = (struct rec){ fi, f->timestamp_ns, seq, gap, s };
+		}
+		fi++;
+		cap_release(src, f);
+	}
+	cap_close(src);
+	*out = v;
+	return err == -ENODATA ? 0 : err;
+}
+
+/* Where segment k of n_seg (k >= 1) starts: the gap nearest to k/n_seg of the frames, within
+ * half a segment either side and after `after`; 0: none. The tracker restarts from the
+ * truth's pose at a gap anyway, so a split there changes no pose. (A split elsewhere, the
+ * second segment started from the live track's pose of that frame, was tried on the hop
+ * fixture and lost the track: 7.99 px against 5.88, lost 23 frames against 4.) */
+static size_t split_at(const struct rec *recs, size_t n, unsigned k, unsigned n_seg, size_t after)
+{
+	size_t target = n * k / n_seg, w = n / n_seg / 2;
+
+	for (size_t d = 0; d <= w; d++)
+		for (int sgn = -1; sgn <= 1; sgn += 2) {
+			size_t j = sgn < 0 ? target - (d <= target ? d : target) : target + d;
+
+			if (j > after && j < n && recs[j].gap)
+				return j;
+		}
+	return 0;
+}
+
 /* Every recorded frame from the first one the tracker saw, tracked again by the
- * kinematic-chain stage on the solved body, one retrack.jsonl line each. */
+ * kinematic-chain stage on the solved body, one retrack.jsonl line each: in n_seg segments
+ * at once (after stop the live tracking thread is idle, so the second core is free), the
+ * each from a gap (the first from the take's start), where the tracker restarts from the
+ * truth's pose anyway: the poses are those of one segment. A take without gaps (a camera)
+ * is tracked in one. */
 static int retrack(const struct body_model *sb, const char *dir, unsigned w, unsigned h, double fps,
 		   const char *bg_dir, double bg_flat, const struct seen *seen, size_t n_seen,
-		   struct take_solve_info *info)
+		   unsigned n_seg, struct take_solve_info *info)
 {
 	struct stage_config sc = { .width = w, .height = h, .fps = fps, .model = sb,
 				   .bg_dir = bg_dir && *bg_dir ? bg_dir : NULL, .bg_flat = bg_flat };
-	struct cap_source *src = NULL;
 	struct atomic_file af = { 0 };
-	const struct frame *f;
-	void *state = NULL;
+	struct rec *recs = NULL;
+	struct segment g[8] = { 0 };
+	pthread_t th[8];
+	bool started[8] = { false };
 	char path[2200], note[400] = "";
-	size_t k = 0;
-	uint64_t seq = 0;
+	size_t n = 0;
+	unsigned ns = 0;
 	double iou_sum = 0;
-	bool begun = false;
 	int err;
 
-	sc.note = note, sc.note_len = sizeof(note);
-	if ((err = stage_kinematic_chain.create(&sc, &state))) {
-		snprintf(info->why, sizeof(info->why), "re-track: cannot make the tracker on the solved body: %s",
-			 strerror(-err));
-		return err;
-	}
-	snprintf(path, sizeof(path), "%s/retrack.jsonl", dir);
-	if ((err = open_frames(dir, &src)) || (err = atomic_file_open(&af, path))) {
-		snprintf(info->why, sizeof(info->why), "re-track: %s: %s", src ? path : "frames.y4m",
-			 strerror(-err));
-		goto done;
-	}
-	fprintf(af.fp, "{\"header\":{\"version\":1,\"retrack_of\":\"track.jsonl\",\"width\":%u,\"height\":%u,"
-		"\"fps\":%.3f,\"stage\":\"%s\",\"skeleton\":\"skeleton-solved.bvh\",\"background\":\"%s\"}}\n",
-		w, h, fps, stage_kinematic_chain.name, note);
-	const int nc = sb->skel->n_channels;
-
-	while ((err = cap_next(src, -1, &f)) == 0) {
-		const struct seen *s = match(seen, n_seen, &k, f->timestamp_ns);
-		struct stage_result r = { .quality = -1 };
-		struct frame copy = *f;
-
-		if (!begun && !s) {
-			cap_release(src, f);
-			continue;
-		}
-		/* The source's sequence (a clip's truth frame) and gaps, as the live track saw
-		 * them; a frame the live track dropped follows the one before it. */
-		seq = s ? s->seq : seq + 1;
-		copy.sequence = seq;
-		copy.flags = (copy.flags & ~FRAME_GAP) | (s && s->gap && begun ? FRAME_GAP : 0);
-		if (!begun)
-			stage_kinematic_chain.reset(state);
-		begun = true;
-		info->retrack_frames++;
-		if (stage_kinematic_chain.frame(state, &copy, &r) == 0 && r.have_pose) {
-			fprintf(af.fp, "{\"t\":%.6f,\"ts_ns\":%" PRId64 ",\"seq\":%" PRIu64 ",\"dropped\":0%s,"
-				"\"pose\":{\"status\":\"%s\",\"q\":%.3f,\"iter\":%u,\"rms\":%.3f,\"ch\":[",
-				(double)(f->timestamp_ns - seen[0].ts) * 1e-9, f->timestamp_ns, seq,
-				copy.flags & FRAME_GAP ? ",\"gap\":true" : "", r.pose_status, r.quality,
-				r.iterations, r.pose_rms);
-			for (int c = 0; c < nc; c++)
-				fprintf(af.fp, "%s%.6g", c ? "," : "", r.pose[c]);
-			fputc(']', af.fp);
-			if (r.have_iou) {
-				fprintf(af.fp, ",\"iou\":%.3f,\"lost\":%s,\"recovered\":%s", r.iou,
-					r.lost ? "true" : "false", r.recovered ? "true" : "false");
-				iou_sum += r.iou;
-				info->iou_n++;
-				info->lost += r.lost;
-				info->recovered += r.recovered;
-			}
-			fputs("}}\n", af.fp);
-			info->poses++;
-		}
-		cap_release(src, f);
-	}
-	if (err != -ENODATA) {
+	if ((err = list_frames(dir, seen, n_seen, &recs, &n))) {
 		snprintf(info->why, sizeof(info->why), "re-track: frames.y4m: %s", strerror(-err));
 		goto done;
 	}
+	/* The header's note: what background the stage used (made once more, here). */
+	void *probe = NULL;
+
+	sc.note = note, sc.note_len = sizeof(note);
+	if ((err = stage_kinematic_chain.create(&sc, &probe))) {
+		snprintf(info->why, sizeof(info->why), "re-track: cannot make the tracker on the solved body: %s",
+			 strerror(-err));
+		goto done;
+	}
+	stage_kinematic_chain.destroy(probe);
+	sc.note = NULL, sc.note_len = 0;
+	/* Segments of at least 30 frames (a second): a start costs a frame's track. */
+	n_seg = n_seg < 1 ? 1 : n_seg > 8 ? 8 : n_seg;
+	while (n_seg > 1 && n / n_seg < 30)
+		n_seg--;
+	g[0] = (struct segment){ .sb = sb, .sc = &sc, .dir = dir, .recs = recs, .first = 0, .ts0 = seen[0].ts };
+	ns = 1;
+	for (unsigned k = 1; k < n_seg; k++) {
+		size_t j = split_at(recs, n, k, n_seg, g[ns - 1].first);
+
+		if (j) {
+			g[ns] = g[0];
+			g[ns++].first = j;
+		}
+	}
+	for (unsigned k = 0; k < ns; k++)
+		g[k].end = k + 1 < ns ? g[k + 1].first : n;
+	for (unsigned k = 1; k < ns; k++) {
+		int e = pthread_create(&th[k], NULL, segment_run, &g[k]);
+
+		if (e) {   /* tracked on this thread instead, after the first */
+			log_warn("re-track: no thread for segment %u: %s", k, strerror(e));
+			continue;
+		}
+		started[k] = true;
+	}
+	segment_run(&g[0]);
+	for (unsigned k = 1; k < ns; k++) {
+		if (started[k])
+			pthread_join(th[k], NULL);
+		else
+			segment_run(&g[k]);
+	}
+	info->retrack_segments = ns;
+	for (unsigned k = 0; k < ns; k++) {
+		info->retrack_frames += g[k].frames;
+		info->poses += g[k].poses;
+		info->iou_n += g[k].iou_n;
+		info->lost += g[k].lost;
+		info->recovered += g[k].recovered;
+		iou_sum += g[k].iou_sum;
+		info->read_cpu_ms += g[k].read_cpu_ms;
+		info->track_cpu_ms += g[k].track_cpu_ms;
+		info->write_cpu_ms += g[k].write_cpu_ms;
+		if (g[k].err && !err) {
+			err = g[k].err;
+			snprintf(info->why, sizeof(info->why), "%s", g[k].why);
+		}
+	}
+	if (err)
+		goto done;
 	if (!info->poses) {
 		err = -ENODATA;
 		snprintf(info->why, sizeof(info->why), "re-track: no pose tracked");
 		goto done;
 	}
+	snprintf(path, sizeof(path), "%s/retrack.jsonl", dir);
+	if ((err = atomic_file_open(&af, path))) {
+		snprintf(info->why, sizeof(info->why), "re-track: %s: %s", path, strerror(-err));
+		goto done;
+	}
+	fprintf(af.fp, "{\"header\":{\"version\":1,\"retrack_of\":\"track.jsonl\",\"width\":%u,\"height\":%u,"
+		"\"fps\":%.3f,\"stage\":\"%s\",\"skeleton\":\"skeleton-solved.bvh\",\"background\":\"%s\"}}\n",
+		w, h, fps, stage_kinematic_chain.name, note);
+	for (unsigned k = 0; k < ns; k++)
+		fwrite(g[k].buf, 1, g[k].len, af.fp);
 	info->mean_iou = info->iou_n ? iou_sum / (double)info->iou_n : -1;
 	if ((err = atomic_file_commit(&af)))
 		snprintf(info->why, sizeof(info->why), "re-track: %s: %s", path, strerror(-err));
 done:
 	atomic_file_abort(&af);
-	cap_close(src);
-	stage_kinematic_chain.destroy(state);
+	for (unsigned k = 0; k < 8; k++)
+		free(g[k].buf);
+	free(recs);
 	return err;
 }
 
 int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned solve_frames,
 		       const char *bg_dir, double bg_flat, double fps, const struct trk_camera *cam0,
-		       struct take_solve_info *info)
+		       unsigned threads, struct take_solve_info *info)
 {
 	struct seen *seen = NULL;
 	size_t n_seen;
@@ -322,7 +532,7 @@ int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned so
 	sb.skel = st.skel, sb.body = st.body, sb.map = st.map, sb.n_free = st.n_free;
 	sb.caps = st.caps, sb.n_caps = st.n_caps, sb.init_frame = 0;
 	t0 = now_ns();
-	err = retrack(&sb, dir, frames[0].width, frames[0].height, fps, bg_dir, bg_flat, seen, n_seen, info);
+	err = retrack(&sb, dir, frames[0].width, frames[0].height, fps, bg_dir, bg_flat, seen, n_seen, threads, info);
 	info->retrack_ms = ms_since(t0);
 	if (!err && (err = take_write_skeleton(dir, "skeleton-solved.bvh", st.skel, values0)))
 		snprintf(info->why, sizeof(info->why), "skeleton-solved.bvh: %s", strerror(-err));

@@ -16,15 +16,17 @@ walk=$fx/walk_cmu07_320x240.y4m.xz
 [ -r "$hop" ] && [ -r "$walk" ] || { echo "SKIP: replay fixtures are not here"; exit 77; }
 
 "$MOCAPD" --solve-frames=500 --config=/dev/null 2>/dev/null && fail "solve_frames=500 was accepted"
+"$MOCAPD" --retrack-threads=0 --config=/dev/null 2>/dev/null && fail "retrack_threads=0 was accepted"
 
 # take NAME SOURCE FLAGS...: one take of the clip played once from its first frame (2.4 s),
 # published, then the daemon stopped.
+# (TAKE_S, SRC_OPTS: a longer take of the clip looped.)
 take() {
 	local name=$1 src=$2
 	shift 2
-	daemon_start --source "file:$src?realtime=1" --preview-images=no "$@"
+	daemon_start --source "file:$src?realtime=1${SRC_OPTS:-}" --preview-images=no "$@"
 	ctl start "$name" | grep -q "^ok started $name" || fail "start $name"
-	sleep 2.4
+	sleep "${TAKE_S:-2.4}"
 	ctl stop | grep -q "^ok stopped $name" || fail "stop $name"
 	wait_for "[ -d $TAKES/$name ]" 600 || fail "$name was not published"
 	kill -TERM "$PID"
@@ -52,7 +54,10 @@ for l in open(sys.argv[1]):
         end = False
     sys.stdout.write(l)
 PY
-take hop "$hop" --body-init="$TMPDIR/hop_off.bvh" --body-background=flat:90
+take hop "$hop" --body-init="$TMPDIR/hop_off.bvh" --body-background=flat:90 --retrack-threads=1
+# The same in two segments at once, 4.5 s of the 3 s clip looped: split at its gap.
+TAKE_S=4.5 SRC_OPTS="&loop=1" take hop2 "$hop" --body-init="$TMPDIR/hop_off.bvh" --body-background=flat:90 \
+	--retrack-threads=2
 grep -q "take hop: [0-9]* joints solved in" "$LOG" || fail "the log does not report the solve"
 take hopexact "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90
 take rest "$walk" --body-init="$MOCAP_ROOT/data/cmu_skeleton.bvh" --body-camera="$fx/walk_cmu07_320x240.truth.json" \
@@ -158,6 +163,33 @@ assert e_start["start_errors"] and max(e_start["start_errors"]) < 0.01, max(e_st
 print("hop live:", truth2d.summary(e_live))
 print("hop re-track:", truth2d.summary(e_re))
 assert truth2d.mean(e_re) < 1.5 * truth2d.mean(e_live) + 2, (truth2d.mean(e_re), truth2d.mean(e_live))
+assert rt["segments"] == 1, rt
+
+# -- the re-track in two segments (retrack_threads=2), split at the loop's gap, where the
+# tracker restarts from the truth's pose as one segment would: every frame once, in order,
+# the second segment's first line that start, and the quality bound of one segment
+d2 = f"{takes}/hop2"
+st2 = json.load(open(f"{d2}/meta.json"))["steps"]["process"]
+rt2 = st2["retrack"]
+re2 = lines(f"{d2}/retrack.jsonl")
+if "skipped" in rt2:
+    print("hop2: not re-tracked:", rt2)   # the solve found nothing on this take's start
+else:
+    assert rt2["segments"] == 2 and rt2["poses"] == len(re2) - 1 == rt2["frames"], rt2
+    ts = [l["ts_ns"] for l in re2[1:]]
+    # The clip's timestamps start again after its gap: in recording order, not sorted.
+    live_ts = [l["ts_ns"] for l in lines(f"{d2}/track.jsonl")[1:] if "pose" in l]
+    assert [t for t in ts if t in set(live_ts)] == live_ts and len(set(ts)) == len(ts), "re-track lines out of order"
+    gaps = [i for i, l in enumerate(re2[1:]) if l.get("gap")]
+    assert gaps and all(re2[1 + i]["pose"]["status"] == "start" for i in gaps), gaps
+    e_live2 = truth2d.track_errors(tr, f"{d2}/track.jsonl", truth2d.bvh_offsets(f"{d2}/skeleton.bvh"))
+    e_re2 = truth2d.track_errors(tr, f"{d2}/retrack.jsonl", truth2d.bvh_offsets(f"{d2}/skeleton-solved.bvh"))
+    assert max(truth2d.track_errors(tr, f"{d2}/retrack.jsonl")["start_errors"]) < 0.01
+    print("hop2 live:", truth2d.summary(e_live2))
+    print("hop2 re-track, 2 segments:", truth2d.summary(e_re2), "mean IoU %.4f" % rt2["mean_iou"])
+    assert truth2d.mean(e_re2) < 1.5 * truth2d.mean(e_live2) + 2, (truth2d.mean(e_re2), truth2d.mean(e_live2))
+    if st2["from"] == "retrack.jsonl":
+        same_poses(f"{d2}/take.bvh", f"{d2}/skeleton-solved.bvh", f"{d2}/retrack.jsonl")
 
 # -- the exact skeleton: the re-track replaces take.bvh only if its mean IoU is not under the
 # live track's (less 0.005); otherwise meta.json says the live one was kept
@@ -195,7 +227,7 @@ assert st["solve"]["joints_solved"] == 0 and st["solve"]["frames"] == 30 and "no
 kept("noframes", "no frames.y4m")
 kept("off", "solve_frames=0")
 EOF
-for n in hop hopexact rest noframes off; do
+for n in hop hop2 hopexact rest noframes off; do
 	"$MOCAP" bvh info "$TAKES/$n/take.bvh" >/dev/null || fail "$n/take.bvh does not parse"
 done
 exit 0
