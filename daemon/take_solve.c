@@ -331,11 +331,12 @@ static size_t split_at(const struct rec *recs, size_t n, unsigned k, unsigned n_
 }
 
 /* Every recorded frame from the first one the tracker saw, tracked again by the
- * kinematic-chain stage on the solved body, one retrack.jsonl line each: in n_seg segments
- * at once (after stop the live tracking thread is idle, so the second core is free), the
- * each from a gap (the first from the take's start), where the tracker restarts from the
- * truth's pose anyway: the poses are those of one segment. A take without gaps (a camera)
- * is tracked in one. */
+ * kinematic-chain stage on the solved body, one retrack.jsonl line each: in up to n_seg
+ * segments at once (after stop the live tracking thread is idle, so the second core is
+ * free), each but the first starting at a gap, where the tracker restarts from the truth's
+ * pose anyway: the poses are those of one segment. A take without gaps (a camera) is
+ * tracked in one. Each segment's lines are kept in memory (about 0.7 kB a frame) and
+ * written in order. */
 static int retrack(const struct body_model *sb, const char *dir, unsigned w, unsigned h, double fps,
 		   const char *bg_dir, double bg_flat, const struct seen *seen, size_t n_seen,
 		   unsigned n_seg, struct take_solve_info *info)

@@ -171,10 +171,10 @@ assert rt["segments"] == 1, rt
 d2 = f"{takes}/hop2"
 st2 = json.load(open(f"{d2}/meta.json"))["steps"]["process"]
 rt2 = st2["retrack"]
-re2 = lines(f"{d2}/retrack.jsonl")
 if "skipped" in rt2:
     print("hop2: not re-tracked:", rt2)   # the solve found nothing on this take's start
 else:
+    re2 = lines(f"{d2}/retrack.jsonl")
     assert rt2["segments"] == 2 and rt2["poses"] == len(re2) - 1 == rt2["frames"], rt2
     ts = [l["ts_ns"] for l in re2[1:]]
     # The clip's timestamps start again after its gap: in recording order, not sorted.
