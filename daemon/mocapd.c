@@ -70,6 +70,8 @@ static const char usage_text[] =
 	"                        0: take.bvh is the live track)\n"
 	"  retrack_always=yes|no the re-track replaces the live take.bvh even when it fits the\n"
 	"                        silhouette worse (mean IoU) than the live track did (no)\n"
+	"  retrack_threads=N     the re-track as up to N segments at once, split where the\n"
+	"                        take has a gap (it restarts there anyway; 2; 1-8)\n"
 	"  preview_images=yes|no preview-1..3.png in each textured take (yes)\n"
 	"  sketch=FILE.bvh       sketch to texture takes with (the shipped default sketch)\n"
 	"  match=, texture=, synthesize=   channel selections for texturing (see mocap texture)\n"
