@@ -132,6 +132,38 @@ static int write_meta(const char *dir, const struct meta *m)
 	return atomic_file_commit(&af);
 }
 
+/* Space held for the process step: a take that fills the disk must still get its take.bvh
+ * and meta.json written and be published, so every take directory starts with this much
+ * allocated in a hidden file, given back (unlinked) when the take is finished or recovered. */
+#define RESERVE_BYTES (512 * 1024)
+
+static void reserve_space(const char *dir)
+{
+	char path[2200];
+	int fd, err;
+
+	snprintf(path, sizeof(path), "%s/.reserve", dir);
+	fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
+	if (fd < 0) {
+		log_warn("%s: %s; a full disk may leave this take unpublished", path, strerror(errno));
+		return;
+	}
+	err = posix_fallocate(fd, 0, RESERVE_BYTES);
+	if (err)
+		log_warn("%s: reserving %d KiB: %s; a full disk may leave this take unpublished", path,
+			 RESERVE_BYTES / 1024, strerror(err));
+	close(fd);
+}
+
+static void release_space(const char *dir)
+{
+	char path[2200];
+
+	snprintf(path, sizeof(path), "%s/.reserve", dir);
+	if (unlink(path) && errno != ENOENT)
+		log_warn("%s: %s", path, strerror(errno));
+}
+
 int take_begin(struct daemon *d, struct take *t, char *why, size_t why_len)
 {
 	struct stat st;
@@ -150,6 +182,7 @@ int take_begin(struct daemon *d, struct take *t, char *why, size_t why_len)
 		return err;
 	}
 	fsync_dir(d->cfg.takes);
+	reserve_space(t->dir);
 	clock_gettime(CLOCK_REALTIME, &wall);
 	t->start_wall_s = wall.tv_sec;
 	t->start_ns = now_ns();
@@ -330,6 +363,8 @@ void take_finish(struct daemon *d, struct take *t)
 	int64_t t0 = now_ns();
 	int err = atomic_load(&t->error);
 	char errbuf[160];
+
+	release_space(t->dir);   /* what the process step writes fits even on a full disk */
 
 	if (t->fps <= 0)   /* started before the source had a measured rate */
 		t->fps = atomic_load(&d->fps_milli) / 1000.0;
@@ -551,6 +586,7 @@ static void recover_one(struct daemon *d, const char *entry)
 
 	snprintf(dir, sizeof(dir), "%s/%s", d->cfg.takes, entry);
 	snprintf(name, sizeof(name), "%.*s", (int)(n - 9), entry + 1);  /* ".<name>.partial" */
+	release_space(dir);
 	if (recover_track(dir, &m, source, sizeof(source)))
 		return;
 	recover_frames(dir, &m);
