@@ -294,7 +294,7 @@ typedef double v4d __attribute__((vector_size(32)));
 
 /* trk_chain_add under perspective: a = (g, d x g), g = (fl / Z) (ix, iy, -(ix X + iy Y) / Z),
  * d = P - P0. */
-static TRK_HOT void __attribute__((noinline)) add_persp(struct trk_chain *c, int joint, const double img[2],
+static TRK_HOT void TRK_NOINLINE add_persp(struct trk_chain *c, int joint, const double img[2],
 							double depth, double ix, double iy, double it, double w)
 {
 	double fl = c->cam.focal, Z = depth, X = (img[0] - c->cam.cx) * Z / fl;
@@ -320,7 +320,7 @@ static TRK_HOT void __attribute__((noinline)) add_persp(struct trk_chain *c, int
 /* trk_chain_add, scaled orthographic: its own function, compiled (and rounded: the build
  * reassociates sums) exactly as before the perspective camera; a rounding change moves a
  * chaotic track by pixels. */
-static TRK_HOT void __attribute__((noinline)) add_ortho(struct trk_chain *c, int joint, const double img[2],
+static TRK_HOT void TRK_NOINLINE add_ortho(struct trk_chain *c, int joint, const double img[2],
 							double depth, double ix, double iy, double it, double w)
 {
 	double x = img[0] - c->cam.cx - c->ref[0], y = img[1] - c->cam.cy - c->ref[1], z = depth - c->ref[2];

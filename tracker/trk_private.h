@@ -14,6 +14,13 @@
 #else
 #define TRK_HOT
 #endif
+/* Kept out of line (gcc; clang refuses noinline beside target_clones, and never inlines a
+ * multiversioned function anyway). */
+#ifdef __clang__
+#define TRK_NOINLINE
+#else
+#define TRK_NOINLINE __attribute__((noinline))
+#endif
 
 /* n bilinear samples of src at (sx + i dsx, sy + i dsy), i = 0..n-1, into out. A sample
  * outside the outer pixel centres gets `outside`. Returns the number of outside samples. */
