@@ -385,19 +385,8 @@ static void gather(struct skel_planar *sp, const struct trk_capsule *caps, int n
 		free(sub);
 		free(sd);
 	}
-	/* around each joint the prior's labels are least sure (a bone 20 % off moves the border
-	 * between parent and child): no segment uses pixels there */
-	for (int k = 0; excl && k < n_joints; k++) {
-		double r = excl[k][2];
-		if (!(r > 0))
-			continue;
-		int x0 = (int)floor(excl[k][0] - r), x1 = (int)ceil(excl[k][0] + r);
-		int y0 = (int)floor(excl[k][1] - r), y1 = (int)ceil(excl[k][1] + r);
-		for (int y = y0 < 0 ? 0 : y0; y <= y1 && y < (int)h; y++)
-			for (int x = x0 < 0 ? 0 : x0; x <= x1 && x < (int)w; x++)
-				if (hypot(x - excl[k][0], y - excl[k][1]) <= r)
-					sp->dist[(size_t)y * w + (size_t)x] = 0;
-	}
+	if (excl)
+		skel_clear_discs(sp->dist, w, h, excl, n_joints);
 	for (int j = 0; j < n_joints; j++) {
 		memset(&segs[j], 0, sizeof(segs[j]));
 	}

@@ -12,6 +12,10 @@
 /* Chamfer (3-4) distance of every pixel to the nearest pixel of another segment (the
  * background and the image border count): how far inside its own segment a pixel is. */
 void skel_distance_map(const uint8_t *seg, unsigned w, unsigned h, float *d);
+/* Zeroes d (a w x h distance map) inside every disc discs[k] = (x, y, radius), k < n (a
+ * radius of 0 or NaN: none): around a joint the prior's labels are least sure (a bone 20 %
+ * off moves the border between parent and child), so no segment takes pixels there. */
+void skel_clear_discs(float *d, unsigned w, unsigned h, const double (*discs)[3], int n);
 
 /* Solves the n x n system a x = b in place (Gaussian elimination, partial pivoting).
  * Returns 0 or -1 if singular. */

@@ -203,17 +203,7 @@ static void gather(struct skel_solve3d *s, const struct trk_capsule *caps, int n
 		s->seg[i] = lab ? (uint8_t)(caps[lab - 1].joint % 255 + 1) : 0;
 	}
 	skel_distance_map(s->seg, w, h, s->dist);
-	for (int k = 0; k < nj; k++) {
-		double r = excl[k][2];
-		if (!(r > 0))
-			continue;
-		int x0 = (int)floor(excl[k][0] - r), x1 = (int)ceil(excl[k][0] + r);
-		int y0 = (int)floor(excl[k][1] - r), y1 = (int)ceil(excl[k][1] + r);
-		for (int y = y0 < 0 ? 0 : y0; y <= y1 && y < (int)h; y++)
-			for (int x = x0 < 0 ? 0 : x0; x <= x1 && x < (int)w; x++)
-				if (hypot(x - excl[k][0], y - excl[k][1]) <= r)
-					s->dist[(size_t)y * w + (size_t)x] = 0;
-	}
+	skel_clear_discs(s->dist, w, h, excl, nj);
 	size_t *count = xcalloc((size_t)nj, sizeof(size_t));
 	for (unsigned l = 0; l < s->levels; l++) {
 		const struct trk_image *im = trk_pyramid_level(s->p0, l);

@@ -83,3 +83,18 @@ int skel_solve_small(double *a, double *b, int n)
 	}
 	return 0;
 }
+
+void skel_clear_discs(float *d, unsigned w, unsigned h, const double (*discs)[3], int n)
+{
+	for (int k = 0; k < n; k++) {
+		double r = discs[k][2];
+		if (!(r > 0))
+			continue;
+		int x0 = (int)floor(discs[k][0] - r), x1 = (int)ceil(discs[k][0] + r);
+		int y0 = (int)floor(discs[k][1] - r), y1 = (int)ceil(discs[k][1] + r);
+		for (int y = y0 < 0 ? 0 : y0; y <= y1 && y < (int)h; y++)
+			for (int x = x0 < 0 ? 0 : x0; x <= x1 && x < (int)w; x++)
+				if (hypot(x - discs[k][0], y - discs[k][1]) <= r)
+					d[(size_t)y * w + (size_t)x] = 0;
+	}
+}
