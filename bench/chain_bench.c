@@ -255,7 +255,7 @@ struct old_chain {
 	struct mo_xform *world;
 	double *btb, *btz, *row;
 	int *idx;
-	struct trk_camera cam = { 0 }; /* focal 0: scaled orthographic unless set */
+	struct trk_camera cam; /* set by old_begin */
 };
 
 static void old_create(struct old_chain *o, const struct trk_body *body)
