@@ -23,42 +23,15 @@
 
 #include "motion/rot.h"
 #include "tests/check.h"
+#include "tests/lib/pointlib.h"
 
-static unsigned long long rng_state = 0x853c49e6748fea9bULL;
+static struct test_rng rng = { 0x853c49e6748fea9bULL };
 static double uniform(double lo, double hi)
 {
-	rng_state ^= rng_state >> 12;
-	rng_state ^= rng_state << 25;
-	rng_state ^= rng_state >> 27;
-	return lo + (hi - lo) * ((rng_state * 2685821657736338717ULL) >> 11) * 0x1.0p-53;
+	return test_uniform(&rng, lo, hi);
 }
 
-#define MAX_POINTS 600
-
-struct scene {
-	struct mo_motion *skel;
-	int n;
-	int joint[MAX_POINTS];      /* the segment a point rides on */
-	double local[MAX_POINTS][3]; /* in that joint's frame */
-	double grad[MAX_POINTS][2];
-};
-
-/* Points on the segment from joint j towards its child (offset), thickened by radius. */
-static void add_segment(struct scene *sc, int j, const double offset[3], double radius, int count)
-{
-	for (int i = 0; i < count && sc->n < MAX_POINTS; i++) {
-		double t = uniform(0, 1);
-
-		sc->joint[sc->n] = j;
-		for (int a = 0; a < 3; a++)
-			sc->local[sc->n][a] = t * offset[a] + uniform(-radius, radius);
-		sc->grad[sc->n][0] = uniform(-20, 20);
-		sc->grad[sc->n][1] = uniform(-20, 20);
-		sc->n++;
-	}
-}
-
-static void project_all(const struct scene *sc, const struct mo_xform *world,
+static void project_all(const struct test_point_scene *sc, const struct mo_xform *world,
 			const struct trk_camera *cam, double (*img)[2], double *depth)
 {
 	for (int i = 0; i < sc->n; i++) {
@@ -73,15 +46,16 @@ static void project_all(const struct scene *sc, const struct mo_xform *world,
 }
 
 /* Tracks from start to truth; returns the largest channel error (channel units). */
-static double track(const struct scene *sc, const double *truth, double true_scale, double *values,
-		    struct trk_camera *cam, int iterations)
+static double track(const struct test_point_scene *sc, const double *truth, double true_scale,
+		    double *values, struct trk_camera *cam, int iterations)
 {
 	struct mo_motion *m = sc->skel;
 	struct trk_body *body;
 	struct trk_chain *chain;
 	struct mo_xform *world = calloc((size_t)m->n_joints, sizeof(*world));
-	double (*target)[2] = calloc(MAX_POINTS, sizeof(*target)), (*img)[2] = calloc(MAX_POINTS, sizeof(*img));
-	double *depth = calloc(MAX_POINTS, sizeof(double)), *phi;
+	double (*target)[2] = calloc(TEST_MAX_POINTS, sizeof(*target)),
+	       (*img)[2] = calloc(TEST_MAX_POINTS, sizeof(*img));
+	double *depth = calloc(TEST_MAX_POINTS, sizeof(double)), *phi;
 	struct trk_camera true_cam = *cam;
 	double worst = 0;
 
@@ -116,40 +90,7 @@ static double track(const struct scene *sc, const double *truth, double true_sca
 	return worst;
 }
 
-static const uint8_t rot_zxy[3] = { MO_ZROT, MO_XROT, MO_YROT };
-static const uint8_t rot_xz[2] = { MO_XROT, MO_ZROT };
 static const uint8_t root6[6] = { MO_XPOS, MO_YPOS, MO_ZPOS, MO_ZROT, MO_YROT, MO_XROT };
-
-/* Hips (no channels, or six) -> LeftUpLeg (3 rotations) [-> LeftLeg (2 rotations)] -> End. */
-static struct scene *make_scene(int two_joints, int root_channels)
-{
-	struct scene *sc = calloc(1, sizeof(*sc));
-	double o0[3] = { 0, 0, 0 }, hip[3] = { 1.5, -1.0, 0.3 }, thigh[3] = { 0.2, -8.0, 0.5 };
-	double shin[3] = { -0.3, -7.5, -0.8 };
-	struct mo_motion *m = mo_motion_create();
-	int h = mo_motion_add_joint(m, "Hips", -1, o0, root_channels ? root6 : NULL,
-				    root_channels ? 6 : 0, false);
-	int u = mo_motion_add_joint(m, "LeftUpLeg", h, hip, rot_zxy, 3, false);
-	int l = u;
-
-	if (two_joints)
-		l = mo_motion_add_joint(m, "LeftLeg", u, thigh, rot_xz, 2, false);
-	mo_motion_add_joint(m, "LeftLeg_End", l, two_joints ? shin : thigh, NULL, 0, true);
-	mo_motion_set_frames(m, 1);
-	sc->skel = m;
-	/* A blob at the hips (pins the scale and the root), then the moving segments. */
-	add_segment(sc, h, hip, 1.2, 150);
-	add_segment(sc, u, thigh, 0.8, 200);
-	if (two_joints)
-		add_segment(sc, l, shin, 0.6, 200);
-	return sc;
-}
-
-static void free_scene(struct scene *sc)
-{
-	mo_motion_destroy(sc->skel);
-	free(sc);
-}
 
 static int channel_is_rotation(const struct mo_motion *m, int k)
 {
@@ -160,7 +101,8 @@ static int channel_is_rotation(const struct mo_motion *m, int k)
 
 static void run(const char *label, int two_joints, int root_channels)
 {
-	struct scene *sc = make_scene(two_joints, root_channels);
+	/* Hips (no channels, or six) -> LeftUpLeg (3 rotations) [-> LeftLeg (2 rotations)] -> End. */
+	struct test_point_scene *sc = test_point_scene_create(&rng, two_joints, root_channels);
 	int nc = sc->skel->n_channels;
 	double truth[16] = { 0 }, values[16] = { 0 };
 	/* A camera looking along -z from 100 units, 6 px per unit, image y down; tilted by
@@ -188,7 +130,7 @@ static void run(const char *label, int two_joints, int root_channels)
 	/* Gauss-Newton on exact data converges quadratically: what is left is rounding. */
 	CHECK(err < 1e-7);
 	CHECK(fabs(cam.scale - true_scale) < 1e-9 * true_scale);
-	free_scene(sc);
+	test_point_scene_destroy(sc);
 }
 
 /* ---- the per-segment moments against the plain per-pixel sums ---------------------------

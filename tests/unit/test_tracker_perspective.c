@@ -22,45 +22,19 @@
 #include "render/render.h"
 #include "tests/check.h"
 #include "tests/lib/leglib.h"
+#include "tests/lib/pointlib.h"
 
-static unsigned long long rng_state = 0x9e3779b97f4a7c15ULL;
+static struct test_rng rng = { 0x9e3779b97f4a7c15ULL };
 static double uniform(double lo, double hi)
 {
-	rng_state ^= rng_state >> 12;
-	rng_state ^= rng_state << 25;
-	rng_state ^= rng_state >> 27;
-	return lo + (hi - lo) * (double)((rng_state * 2685821657736338717ULL) >> 11) * 0x1.0p-53;
+	return test_uniform(&rng, lo, hi);
 }
 
 /* ---- part 1: the rows on exact data -------------------------------------------------- */
 
-#define MAX_POINTS 600
-
-struct scene {
-	struct mo_motion *skel;
-	int n;
-	int joint[MAX_POINTS];
-	double local[MAX_POINTS][3];
-	double grad[MAX_POINTS][2];
-};
-
-static void add_segment(struct scene *sc, int j, const double offset[3], double radius, int count)
-{
-	for (int i = 0; i < count && sc->n < MAX_POINTS; i++) {
-		double t = uniform(0, 1);
-
-		sc->joint[sc->n] = j;
-		for (int a = 0; a < 3; a++)
-			sc->local[sc->n][a] = t * offset[a] + uniform(-radius, radius);
-		sc->grad[sc->n][0] = uniform(-20, 20);
-		sc->grad[sc->n][1] = uniform(-20, 20);
-		sc->n++;
-	}
-}
-
 /* Pixels by the pinhole formula written out here (not trk_camera_project), depth = camera z. */
-static void project_all(const struct scene *sc, const struct mo_xform *world, const struct trk_camera *cam,
-			double (*img)[2], double *depth)
+static void project_all(const struct test_point_scene *sc, const struct mo_xform *world,
+			const struct trk_camera *cam, double (*img)[2], double *depth)
 {
 	for (int i = 0; i < sc->n; i++) {
 		const struct mo_xform *w = &world[sc->joint[i]];
@@ -79,35 +53,10 @@ static void project_all(const struct scene *sc, const struct mo_xform *world, co
 	}
 }
 
-static const uint8_t rot_zxy[3] = { MO_ZROT, MO_XROT, MO_YROT };
-static const uint8_t rot_xz[2] = { MO_XROT, MO_ZROT };
-static const uint8_t root6[6] = { MO_XPOS, MO_YPOS, MO_ZPOS, MO_ZROT, MO_YROT, MO_XROT };
-
-/* Hips (six channels) -> LeftUpLeg (3 rotations) [-> LeftLeg (2 rotations)] -> End. */
-static struct scene *make_scene(int two_joints)
-{
-	struct scene *sc = calloc(1, sizeof(*sc));
-	double o0[3] = { 0, 0, 0 }, hip[3] = { 1.5, -1.0, 0.3 }, thigh[3] = { 0.2, -8.0, 0.5 };
-	double shin[3] = { -0.3, -7.5, -0.8 };
-	struct mo_motion *m = mo_motion_create();
-	int h = mo_motion_add_joint(m, "Hips", -1, o0, root6, 6, false);
-	int u = mo_motion_add_joint(m, "LeftUpLeg", h, hip, rot_zxy, 3, false), l = u;
-
-	if (two_joints)
-		l = mo_motion_add_joint(m, "LeftLeg", u, thigh, rot_xz, 2, false);
-	mo_motion_add_joint(m, "LeftLeg_End", l, two_joints ? shin : thigh, NULL, 0, true);
-	mo_motion_set_frames(m, 1);
-	sc->skel = m;
-	add_segment(sc, h, hip, 1.2, 150);
-	add_segment(sc, u, thigh, 0.8, 200);
-	if (two_joints)
-		add_segment(sc, l, shin, 0.6, 200);
-	return sc;
-}
-
 static void run_rows(const char *label, int two_joints)
 {
-	struct scene *sc = make_scene(two_joints);
+	/* Hips (six channels) -> LeftUpLeg (3 rotations) [-> LeftLeg (2 rotations)] -> End. */
+	struct test_point_scene *sc = test_point_scene_create(&rng, two_joints, true);
 	struct mo_motion *m = sc->skel;
 	int nc = m->n_channels;
 	double truth[16] = { 0 }, values[16] = { 0 }, worst = 0;
@@ -118,7 +67,7 @@ static void run_rows(const char *label, int two_joints)
 	struct trk_body *body;
 	struct trk_chain *chain;
 	struct mo_xform *world = calloc((size_t)m->n_joints, sizeof(*world));
-	static double target[MAX_POINTS][2], img[MAX_POINTS][2], depth[MAX_POINTS];
+	static double target[TEST_MAX_POINTS][2], img[TEST_MAX_POINTS][2], depth[TEST_MAX_POINTS];
 	double *phi;
 
 	CHECK(nc <= 16);
@@ -161,8 +110,7 @@ static void run_rows(const char *label, int two_joints)
 	trk_body_destroy(body);
 	free(world);
 	free(phi);
-	mo_motion_destroy(m);
-	free(sc);
+	test_point_scene_destroy(sc);
 }
 
 /* ---- part 2: against the renderer, and on rendered frames ----------------------------- */
