@@ -10,6 +10,27 @@
 #include "texture/pca.h"
 #include "texture/texture.h"
 
+/* The pairs both benchmarks score: texture_eval's methods and synth_eval's PCA synthesis
+ * are compared on the same cases. */
+static const char bandai_legs[] = "UpperLeg_?.?rotation,LowerLeg_?.?rotation,Foot_?.?rotation";
+static const char bandai_up[] = "Spine.?rotation,Chest.?rotation,Neck.?rotation,"
+	"Head.?rotation,Shoulder_?.?rotation,UpperArm_?.?rotation,LowerArm_?.?rotation,"
+	"Hand_?.?rotation";
+const struct eval_case ev_cases[] = {
+	{ "walk, CMU subject 131 (same performer and style)", "cmu_131_01_mj_start-walk-stop.bvh",
+	  "cmu_131_02_mj_start-walk-stop.bvh", "LeftHip.Xrotation,LeftKnee.Xrotation",
+	  "*Hip.?rotation,*Knee.?rotation,*Ankle.?rotation",
+	  "lowerback,Chest,Chest2,lowerneck,Neck,Head,*Collar,*Shoulder,*Elbow,*Wrist", 4 },
+	{ "walk, Bandai 'sad' (two halves of one take)", "bandai1_walk_sad_001.bvh", NULL,
+	  "UpperLeg_L.Yrotation,LowerLeg_L.Yrotation", bandai_legs, bandai_up, 4 },
+	{ "dance, Bandai (two halves of one take)", "bandai1_dance-short_normal_001.bvh", NULL,
+	  "UpperLeg_L.Yrotation,LowerLeg_L.Yrotation", bandai_legs, bandai_up, 6 },
+	{ "dance, CMU 05_02 (two halves of one take)",
+	  "cmu_05_02_dance-expressive-arms-pirouette.bvh", NULL,
+	  "LeftUpLeg.Xrotation,LeftLeg.Xrotation", "*UpLeg,LeftLeg,RightLeg,*Foot",
+	  "LowerBack,Spine,Spine1,Neck,Neck1,Head,*Shoulder,LeftArm,RightArm,*ForeArm,*Hand", 6 },
+};
+const size_t ev_n_cases = sizeof(ev_cases) / sizeof(ev_cases[0]);
 
 struct mo_motion *ev_load(const char *dir, const char *file)
 {

@@ -16,6 +16,10 @@ struct eval_case {
 	int match_band;
 };
 
+/* The cases texture_eval and synth_eval's PCA part are scored on. */
+extern const struct eval_case ev_cases[];
+extern const size_t ev_n_cases;
+
 struct scores {
 	double coord[NB + 1];  /* mean correlation per band */
 	double coord_all, realism, glitch_med, glitch_max, rms;
