@@ -849,6 +849,32 @@ double syn_leg_ik(const struct mo_motion *skel, const struct syn_leg *leg, doubl
 	return err;
 }
 
+/* The channels of joint mj that hold its X, Y and Z position (-1 where it has none). */
+static void position_channels(const struct mo_joint *mj, int pc[3])
+{
+	pc[0] = pc[1] = pc[2] = -1;
+	for (int i = 0; i < mj->n_channels; i++)
+		if (mj->channels[i] <= MO_ZPOS)
+			pc[mj->channels[i]] = mj->first_channel + i;
+}
+
+/* Moves joint mj of frame t by the world offset ow: turned into the parent's frame, where
+ * the channels live, and added to its position channels pc (w: scratch for mo_fk). */
+static void shift_joint(struct mo_motion *o, const struct mo_joint *mj, const int pc[3], size_t t,
+			const double ow[3], struct mo_xform *w)
+{
+	double ol[3] = { ow[0], ow[1], ow[2] };
+	if (mj->parent >= 0) {
+		mo_fk(o, mo_frame(o, t), w);
+		double rt[9];
+		mo_mat_transpose(w[mj->parent].r, rt);
+		mo_mat_vec(rt, ow, ol);
+	}
+	for (int c = 0; c < 3; c++)
+		if (pc[c] >= 0)
+			mo_frame(o, t)[pc[c]] += ol[c];
+}
+
 /* Shifts the travelling joint so that, per step, the standing ankle's mean lands on
  * the step; offsets are interpolated between step centres (a smooth path). */
 static void fit_path(const struct syn_model *m, const struct syn_step *st, int ns,
@@ -857,10 +883,8 @@ static void fit_path(const struct syn_model *m, const struct syn_step *st, int n
 	if (m->mover < 0 || ns == 0)
 		return;
 	const struct mo_joint *mj = &o->joints[m->mover];
-	int pc[3] = { -1, -1, -1 };
-	for (int i = 0; i < mj->n_channels; i++)
-		if (mj->channels[i] <= MO_ZPOS)
-			pc[mj->channels[i]] = mj->first_channel + i;
+	int pc[3];
+	position_channels(mj, pc);
 	double (*off)[3] = xcalloc((size_t)ns, sizeof(double[3]));
 	double *tc = xmalloc(sizeof(double) * (size_t)ns);
 	size_t n = o->n_frames;
@@ -885,17 +909,7 @@ static void fit_path(const struct syn_model *m, const struct syn_step *st, int n
 			for (int c = 0; c < 3; c++)
 				ow[c] = (1 - u) * off[s - 1][c] + u * off[s][c];
 		}
-		/* World offset into the parent's frame, where the channels live. */
-		double ol[3] = { ow[0], ow[1], ow[2] };
-		if (mj->parent >= 0) {
-			mo_fk(o, mo_frame(o, t), w);
-			double rt[9];
-			mo_mat_transpose(w[mj->parent].r, rt);
-			mo_mat_vec(rt, ow, ol);
-		}
-		for (int c = 0; c < 3; c++)
-			if (pc[c] >= 0)
-				mo_frame(o, t)[pc[c]] += ol[c];
+		shift_joint(o, mj, pc, t, ow, w);
 	}
 	free(off);
 	free(tc);
@@ -911,10 +925,8 @@ static void fit_reach(const struct syn_model *m, const struct syn_step *st, int 
 	if (m->mover < 0 || ns == 0)
 		return;
 	const struct mo_joint *mj = &o->joints[m->mover];
-	int pc[3] = { -1, -1, -1 };
-	for (int i = 0; i < mj->n_channels; i++)
-		if (mj->channels[i] <= MO_ZPOS)
-			pc[mj->channels[i]] = mj->first_channel + i;
+	int pc[3];
+	position_channels(mj, pc);
 	size_t n = o->n_frames;
 	double (*c)[3] = xmalloc(sizeof(double[3]) * n), (*cs)[3] = xmalloc(sizeof(double[3]) * n);
 	for (int pass = 0; pass < 10; pass++) {
@@ -957,18 +969,8 @@ static void fit_reach(const struct syn_model *m, const struct syn_step *st, int 
 				}
 				cs[t][k] = a;
 			}
-		for (size_t t = 0; t < n; t++) {
-			double ol[3] = { cs[t][0], cs[t][1], cs[t][2] };
-			if (mj->parent >= 0) {
-				mo_fk(o, mo_frame(o, t), w);
-				double rt[9];
-				mo_mat_transpose(w[mj->parent].r, rt);
-				mo_mat_vec(rt, cs[t], ol);
-			}
-			for (int k = 0; k < 3; k++)
-				if (pc[k] >= 0)
-					mo_frame(o, t)[pc[k]] += ol[k];
-		}
+		for (size_t t = 0; t < n; t++)
+			shift_joint(o, mj, pc, t, cs[t], w);
 	}
 	free(c);
 	free(cs);
