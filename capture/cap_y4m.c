@@ -117,6 +117,30 @@ static void compute_sizes(struct cap_y4m_header *h)
 	}
 }
 
+/* A line that starts with tag and ends in '\n' within Y4M_MAX_LINE bytes: 0 with *nl at its
+ * '\n', -EAGAIN while data is a prefix of such a line, else -EINVAL with bad_tag (data starts
+ * otherwise) or "<what> longer than ..." in err. */
+static int find_line(const uint8_t *data, size_t len, const char *tag, const char *bad_tag,
+		     const char *what, const uint8_t **nl, char *err, size_t err_len)
+{
+	const size_t tag_len = strlen(tag);
+
+	if (len < tag_len) {
+		if (memcmp(data, tag, len))
+			return fail(err, err_len, 0, "%s", bad_tag);
+		return -EAGAIN;
+	}
+	if (memcmp(data, tag, tag_len))
+		return fail(err, err_len, 0, "%s", bad_tag);
+	*nl = memchr(data, '\n', len < Y4M_MAX_LINE ? len : Y4M_MAX_LINE);
+	if (!*nl) {
+		if (len >= Y4M_MAX_LINE)
+			return fail(err, err_len, 0, "%s longer than %d bytes", what, Y4M_MAX_LINE);
+		return -EAGAIN;
+	}
+	return 0;
+}
+
 int cap_y4m_parse_header(const uint8_t *data, size_t len, struct cap_y4m_header *hdr, char *err,
 			 size_t err_len)
 {
@@ -125,20 +149,11 @@ int cap_y4m_parse_header(const uint8_t *data, size_t len, struct cap_y4m_header 
 	bool have_w = false, have_h = false;
 	struct cap_y4m_header h = { .fps_num = 25, .fps_den = 1, .interlace = '?',
 				    .chroma = CAP_Y4M_420 };
+	int r = find_line(data, len, Y4M_MAGIC, "not a YUV4MPEG2 file (no 'YUV4MPEG2' signature)",
+			  "stream header", &nl, err, err_len);
 
-	if (len < magic_len) {
-		if (memcmp(data, Y4M_MAGIC, len))
-			return fail(err, err_len, 0, "not a YUV4MPEG2 file (no 'YUV4MPEG2' signature)");
-		return -EAGAIN;
-	}
-	if (memcmp(data, Y4M_MAGIC, magic_len))
-		return fail(err, err_len, 0, "not a YUV4MPEG2 file (no 'YUV4MPEG2' signature)");
-	nl = memchr(data, '\n', len < Y4M_MAX_LINE ? len : Y4M_MAX_LINE);
-	if (!nl) {
-		if (len >= Y4M_MAX_LINE)
-			return fail(err, err_len, 0, "stream header longer than %d bytes", Y4M_MAX_LINE);
-		return -EAGAIN;
-	}
+	if (r < 0)
+		return r;
 	p = data + magic_len;
 	end = nl;
 	if (p < end && *p != ' ')
@@ -215,21 +230,12 @@ int cap_y4m_parse_frame_line(const uint8_t *data, size_t len, size_t *line_bytes
 			     bool *has_ts, char *err, size_t err_len)
 {
 	const uint8_t *nl, *p, *end;
+	int r;
 
 	*has_ts = false;
-	if (len < 5) {
-		if (memcmp(data, "FRAME", len))
-			return fail(err, err_len, 0, "expected 'FRAME'");
-		return -EAGAIN;
-	}
-	if (memcmp(data, "FRAME", 5))
-		return fail(err, err_len, 0, "expected 'FRAME'");
-	nl = memchr(data, '\n', len < Y4M_MAX_LINE ? len : Y4M_MAX_LINE);
-	if (!nl) {
-		if (len >= Y4M_MAX_LINE)
-			return fail(err, err_len, 0, "FRAME line longer than %d bytes", Y4M_MAX_LINE);
-		return -EAGAIN;
-	}
+	r = find_line(data, len, "FRAME", "expected 'FRAME'", "FRAME line", &nl, err, err_len);
+	if (r < 0)
+		return r;
 	p = data + 5;
 	end = nl;
 	if (p < end && *p != ' ')
