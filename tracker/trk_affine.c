@@ -390,6 +390,23 @@ struct iter_sums {
 	double mom_w[3][3][3];   /* robust mode: the weighted moments of the pixels inside */
 };
 
+/* Adds a span's float sums to the iteration's (its row at yc from the centre): B^T z of eq
+ * 2.8 from the sums of Ix z, x Ix z, Iy z and x Iy z, the squared residuals, the cost and the
+ * pixels inside. */
+static inline void add_span_sums(struct iter_sums *acc, double yc, float s0, float s1, float s2, float s3,
+				 float sq, double cost, float cnt)
+{
+	acc->rhs[0] += s1;
+	acc->rhs[1] += yc * s0;
+	acc->rhs[2] += s0;
+	acc->rhs[3] += s3;
+	acc->rhs[4] += yc * s2;
+	acc->rhs[5] += s2;
+	acc->sq += sq;
+	acc->cost += cost;
+	acc->inside += (size_t)cnt;
+}
+
 /* Robust mode (Tukey's biweight, cut-off k gray levels): row y, columns [xa, xb), all
  * inside. Its IRLS weight (1 - (z/k)^2)^2, zero beyond k, scales each pixel's row of B on both
  * sides of eq 2.8, so B^T B is summed here, per iteration, instead of once per template. The
@@ -435,15 +452,7 @@ TRK_HOT static void add_row_span_robust(const struct level_data *d, unsigned y, 
 	const float sum[3][3] = { { m00, m01, m02 }, { m10, m11, m12 }, { m20, m21, m22 } };
 
 	fold_row_moments(sum, yb, acc->mom_w);
-	acc->rhs[0] += s1;
-	acc->rhs[1] += yc * s0;
-	acc->rhs[2] += s0;
-	acc->rhs[3] += s3;
-	acc->rhs[4] += yc * s2;
-	acc->rhs[5] += s2;
-	acc->sq += sq;
-	acc->cost += cost;
-	acc->inside += (size_t)cnt;
+	add_span_sums(acc, yc, s0, s1, s2, s3, sq, cost, cnt);
 }
 
 /* Adds the contributions of row y, columns [xa, xb), whose warped pixels (warped[0] is
@@ -471,15 +480,7 @@ TRK_HOT static void add_row_span(const struct level_data *d, unsigned y, unsigne
 		sq += z * z;
 		cnt += wt[i];
 	}
-	acc->rhs[0] += s1;
-	acc->rhs[1] += yc * s0;
-	acc->rhs[2] += s0;
-	acc->rhs[3] += s3;
-	acc->rhs[4] += yc * s2;
-	acc->rhs[5] += s2;
-	acc->sq += sq;
-	acc->cost += 0.5 * sq;
-	acc->inside += (size_t)cnt;
+	add_span_sums(acc, yc, s0, s1, s2, s3, sq, 0.5 * sq, cnt);
 }
 
 /* The samples i = 0..n-1 of s + i ds that lie in [lo, hi]: *i0 <= i < *i1 (maybe empty). */
