@@ -4,6 +4,8 @@
 
 #include <stdlib.h>
 
+#include "motion/rot.h"
+
 double test_uniform(struct test_rng *rng, double lo, double hi)
 {
 	rng->state ^= rng->state >> 12;
@@ -51,6 +53,15 @@ struct test_point_scene *test_point_scene_create(struct test_rng *rng, bool two_
 	if (two_joints)
 		add_segment(rng, sc, l, shin, 0.6, 200);
 	return sc;
+}
+
+void test_point_world(const struct test_point_scene *sc, const struct mo_xform *world, int i, double p[3])
+{
+	const struct mo_xform *w = &world[sc->joint[i]];
+
+	mo_mat_vec(w->r, sc->local[i], p);
+	for (int a = 0; a < 3; a++)
+		p[a] += w->t[a];
 }
 
 void test_point_scene_destroy(struct test_point_scene *sc)

@@ -29,3 +29,5 @@ struct test_point_scene {
  * 200 along the shin. Draws from rng in that order. */
 struct test_point_scene *test_point_scene_create(struct test_rng *rng, bool two_joints, bool root_channels);
 void test_point_scene_destroy(struct test_point_scene *sc); /* NULL is fine */
+/* Point i in the world, its joint posed by world (mo_fk's transforms of sc->skel). */
+void test_point_world(const struct test_point_scene *sc, const struct mo_xform *world, int i, double p[3]);

@@ -37,12 +37,9 @@ static void project_all(const struct test_point_scene *sc, const struct mo_xform
 			const struct trk_camera *cam, double (*img)[2], double *depth)
 {
 	for (int i = 0; i < sc->n; i++) {
-		const struct mo_xform *w = &world[sc->joint[i]];
 		double p[3], q[3];
 
-		mo_mat_vec(w->r, sc->local[i], p);
-		for (int a = 0; a < 3; a++)
-			p[a] += w->t[a];
+		test_point_world(sc, world, i, p);
 		mo_mat_vec(cam->r, p, q);
 		for (int a = 0; a < 3; a++)
 			q[a] += cam->t[a];
