@@ -152,6 +152,8 @@ done:
 struct opts {
 	double radius_scale, robust, prior, scale_prior, silhouette, coverage, fg_threshold, sil_cutoff, bg_level, ambient;
 	double twist_anchor, twist_prior, reference, refresh; /* per-DOF priors: gain times trk_twist_share^2 */
+	double bank_quality, bank_iou, bank_prefer;       /* --bank-quality, --bank-iou, --bank-prefer */
+	int bank, bank_points;                            /* --bank N, --bank-points P */
 	double noise;                     /* --noise: sensor noise sigma of the new render */
 	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
 	int ortho;                        /* --ortho: the scaled orthographic camera on any render */
@@ -285,7 +287,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	size_t nf = truth->n_frames;
 	double *e2d = calloc(nf, sizeof(double)), *eang = calloc(nf, sizeof(double));
 	double *all2d = calloc(nf * (size_t)nj, sizeof(double)), *ms = calloc(nf, sizeof(double));
-	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0;
+	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0, nkey = 0, nbank = 0;
 	double iou_sum = 0, sq_sum = 0, root_sum = 0;
 	size_t sq_n = 0;
 	/* Angle RMS per major joint (its rotation channels), over frames 1.. */
@@ -365,6 +367,9 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.silhouette = o->silhouette, .fg_threshold = o->fg_threshold,
 							.sil_cutoff = o->sil_cutoff, .coverage = o->coverage,
 							.anchor = o->twist_anchor > 0 ? anchor : NULL, .reference = o->reference, .reference_refresh = o->refresh,
+							.reference_bank = (unsigned)o->bank, .reference_points = (unsigned)o->bank_points,
+							.reference_quality = o->bank_quality, .reference_iou = o->bank_iou,
+							.reference_prefer = o->bank_prefer,
 							.dof_prior = o->twist_prior > 0 ? dprior : NULL,
 							.lo = nlim ? lo : NULL, .hi = nlim ? hi : NULL };
 
@@ -405,6 +410,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			st[res.status]++;
 			nlost += res.lost;
 			nrec += res.recovered;
+			nkey += res.keyframe;
+			nbank = res.bank_entries;
 			iou_sum += res.iou;
 		}
 		if (!prev)
@@ -413,8 +420,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			memcpy(prev + (size_t)y * f->width, f->luma + (size_t)y * f->stride, f->width);
 		cap_release(src, f);
 		/* errors of frame n */
-		double sa = 0, s2 = 0;
-		int na = 0, np = 0;
+		double sa = 0, s2 = 0, worst = 0;
+		int na = 0, np = 0, worst_j = 0;
 
 		for (int k = 0; k < nc; k++) {
 			double e = wrap180(values[k] - truth->channels[n * (size_t)nc + (size_t)k]);
@@ -448,15 +455,21 @@ static int run_clip(const struct clip *c, const struct opts *o)
 
 			s2 += d;
 			np++;
+			if (d > worst) {
+				worst = d;
+				worst_j = j;
+			}
 			if (n)
 				all2d[n2d++] = d;
 		}
 		eang[n] = na ? sa / na : 0;
 		e2d[n] = np ? s2 / np : 0;
 		if (o->verbose)
-			printf("  %s frame %3zu: %-14s it %3u rms %6.2f q %.2f  angle %6.2f deg  2D %6.2f px  %.1f ms\n",
+			printf("  %s frame %3zu: %-14s it %3u rms %6.2f q %.2f iou %.2f%s%s  angle %6.2f deg  2D %6.2f px"
+			       " (worst %s %.1f)  %.1f ms\n",
 			       c->name, n, n ? trk_status_name(res.status) : "start", res.iterations,
-			       res.rms_residual, res.quality, eang[n], e2d[n], ms[n]);
+			       res.rms_residual, res.quality, res.iou, res.keyframe ? " key" : "", res.recovered ? " rec" : "",
+			       eang[n], e2d[n], m->joints[worst_j].name, worst, ms[n]);
 		n++;
 	}
 	if (n < 2)
@@ -504,6 +517,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			if (jn[i])
 				printf(" %s %.1f", major_names[i], sqrt(jsq[i] / (double)jn[i]));
 		printf("\n");
+		if (o->reference > 0)
+			printf("  %s: %zu keyframes, %zu bank entries at the end\n", c->name, nkey, nbank);
 		rc = 0;
 	}
 cleanup:
@@ -587,6 +602,16 @@ int main(int argc, char **argv)
 			o.reference = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--refresh") && i + 1 < argc)
 			o.refresh = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--bank") && i + 1 < argc)
+			o.bank = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-points") && i + 1 < argc)
+			o.bank_points = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-quality") && i + 1 < argc)
+			o.bank_quality = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-iou") && i + 1 < argc)
+			o.bank_iou = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-prefer") && i + 1 < argc)
+			o.bank_prefer = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--plain"))
 			o.plain = 1;
 		else if (!strcmp(argv[i], "--noise") && i + 1 < argc)
@@ -606,7 +631,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
+				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}
@@ -637,7 +662,8 @@ int main(int argc, char **argv)
 	       o.fg_threshold, o.sil_cutoff, o.twist_anchor, o.twist_prior, o.limits, o.plain, o.noise, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
 	       o.guess_truth ? ", steps start at the true pose" : "");
 	if (o.reference > 0)
-		printf("track_bench: reference (appearance anchor at frame 0) weight %g, keyframe refresh %g deg\n", o.reference, o.refresh);
+		printf("track_bench: reference (appearance anchor at frame 0) weight %g, keyframe refresh %g deg, bank %d (points %d, quality %g, IoU %g, prefer %g deg)\n",
+		       o.reference, o.refresh, o.bank, o.bank_points, o.bank_quality, o.bank_iou, o.bank_prefer);
 	if (o.ortho)
 		printf("track_bench: --ortho: the scaled orthographic tracker camera, matched at the body in frame 0\n");
 	for (size_t i = 0; i < sizeof(clips) / sizeof(clips[0]); i++)

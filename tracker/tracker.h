@@ -266,6 +266,8 @@ void trk_support_render(const struct trk_capsule *caps, int n_caps, const struct
 			const struct trk_camera *cam, unsigned width, unsigned height, uint8_t *labels,
 			float *depth);
 
+#define TRK_REF_BANK_MAX 16 /* entries of a reference bank at most (trk_track_config.reference_bank) */
+
 struct trk_track_config {
 	unsigned width, height;  /* frame size */
 	unsigned levels;         /* pyramid levels, 0: automatic (see trk_pyramid_create) */
@@ -306,7 +308,30 @@ struct trk_track_config {
 	double reference_refresh; /* > 0 (with reference): a keyframe: once a rotation DOF is this
 				  * many degrees from the reference's pose and the frame is good
 				  * (quality >= 0.5, and with the silhouette not lost), the reference is
-				  * taken again from that frame; 0: the start frame for good */
+				  * taken again from that frame; 0: the start frame for good. With a
+				  * bank (reference_bank >= 2): the novelty that adds an entry, 0: 20 */
+	unsigned reference_bank;  /* >= 2 (with reference, up to TRK_REF_BANK_MAX): a bank of
+				  * references instead of one. Entry 0 is the start frame, kept for
+				  * good; an entry is added (and then kept: the earliest views have the
+				  * least drift) from a good frame (quality >= reference_quality, and
+				  * with the silhouette IoU >= reference_iou) once some segment is
+				  * turned more than reference_refresh degrees, as the camera sees it,
+				  * from its view in every entry. Each step anchors every segment to
+				  * the entry whose view of that segment is nearest frame t's (the
+				  * start frame whenever it is within reference_prefer degrees of the
+				  * nearest). 0 or 1: the single reference above */
+	unsigned reference_points; /* bank: support points stored per entry at the finest level
+				  * (a quarter per coarser level, at least 64), spread evenly over
+				  * the support when it has more; 0: 8192 */
+	double reference_quality; /* bank: a frame's least quality, and the least quality of the bank
+				  * rows it used (trk_track_result.reference_quality), to give an
+				  * entry; 0: 0.5 */
+	double reference_iou;    /* bank, with the silhouette: a frame's least IoU to give an entry,
+				  * and a segment is stored only if that share of its pixels is
+				  * foreground; 0: 0.8 */
+	double reference_prefer; /* bank: degrees within which the start frame's view of a segment
+				  * is taken over a nearer entry's (it is the only exact one); 0: 10,
+				  * < 0: never preferred */
 	/* Per-DOF priors and joint limits (arrays of trk_body_n_dofs entries, borrowed: they
 	 * must outlive the tracker; NULL: none). */
 	const double *dof_prior; /* multiplies `prior` for each DOF; NULL: 1 each */
@@ -334,7 +359,11 @@ struct trk_track_result {
 	int recovered;           /* the frame was lost and the pose was reset to the last good
 				  * one, moved with the foreground's centroid (values and cam say
 				  * where); the next step starts there */
-	int keyframe;            /* the reference was taken again from this frame (reference_refresh) */
+	int keyframe;            /* the reference was taken again from this frame (reference_refresh),
+				  * or with a bank this frame became a new entry */
+	unsigned bank_entries;   /* with a bank: entries held after this step */
+	double reference_quality; /* with a bank: share of the bank rows used at the finest level with
+				  * |It| under 10 grey levels (as quality), -1 if none was used */
 };
 
 struct trk_track; /* opaque: both frames' pyramids and gradients, the support data per level */

@@ -47,6 +47,32 @@ struct ref_support {
 	uint8_t *use;       /* per step: still seen (same segment, not turned away) at frame t */
 };
 
+/* A reference bank's entry (cfg.reference_bank): a bounded copy of one good frame's support
+ * per level, sorted by joint, with the frame's pose and how the camera saw each segment. */
+struct bank_level {
+	size_t n;
+	float *p, *nj, *nc;    /* 3 per point: point and outward normal in the joint's frame,
+				* the normal in camera coordinates at the entry's pose */
+	float *i0;
+	int *joint;
+	uint8_t *use;          /* per step: still seen as it was (bank_visibility) */
+	size_t *first, *count; /* per joint: its points are [first, first + count) */
+};
+
+struct bank_entry {
+	double *values;        /* the entry's pose */
+	double (*view)[9];     /* per joint: its rotation relative to the camera's ray to it */
+	struct bank_level lev[TRK_MAX_LEVELS];
+};
+
+/* Bank defaults (see tracker.h): novelty that adds an entry, the finest level's store, the
+ * least quality and IoU of a frame that gives one, the start frame's preference. */
+#define BANK_ADD_DEG 20.0
+#define BANK_POINTS 8192
+#define BANK_MIN_QUALITY 0.5
+#define BANK_MIN_IOU 0.8
+#define BANK_PREFER_DEG 10.0
+
 /* Reference rows: Tukey cut-off (grey levels) when robust_k is not set, as the affine
  * tracker's for real frames; a point whose normal turned more than acos(REF_MIN_COS) from
  * the reference's is dropped (its shading and foreshortening changed). */
@@ -96,6 +122,13 @@ struct trk_track {
 	double *pw, *poff;          /* per unknown: the prior's weight and offset */
 	struct ref_support ref[TRK_MAX_LEVELS];
 	double *ref_values;         /* the reference's pose */
+	/* The reference bank (cfg.reference_bank >= 2; then ref[] is not used). */
+	struct bank_entry *bank;
+	unsigned n_bank, bank_max;
+	size_t bank_cap[TRK_MAX_LEVELS]; /* points per entry and level at most */
+	int *bank_sel;              /* per joint: the entry its rows come from this step, or -1 */
+	uint8_t *owns, *bank_ok;    /* per joint: owns a capsule; may be stored now */
+	size_t *bank_pick, *bank_cursor; /* scratch: chosen support indices, per joint cursors */
 };
 
 /* The joint limits: v clamped into [lo, hi] per DOF. */
@@ -366,6 +399,308 @@ static void reference_visibility(struct trk_track *t)
 	}
 }
 
+/* ---- the reference bank (cfg.reference_bank >= 2) ---- */
+
+/* How the camera sees joint j's segment: its rotation in camera coordinates, turned (under
+ * perspective) by the rotation that takes the ray to the joint onto the camera axis, so a
+ * segment that only crosses the image keeps its view. Row-major 3x3. */
+static void segment_view(const struct trk_camera *c, const struct mo_xform *w, double v[9])
+{
+	double r[9], p[3], len, s, co, kx, ky, q[9];
+
+	mo_mat_mul(c->r, w->r, r);
+	memcpy(v, r, sizeof(r));
+	if (!(c->focal > 0))
+		return;
+	mo_mat_vec(c->r, w->t, p);
+	for (int i = 0; i < 3; i++)
+		p[i] += c->t[i];
+	len = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+	if (!(len > 0))
+		return;
+	/* Rodrigues about k = u x z / |u x z| (u = p / len), by the angle between u and z. */
+	s = hypot(p[0], p[1]) / len;
+	co = p[2] / len;
+	if (!(s > 1e-12))
+		return;
+	kx = p[1] / (s * len);
+	ky = -p[0] / (s * len);
+	q[0] = co + (1 - co) * kx * kx;
+	q[1] = (1 - co) * kx * ky;
+	q[2] = s * ky;
+	q[3] = q[1];
+	q[4] = co + (1 - co) * ky * ky;
+	q[5] = -s * kx;
+	q[6] = -s * ky;
+	q[7] = s * kx;
+	q[8] = co;
+	mo_mat_mul(q, r, v);
+}
+
+/* The angle (degrees) between two views (rotations). */
+static double view_angle(const double a[9], const double b[9])
+{
+	double tr = 0;
+
+	for (int i = 0; i < 9; i++)
+		tr += a[i] * b[i];
+	return acos(fmin(fmax((tr - 1) / 2, -1), 1)) * 180 / M_PI;
+}
+
+/* Makes bank entry e from frame t's support (sup, world and cam at frame t's pose): at each
+ * level at most bank_cap points spread evenly over the support, of the joints bank_ok allows,
+ * sorted by joint. */
+static void bank_capture(struct trk_track *t, unsigned e)
+{
+	struct bank_entry *b = &t->bank[e];
+
+	memcpy(b->values, t->values, (size_t)t->n_dofs * sizeof(double));
+	for (int j = 0; j < t->n_joints; j++)
+		segment_view(&t->cam, &t->world[j], b->view[j]);
+	for (unsigned l = 0; l < t->levels; l++) {
+		const struct level_support *s = &t->sup[l];
+		struct bank_level *bl = &b->lev[l];
+		size_t n = 0, m = s->n < t->bank_cap[l] ? s->n : t->bank_cap[l];
+
+		memset(bl->count, 0, (size_t)t->n_joints * sizeof(size_t));
+		for (size_t k = 0; k < m; k++) {
+			size_t i = k * s->n / m;
+
+			if (!t->bank_ok[s->joint[i]])
+				continue;
+			t->bank_pick[n++] = i;
+			bl->count[s->joint[i]]++;
+		}
+		for (int j = 0, f = 0; j < t->n_joints; j++) {
+			bl->first[j] = (size_t)f;
+			t->bank_cursor[j] = (size_t)f;
+			f += (int)bl->count[j];
+		}
+		for (size_t k = 0; k < n; k++) {
+			size_t i = t->bank_pick[k], o = t->bank_cursor[s->joint[i]]++;
+			const struct trk_capsule *cp = &t->caps[s->cap[i]];
+			const float *p = s->p + 3 * i;
+			double ab[3], ap[3], ab2 = 0, u = 0, d[3], len = 0;
+
+			memcpy(bl->p + 3 * o, p, 3 * sizeof(float));
+			bl->joint[o] = s->joint[i];
+			bl->i0[o] = s->i0[i];
+			/* Outward normal: from the nearest point of the capsule's axis. */
+			for (int q = 0; q < 3; q++) {
+				ab[q] = cp->b[q] - cp->a[q];
+				ap[q] = p[q] - cp->a[q];
+				ab2 += ab[q] * ab[q];
+				u += ab[q] * ap[q];
+			}
+			u = ab2 > 0 ? fmin(fmax(u / ab2, 0), 1) : 0;
+			for (int q = 0; q < 3; q++) {
+				d[q] = ap[q] - u * ab[q];
+				len += d[q] * d[q];
+			}
+			len = len > 0 ? sqrt(len) : 1;
+			for (int q = 0; q < 3; q++)
+				bl->nj[3 * o + q] = (float)(d[q] / len);
+			to_camera(&t->cam, t->world, s->joint[i], bl->nj + 3 * o, bl->nc + 3 * o);
+		}
+		bl->n = n;
+	}
+}
+
+/* Per segment, the entry whose view of it is nearest frame t's (world, cam), the start frame
+ * when it is within reference_prefer degrees of that; -1 where no entry holds the segment. */
+static void bank_select(struct trk_track *t)
+{
+	for (int j = 0; j < t->n_joints; j++) {
+		double v[9], best = INFINITY, d0 = INFINITY;
+		int sel = -1;
+
+		t->bank_sel[j] = -1;
+		if (!t->owns[j])
+			continue;
+		segment_view(&t->cam, &t->world[j], v);
+		for (unsigned e = 0; e < t->n_bank; e++) {
+			if (!t->bank[e].lev[0].count[j])
+				continue;
+			double d = view_angle(v, t->bank[e].view[j]);
+
+			if (e == 0)
+				d0 = d;
+			if (d < best) {
+				best = d;
+				sel = (int)e;
+			}
+		}
+		if (t->cfg.reference_prefer >= 0 && d0 <= best + t->cfg.reference_prefer)
+			sel = 0;
+		t->bank_sel[j] = sel;
+	}
+}
+
+/* reference_visibility for the selected entries' points. */
+static void bank_visibility(struct trk_track *t)
+{
+	for (unsigned l = 0; l < t->levels; l++) {
+		const struct level_support *s = &t->sup[l];
+		struct trk_camera c = level_camera(&t->cam, l);
+
+		for (int j = 0; j < t->n_joints; j++) {
+			double rr[9], tt[3], sc = c.focal > 0 ? 1 : c.scale;
+
+			mo_mat_mul(c.r, t->world[j].r, rr);
+			mo_mat_vec(c.r, t->world[j].t, tt);
+			for (int i = 0; i < 9; i++)
+				t->m[j][i] = sc * rr[i];
+			for (int i = 0; i < 3; i++)
+				t->m[j][9 + i] = sc * (tt[i] + c.t[i]);
+		}
+		for (int j = 0; j < t->n_joints; j++) {
+			if (t->bank_sel[j] < 0)
+				continue;
+			struct bank_level *bl = &t->bank[t->bank_sel[j]].lev[l];
+
+			for (size_t i = bl->first[j]; i < bl->first[j] + bl->count[j]; i++) {
+				double img[2], z;
+				float n[3];
+
+				bl->use[i] = 0;
+				project_point(t->m[j], bl->p + 3 * i, &c, img, &z);
+				long x = lround(img[0]), y = lround(img[1]);
+
+				if (x < 0 || y < 0 || x >= (long)s->w || y >= (long)s->h)
+					continue;
+				size_t k = (size_t)y * s->w + (size_t)x;
+				uint8_t lab = s->labels[k];
+
+				if (!lab || lab == 255 || t->caps[lab - 1].joint != j)
+					continue;
+				double tol = REF_DEPTH_TOL * t->caps[lab - 1].radius * (c.focal > 0 ? 1 : c.scale);
+
+				if (!(fabs(z - s->depth[k]) < tol))
+					continue;
+				to_camera(&t->cam, t->world, j, bl->nj + 3 * i, n);
+				if (n[0] * bl->nc[3 * i] + n[1] * bl->nc[3 * i + 1] + n[2] * bl->nc[3 * i + 2] < REF_MIN_COS)
+					continue;
+				bl->use[i] = 1;
+			}
+		}
+	}
+}
+
+/* After a step (frame t+1 is now frame t): adds frame t to the bank if it is good and some
+ * segment it may store is turned more than reference_refresh degrees from its view in every
+ * entry. Returns 1 if it did. */
+static int bank_consider(struct trk_track *t, const struct trk_track_result *res, int sil)
+{
+	double novelty = 0;
+
+	/* The bank's own rows must agree with the estimate too (their quality, like the frame's):
+	 * a track that jumped to a wrong pose (the sign of an out-of-plane turn) would otherwise be
+	 * kept for good in the entry. */
+	if (t->n_bank >= t->bank_max || res->recovered || res->lost || res->quality < t->cfg.reference_quality ||
+	    (res->reference_quality >= 0 && res->reference_quality < t->cfg.reference_quality) ||
+	    !(res->status == TRK_CONVERGED || res->status == TRK_MAX_ITERATIONS) ||
+	    (sil && res->iou < t->cfg.reference_iou))
+		return 0;
+	for (int j = 0; j < t->n_joints; j++) {
+		double v[9], near = INFINITY;
+
+		/* A segment is stored when it has enough pixels and, with the silhouette, most of
+		 * them are foreground (its own quality). */
+		t->bank_ok[j] = t->owns[j] && t->sup[0].count[j] >= TRK_MIN_SEGMENT_PIXELS &&
+				(!sil || trk_track_segment_quality(t, j) >= t->cfg.reference_iou);
+		if (!t->bank_ok[j])
+			continue;
+		segment_view(&t->cam, &t->world[j], v);
+		for (unsigned e = 0; e < t->n_bank; e++)
+			if (t->bank[e].lev[0].count[j])
+				near = fmin(near, view_angle(v, t->bank[e].view[j]));
+		novelty = fmax(novelty, near);
+	}
+	if (!(novelty > t->cfg.reference_refresh))
+		return 0;
+	bank_capture(t, t->n_bank++);
+	return 1;
+}
+
+/* The bank's buffers, all made here: entries of bank_cap points per level (the finest level's
+ * reference_points, a quarter per coarser level, at least 64, at most the level's pixels). */
+static void bank_create(struct trk_track *t)
+{
+	size_t pick = 0;
+
+	t->bank_max = t->cfg.reference_bank < TRK_REF_BANK_MAX ? t->cfg.reference_bank : TRK_REF_BANK_MAX;
+	if (!(t->cfg.reference_refresh > 0))
+		t->cfg.reference_refresh = BANK_ADD_DEG;
+	if (!t->cfg.reference_points)
+		t->cfg.reference_points = BANK_POINTS;
+	if (!(t->cfg.reference_quality > 0))
+		t->cfg.reference_quality = BANK_MIN_QUALITY;
+	if (!(t->cfg.reference_iou > 0))
+		t->cfg.reference_iou = BANK_MIN_IOU;
+	if (t->cfg.reference_prefer == 0)
+		t->cfg.reference_prefer = BANK_PREFER_DEG;
+	for (unsigned l = 0; l < t->levels; l++) {
+		size_t cap = t->cfg.reference_points >> (2 * l), px = (size_t)t->sup[l].w * t->sup[l].h;
+
+		cap = cap < 64 ? 64 : cap;
+		t->bank_cap[l] = cap < px ? cap : px;
+		pick = t->bank_cap[l] > pick ? t->bank_cap[l] : pick;
+	}
+	t->bank = xcalloc(t->bank_max, sizeof(*t->bank));
+	for (unsigned e = 0; e < t->bank_max; e++) {
+		struct bank_entry *b = &t->bank[e];
+
+		b->values = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
+		b->view = xcalloc((size_t)t->n_joints, sizeof(*b->view));
+		for (unsigned l = 0; l < t->levels; l++) {
+			struct bank_level *bl = &b->lev[l];
+			size_t cap = t->bank_cap[l];
+
+			bl->p = xcalloc(3 * cap, sizeof(float));
+			bl->nj = xcalloc(3 * cap, sizeof(float));
+			bl->nc = xcalloc(3 * cap, sizeof(float));
+			bl->i0 = xcalloc(cap, sizeof(float));
+			bl->joint = xcalloc(cap, sizeof(int));
+			bl->use = xcalloc(cap, 1);
+			bl->first = xcalloc((size_t)t->n_joints, sizeof(size_t));
+			bl->count = xcalloc((size_t)t->n_joints, sizeof(size_t));
+		}
+	}
+	t->bank_sel = xcalloc((size_t)t->n_joints, sizeof(int));
+	t->owns = xcalloc((size_t)t->n_joints, 1);
+	t->bank_ok = xcalloc((size_t)t->n_joints, 1);
+	t->bank_pick = xcalloc(pick, sizeof(size_t));
+	t->bank_cursor = xcalloc((size_t)t->n_joints, sizeof(size_t));
+	for (int c = 0; c < t->n_caps; c++)
+		t->owns[t->caps[c].joint] = 1;
+}
+
+static void bank_destroy(struct trk_track *t)
+{
+	for (unsigned e = 0; t->bank && e < t->bank_max; e++) {
+		struct bank_entry *b = &t->bank[e];
+
+		free(b->values);
+		free(b->view);
+		for (unsigned l = 0; l < TRK_MAX_LEVELS; l++) {
+			free(b->lev[l].p);
+			free(b->lev[l].nj);
+			free(b->lev[l].nc);
+			free(b->lev[l].i0);
+			free(b->lev[l].joint);
+			free(b->lev[l].use);
+			free(b->lev[l].first);
+			free(b->lev[l].count);
+		}
+	}
+	free(t->bank);
+	free(t->bank_sel);
+	free(t->owns);
+	free(t->bank_ok);
+	free(t->bank_pick);
+	free(t->bank_cursor);
+}
+
 int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *body,
 		     const struct trk_capsule *caps, int n_caps, struct trk_track **out)
 {
@@ -420,7 +755,7 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 		s->joint = xcalloc(n, sizeof(int));
 		s->cap = xcalloc(n, sizeof(int));
 		s->i0 = xcalloc(n, sizeof(float));
-		if (cfg->reference > 0) {
+		if (cfg->reference > 0 && cfg->reference_bank < 2) {
 			struct ref_support *r = &t->ref[l];
 
 			r->p = xcalloc(3 * n, sizeof(float));
@@ -468,6 +803,8 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 	t->ref_values = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->world = xcalloc((size_t)nj, sizeof(*t->world));
 	t->m = xcalloc((size_t)nj, sizeof(*t->m));
+	if (cfg->reference > 0 && cfg->reference_bank >= 2)
+		bank_create(t);
 	*out = t;
 	return 0;
 }
@@ -523,6 +860,7 @@ void trk_track_destroy(struct trk_track *t)
 	free(t->ref_values);
 	free(t->world);
 	free(t->m);
+	bank_destroy(t);
 	free(t);
 }
 
@@ -552,8 +890,15 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
 	t->have_guess = 0;
 	t->have_good = 0;
 	build_support(t);
-	if (t->cfg.reference > 0)
+	if (t->bank) {
+		/* Entry 0, the start frame: every segment it shows. */
+		for (int j = 0; j < t->n_joints; j++)
+			t->bank_ok[j] = t->owns[j];
+		bank_capture(t, 0);
+		t->n_bank = 1;
+	} else if (t->cfg.reference > 0) {
 		capture_reference(t);
+	}
 	return 0;
 }
 
@@ -740,11 +1085,15 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 			est_cam.scale *= t->cam.scale / t->prev_cam.scale;
 	}
 	clamp_limits(t, t->est);
-	int use_ref = t->cfg.reference > 0;
+	int use_bank = t->bank != NULL, use_ref = t->cfg.reference > 0 && !use_bank;
 	double rk = t->cfg.robust_k > 0 ? t->cfg.robust_k : REF_TUKEY_K, rk2 = rk * rk;
 
 	if (use_ref)
 		reference_visibility(t);
+	if (use_bank) {
+		bank_select(t);
+		bank_visibility(t);
+	}
 	for (int l = (int)t->levels - 1; l >= 0; l--) {
 		const struct level_support *s = &t->sup[l];
 		const struct trk_image *i1 = trk_pyramid_level(t->pyr[nxt], (unsigned)l);
@@ -813,6 +1162,41 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 						      t->cfg.reference * (1 - u) * (1 - u));
 				}
 				ssr *= t->cfg.reference;
+			}
+			/* The bank's rows: the same, each segment against its selected entry. */
+			if (use_bank) {
+				size_t bn = 0, bgood = 0;
+
+				for (int j = 0; j < t->n_joints; j++) {
+					if (t->bank_sel[j] < 0)
+						continue;
+					const struct bank_level *bl = &t->bank[t->bank_sel[j]].lev[l];
+
+					for (size_t i = bl->first[j]; i < bl->first[j] + bl->count[j]; i++) {
+						if (!bl->use[i])
+							continue;
+						double img[2], z;
+						float v[3];
+
+						project_point(t->m[j], bl->p + 3 * i, &c, img, &z);
+						if (!sample3(i1, &t->gx[l], &t->gy[l], img[0], img[1], v))
+							continue;
+						double r = bl->i0[i] - v[0], u = r * r / rk2;
+
+						bn++;
+						bgood += fabs(r) < 10;
+						if (u >= 1) {
+							ssr += rk2 / 3;
+							continue;
+						}
+						ssr += rk2 / 3 * (1 - (1 - u) * (1 - u) * (1 - u));
+						trk_chain_add(t->chain, j, img, z, v[1], v[2], r,
+							      t->cfg.reference * (1 - u) * (1 - u));
+					}
+				}
+				ssr *= t->cfg.reference;
+				if (l == 0)
+					res->reference_quality = bn ? (double)bgood / (double)bn : -1;
 			}
 			/* Silhouette rows: each model outline pixel, moved with its joint, should land
 			 * on the foreground's outline pixels (signed distance -0.5 there, at this
@@ -1008,7 +1392,10 @@ out:
 			res->recovered = 1;
 		}
 	}
-	if (t->cfg.reference > 0 && t->cfg.reference_refresh > 0 && !res->recovered && !res->lost &&
+	if (use_bank) {
+		res->keyframe = bank_consider(t, res, sil);
+		res->bank_entries = t->n_bank;
+	} else if (t->cfg.reference > 0 && t->cfg.reference_refresh > 0 && !res->recovered && !res->lost &&
 	    res->quality >= 0.5 && (res->status == TRK_CONVERGED || res->status == TRK_MAX_ITERATIONS)) {
 		double far = 0;
 
