@@ -16,7 +16,10 @@
  * DOF towards the start pose with G times its twist share squared (trk_twist_share),
  * --twist-prior G multiplies the prior towards frame t by 1 + G share^2, --limits clamps to
  * trk_cmu_limits (CMU skeletons). --reference W adds the appearance anchor's rows (the start
- * frame's support, trk_track_config.reference) and --refresh DEG its keyframes. The silhouette's
+ * frame's support, trk_track_config.reference) and --refresh DEG its keyframes; --bank N keeps a
+ * bank of up to N references instead (reference_bank; --refresh is then the novelty that adds an
+ * entry, --bank-points/-quality/-iou/-prefer its other settings), and -v prints per frame the
+ * worst joint and whether the frame became a keyframe or was recovered. The silhouette's
  * background is the renders' flat level (--bg-level, 90).
  *
  * Cases 4 and 5 are the issue's benchmark: 10 s (300 frames) at 640x480, 30 fps, textured,
