@@ -19,7 +19,9 @@
  * frame's support, trk_track_config.reference) and --refresh DEG its keyframes; --bank N keeps a
  * bank of up to N references instead (reference_bank; --refresh is then the novelty that adds an
  * entry, --bank-points/-quality/-iou/-prefer its other settings), and -v prints per frame the
- * worst joint and whether the frame became a keyframe or was recovered. The silhouette's
+ * worst joint and whether the frame became a keyframe or was recovered. --bank-truth K fills the
+ * bank with the true pose of every K-th frame instead of the tracker's own keyframes (what an
+ * exact bank could do). The silhouette's
  * background is the renders' flat level (--bg-level, 90).
  *
  * Cases 4 and 5 are the issue's benchmark: 10 s (300 frames) at 640x480, 30 fps, textured,
@@ -157,6 +159,7 @@ struct opts {
 	double twist_anchor, twist_prior, reference, refresh; /* per-DOF priors: gain times trk_twist_share^2 */
 	double bank_quality, bank_iou, bank_prefer;       /* --bank-quality, --bank-iou, --bank-prefer */
 	int bank, bank_points;                            /* --bank N, --bank-points P */
+	int bank_truth;                                   /* --bank-truth K: entries at the truth */
 	double noise;                     /* --noise: sensor noise sigma of the new render */
 	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
 	int ortho;                        /* --ortho: the scaled orthographic camera on any render */
@@ -300,10 +303,12 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	double jsq[N_MAJOR] = { 0 };
 	size_t jn[N_MAJOR] = { 0 };
 	int *major_of = calloc((size_t)nc + 1, sizeof(int));
+	double *j2d = calloc((size_t)nj, sizeof(double)); /* per joint: summed 2D error, count */
+	size_t *j2dn = calloc((size_t)nj, sizeof(size_t));
 	struct trk_camera cam, cam0;
 	uint8_t *prev = NULL;
 	int *map = NULL, nfree;
-	double *rv = NULL;
+	double *rv = NULL, *tv = NULL;
 	const struct rnd_camera *rcam = &truth->camera;
 
 	for (int i = 0; i < n_caps; i++) {
@@ -339,6 +344,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	nfree = 0;
 	map = calloc((size_t)nc + 1, sizeof(int));
 	rv = calloc((size_t)nc + 1, sizeof(double));
+	tv = calloc((size_t)nc + 1, sizeof(double));
 	if (trk_body_create_held(m, o->hold ? o->hold : c->hold, values, &tbr, map, &nfree))
 		goto cleanup;
 #define TO_RV(full) do { for (int k_ = 0; k_ < nfree; k_++) rv[k_] = (full)[map[k_]]; } while (0)
@@ -371,7 +377,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.sil_cutoff = o->sil_cutoff, .coverage = o->coverage,
 							.anchor = o->twist_anchor > 0 ? anchor : NULL, .reference = o->reference, .reference_refresh = o->refresh,
 							.reference_bank = (unsigned)o->bank, .reference_points = (unsigned)o->bank_points,
-							.reference_quality = o->bank_quality, .reference_iou = o->bank_iou,
+							.reference_quality = o->bank_truth > 0 ? 2 : o->bank_quality, .reference_iou = o->bank_iou,
 							.reference_prefer = o->bank_prefer,
 							.dof_prior = o->twist_prior > 0 ? dprior : NULL,
 							.lo = nlim ? lo : NULL, .hi = nlim ? hi : NULL };
@@ -409,6 +415,12 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			}
 			trk_track_step(tt, f, rv, &cam, &res);
 			FROM_RV();
+			if (o->bank_truth > 0 && n % (size_t)o->bank_truth == 0) {
+				/* The oracle bank: entries at the true pose, every K frames. */
+				for (int k = 0; k < nfree; k++)
+					tv[k] = truth->channels[n * (size_t)nc + (size_t)map[k]];
+				nkey += trk_track_bank_add(tt, tv) == 0;
+			}
 			ms[n] = 1e3 * (now_cpu() - t0);
 			st[res.status]++;
 			nlost += res.lost;
@@ -462,8 +474,11 @@ static int run_clip(const struct clip *c, const struct opts *o)
 				worst = d;
 				worst_j = j;
 			}
-			if (n)
+			if (n) {
 				all2d[n2d++] = d;
+				j2d[j] += d;
+				j2dn[j]++;
+			}
 		}
 		eang[n] = na ? sa / na : 0;
 		e2d[n] = np ? s2 / np : 0;
@@ -520,14 +535,42 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			if (jn[i])
 				printf(" %s %.1f", major_names[i], sqrt(jsq[i] / (double)jn[i]));
 		printf("\n");
+		/* Which joints carry the 2D error: the five worst by their mean, and the share of the
+		 * total that the hands' joints (Hand, Finger, Thumb in the name) carry. */
+		{
+			double tot = 0, hands = 0;
+
+			printf("  %s: worst joints in 2D (mean px):", c->name);
+			for (int j = 0; j < nj; j++) {
+				tot += j2d[j];
+				if (strstr(m->joints[j].name, "Hand") || strstr(m->joints[j].name, "Finger") ||
+				    strstr(m->joints[j].name, "Thumb"))
+					hands += j2d[j];
+			}
+			for (int w = 0; w < 5; w++) {
+				int bj = -1;
+
+				for (int j = 0; j < nj; j++)
+					if (j2dn[j] && (bj < 0 || j2d[j] / (double)j2dn[j] > j2d[bj] / (double)j2dn[bj]))
+						bj = j;
+				if (bj < 0)
+					break;
+				printf(" %s %.1f", m->joints[bj].name, j2d[bj] / (double)j2dn[bj]);
+				j2dn[bj] = 0; /* taken */
+			}
+			printf(" | hands' share of the 2D error %.0f %%\n", tot > 0 ? 100 * hands / tot : 0);
+		}
 		if (o->reference > 0)
 			printf("  %s: %zu keyframes, %zu bank entries at the end\n", c->name, nkey, nbank);
 		rc = 0;
 	}
 cleanup:
 	free(major_of);
+	free(j2d);
+	free(j2dn);
 	free(map);
 	free(rv);
+	free(tv);
 	free(share);
 	free(anchor);
 	free(dprior);
@@ -607,6 +650,8 @@ int main(int argc, char **argv)
 			o.refresh = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--bank") && i + 1 < argc)
 			o.bank = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-truth") && i + 1 < argc)
+			o.bank_truth = atoi(argv[++i]);
 		else if (!strcmp(argv[i], "--bank-points") && i + 1 < argc)
 			o.bank_points = atoi(argv[++i]);
 		else if (!strcmp(argv[i], "--bank-quality") && i + 1 < argc)
@@ -634,7 +679,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
+				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}

@@ -386,6 +386,13 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
 int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, struct trk_camera *cam,
 		   struct trk_track_result *res);
 
+/* Adds the last frame (frame t, the one the last step or the start took) to the reference
+ * bank as seen at the pose `values` (trk_body_n_dofs channel values; a pose known from outside:
+ * a correction, a calibration pose, the truth of a benchmark), every segment with enough pixels
+ * stored. The track's own pose is kept. Returns 0, -ENODATA (not started, or no bank) or
+ * -ENOSPC (the bank is full). Does not allocate. */
+int trk_track_bank_add(struct trk_track *t, const double *values);
+
 /* A body for tracking with some channels held fixed (trk_limits.c): the skeleton rebuilt
  * without the channels that patterns select (mo_select_channels syntax, NULL or "" for none),
  * a held position at its value in `values` (the skeleton's channel values, e.g. the first

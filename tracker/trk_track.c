@@ -902,6 +902,25 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
 	return 0;
 }
 
+int trk_track_bank_add(struct trk_track *t, const double *values)
+{
+	if (!t->started || !t->bank)
+		return -ENODATA;
+	if (t->n_bank >= t->bank_max)
+		return -ENOSPC;
+	/* Frame t at the given pose: its support made there, kept, then made again at the
+	 * track's own pose. */
+	memcpy(t->est, t->values, (size_t)t->n_dofs * sizeof(double));
+	memcpy(t->values, values, (size_t)t->n_dofs * sizeof(double));
+	build_support(t);
+	for (int j = 0; j < t->n_joints; j++)
+		t->bank_ok[j] = t->owns[j] && t->sup[0].count[j] >= TRK_MIN_SEGMENT_PIXELS;
+	bank_capture(t, t->n_bank++);
+	memcpy(t->values, t->est, (size_t)t->n_dofs * sizeof(double));
+	build_support(t);
+	return 0;
+}
+
 /* Overall and per-segment agreement of the model (level-0 support at the new pose) with the
  * foreground of frame t+1: intersection over union, and per joint the share of its pixels that
  * are foreground. Remembers the pose as the last good one, or flags the frame lost. */
