@@ -21,7 +21,8 @@
  * entry, --bank-points/-quality/-iou/-prefer its other settings), and -v prints per frame the
  * worst joint and whether the frame became a keyframe or was recovered. --bank-truth K fills the
  * bank with the true pose of every K-th frame instead of the tracker's own keyframes (what an
- * exact bank could do). The silhouette's
+ * exact bank could do). --reference-k K sets the anchor rows' Tukey cut-off (grey levels). The
+ * silhouette's
  * background is the renders' flat level (--bg-level, 90).
  *
  * Cases 4 and 5 are the issue's benchmark: 10 s (300 frames) at 640x480, 30 fps, textured,
@@ -160,6 +161,7 @@ struct opts {
 	double bank_quality, bank_iou, bank_prefer;       /* --bank-quality, --bank-iou, --bank-prefer */
 	int bank, bank_points;                            /* --bank N, --bank-points P */
 	int bank_truth;                                   /* --bank-truth K: entries at the truth */
+	double reference_k;                               /* --reference-k K: the anchor's Tukey cut-off */
 	double noise;                     /* --noise: sensor noise sigma of the new render */
 	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
 	int ortho;                        /* --ortho: the scaled orthographic camera on any render */
@@ -378,7 +380,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.anchor = o->twist_anchor > 0 ? anchor : NULL, .reference = o->reference, .reference_refresh = o->refresh,
 							.reference_bank = (unsigned)o->bank, .reference_points = (unsigned)o->bank_points,
 							.reference_quality = o->bank_truth > 0 ? 2 : o->bank_quality, .reference_iou = o->bank_iou,
-							.reference_prefer = o->bank_prefer,
+							.reference_prefer = o->bank_prefer, .reference_cutoff = o->reference_k,
 							.dof_prior = o->twist_prior > 0 ? dprior : NULL,
 							.lo = nlim ? lo : NULL, .hi = nlim ? hi : NULL };
 
@@ -650,6 +652,8 @@ int main(int argc, char **argv)
 			o.refresh = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--bank") && i + 1 < argc)
 			o.bank = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--reference-k") && i + 1 < argc)
+			o.reference_k = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--bank-truth") && i + 1 < argc)
 			o.bank_truth = atoi(argv[++i]);
 		else if (!strcmp(argv[i], "--bank-points") && i + 1 < argc)
@@ -679,7 +683,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
+				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--reference-k K] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}

@@ -74,6 +74,9 @@ static const char usage_text[] =
     "                            the first frame (drift control without a background; 0: off,\n"
     "                            3 measured best); with DEG the reference is taken again from\n"
     "                            a good frame once a joint has turned DEG degrees from it\n"
+    "      --reference-bank N    keep up to N (2-16) references with --reference: the first\n"
+    "                            frame and good frames whose view of some segment is new (DEG\n"
+    "                            of --reference, 20), each segment held to the nearest view\n"
     "      --no-limits           no anatomical joint limits (default: CMU joint names limited)\n"
     "      --log L.jsonl         per frame: status, iterations, residual, quality, IoU with the\n"
     "                            silhouette, lost/recovered, per-joint quality, 2D joints, channels\n"
@@ -86,6 +89,7 @@ struct options {
 	int have_box;
 	double radius_scale, robust, prior, silhouette, coverage, fg_threshold, twist_anchor;
 	double reference, reference_refresh;
+	long reference_bank;
 	int no_limits;
 	int predict, quiet, free_scale;
 };
@@ -95,7 +99,7 @@ static int parse(int argc, char **argv, struct options *o)
 {
 	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE,
 	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX, O_SKELETON,
-	       O_ANCHOR, O_NOLIM, O_REF };
+	       O_ANCHOR, O_NOLIM, O_REF, O_BANK };
 	static const struct option opts[] = {
 		{ "output", required_argument, NULL, 'o' },     { "init", required_argument, NULL, O_INIT },
 		{ "init-frame", required_argument, NULL, O_INIT_FRAME },
@@ -112,6 +116,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "skeleton", required_argument, NULL, O_SKELETON },
 		{ "twist-anchor", required_argument, NULL, O_ANCHOR }, { "no-limits", no_argument, NULL, O_NOLIM },
 		{ "reference", required_argument, NULL, O_REF },
+		{ "reference-bank", required_argument, NULL, O_BANK },
 		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -175,6 +180,10 @@ static int parse(int argc, char **argv, struct options *o)
 				return cli_usage_error("track", "--reference %s: expected W or W,DEG, numbers >= 0", optarg);
 			break;
 		}
+		case O_BANK:
+			if (cli_parse_long("--reference-bank", optarg, 0, TRK_REF_BANK_MAX, &o->reference_bank))
+				return 2;
+			break;
 		case O_PRIOR:
 			if (cli_parse_double("--prior", optarg, &o->prior))
 				return 2;
@@ -471,6 +480,7 @@ static int run(const struct options *o)
 							.coverage = o->coverage, .fg_threshold = o->fg_threshold,
 							.anchor = o->twist_anchor > 0 ? anchor : NULL,
 							.reference = o->reference, .reference_refresh = o->reference_refresh,
+							.reference_bank = (unsigned)o->reference_bank,
 							.lo = n_limited ? lo : NULL, .hi = n_limited ? hi : NULL };
 
 			if (rc_cam && (f->width != rc_cam->width || f->height != rc_cam->height)) {

@@ -310,6 +310,11 @@ struct trk_track_config {
 				  * (quality >= 0.5, and with the silhouette not lost), the reference is
 				  * taken again from that frame; 0: the start frame for good. With a
 				  * bank (reference_bank >= 2): the novelty that adds an entry, 0: 20 */
+	double reference_cutoff; /* > 0: the Tukey cut-off (grey levels) of the reference rows instead
+				  * of robust_k or 20. A large one (120) suits a figure that never hides
+				  * a part of itself (the planar hop: 12.3 -> 4.2 px), but it costs the
+				  * walks and dances, whose rows the cut-off keeps from occluded and
+				  * reshaded pixels (docs/tracker.md, seventh part) */
 	unsigned reference_bank;  /* >= 2 (with reference, up to TRK_REF_BANK_MAX): a bank of
 				  * references instead of one. Entry 0 is the start frame, kept for
 				  * good; an entry is added (and then kept: the earliest views have the

@@ -57,6 +57,7 @@ struct bank_level {
 	int *joint;
 	uint8_t *use;          /* per step: still seen as it was (bank_visibility) */
 	size_t *first, *count; /* per joint: its points are [first, first + count) */
+	double wscale;         /* support pixels per stored point: each row stands for that many */
 };
 
 struct bank_entry {
@@ -471,6 +472,8 @@ static void bank_capture(struct trk_track *t, unsigned e)
 			t->bank_pick[n++] = i;
 			bl->count[s->joint[i]]++;
 		}
+		/* A thinned support keeps its weight: the anchor pulls as the whole support would. */
+		bl->wscale = m ? (double)s->n / (double)m : 1;
 		for (int j = 0, f = 0; j < t->n_joints; j++) {
 			bl->first[j] = (size_t)f;
 			t->bank_cursor[j] = (size_t)f;
@@ -1105,7 +1108,10 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 	}
 	clamp_limits(t, t->est);
 	int use_bank = t->bank != NULL, use_ref = t->cfg.reference > 0 && !use_bank;
-	double rk = t->cfg.robust_k > 0 ? t->cfg.robust_k : REF_TUKEY_K, rk2 = rk * rk;
+	double rk = t->cfg.reference_cutoff > 0 ? t->cfg.reference_cutoff
+		    : t->cfg.robust_k > 0   ? t->cfg.robust_k
+					    : REF_TUKEY_K;
+	double rk2 = rk * rk;
 
 	if (use_ref)
 		reference_visibility(t);
@@ -1190,6 +1196,7 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 					if (t->bank_sel[j] < 0)
 						continue;
 					const struct bank_level *bl = &t->bank[t->bank_sel[j]].lev[l];
+					double ws = bl->wscale;
 
 					for (size_t i = bl->first[j]; i < bl->first[j] + bl->count[j]; i++) {
 						if (!bl->use[i])
@@ -1205,12 +1212,12 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 						bn++;
 						bgood += fabs(r) < 10;
 						if (u >= 1) {
-							ssr += rk2 / 3;
+							ssr += ws * rk2 / 3;
 							continue;
 						}
-						ssr += rk2 / 3 * (1 - (1 - u) * (1 - u) * (1 - u));
+						ssr += ws * rk2 / 3 * (1 - (1 - u) * (1 - u) * (1 - u));
 						trk_chain_add(t->chain, j, img, z, v[1], v[2], r,
-							      t->cfg.reference * (1 - u) * (1 - u));
+							      ws * t->cfg.reference * (1 - u) * (1 - u));
 					}
 				}
 				ssr *= t->cfg.reference;
