@@ -474,10 +474,12 @@ static void bank_capture(struct trk_track *t, unsigned e)
 		}
 		/* A thinned support keeps its weight: the anchor pulls as the whole support would. */
 		bl->wscale = m ? (double)s->n / (double)m : 1;
-		for (int j = 0, f = 0; j < t->n_joints; j++) {
-			bl->first[j] = (size_t)f;
-			t->bank_cursor[j] = (size_t)f;
-			f += (int)bl->count[j];
+		size_t f = 0;
+
+		for (int j = 0; j < t->n_joints; j++) {
+			bl->first[j] = f;
+			t->bank_cursor[j] = f;
+			f += bl->count[j];
 		}
 		for (size_t k = 0; k < n; k++) {
 			size_t i = t->bank_pick[k], o = t->bank_cursor[s->joint[i]]++;
