@@ -16,7 +16,13 @@
  * DOF towards the start pose with G times its twist share squared (trk_twist_share),
  * --twist-prior G multiplies the prior towards frame t by 1 + G share^2, --limits clamps to
  * trk_cmu_limits (CMU skeletons). --reference W adds the appearance anchor's rows (the start
- * frame's support, trk_track_config.reference) and --refresh DEG its keyframes. The silhouette's
+ * frame's support, trk_track_config.reference) and --refresh DEG its keyframes; --bank N keeps a
+ * bank of up to N references instead (reference_bank; --refresh is then the novelty that adds an
+ * entry, --bank-points/-quality/-iou/-prefer its other settings), and -v prints per frame the
+ * worst joint and whether the frame became a keyframe or was recovered. --bank-truth K fills the
+ * bank with the true pose of every K-th frame instead of the tracker's own keyframes (what an
+ * exact bank could do). --reference-k K sets the anchor rows' Tukey cut-off (grey levels). The
+ * silhouette's
  * background is the renders' flat level (--bg-level, 90).
  *
  * Cases 4 and 5 are the issue's benchmark: 10 s (300 frames) at 640x480, 30 fps, textured,
@@ -152,6 +158,10 @@ done:
 struct opts {
 	double radius_scale, robust, prior, scale_prior, silhouette, coverage, fg_threshold, sil_cutoff, bg_level, ambient;
 	double twist_anchor, twist_prior, reference, refresh; /* per-DOF priors: gain times trk_twist_share^2 */
+	double bank_quality, bank_iou, bank_prefer;       /* --bank-quality, --bank-iou, --bank-prefer */
+	int bank, bank_points;                            /* --bank N, --bank-points P */
+	int bank_truth;                                   /* --bank-truth K: entries at the truth */
+	double reference_k;                               /* --reference-k K: the anchor's Tukey cut-off */
 	double noise;                     /* --noise: sensor noise sigma of the new render */
 	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
 	int ortho;                        /* --ortho: the scaled orthographic camera on any render */
@@ -285,7 +295,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	size_t nf = truth->n_frames;
 	double *e2d = calloc(nf, sizeof(double)), *eang = calloc(nf, sizeof(double));
 	double *all2d = calloc(nf * (size_t)nj, sizeof(double)), *ms = calloc(nf, sizeof(double));
-	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0;
+	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0, nkey = 0, nbank = 0;
 	double iou_sum = 0, sq_sum = 0, root_sum = 0;
 	size_t sq_n = 0;
 	/* Angle RMS per major joint (its rotation channels), over frames 1.. */
@@ -295,10 +305,12 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	double jsq[N_MAJOR] = { 0 };
 	size_t jn[N_MAJOR] = { 0 };
 	int *major_of = calloc((size_t)nc + 1, sizeof(int));
+	double *j2d = calloc((size_t)nj, sizeof(double)); /* per joint: summed 2D error, count */
+	size_t *j2dn = calloc((size_t)nj, sizeof(size_t));
 	struct trk_camera cam, cam0;
 	uint8_t *prev = NULL;
 	int *map = NULL, nfree;
-	double *rv = NULL;
+	double *rv = NULL, *tv = NULL;
 	const struct rnd_camera *rcam = &truth->camera;
 
 	for (int i = 0; i < n_caps; i++) {
@@ -334,6 +346,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	nfree = 0;
 	map = calloc((size_t)nc + 1, sizeof(int));
 	rv = calloc((size_t)nc + 1, sizeof(double));
+	tv = calloc((size_t)nc + 1, sizeof(double));
 	if (trk_body_create_held(m, o->hold ? o->hold : c->hold, values, &tbr, map, &nfree))
 		goto cleanup;
 #define TO_RV(full) do { for (int k_ = 0; k_ < nfree; k_++) rv[k_] = (full)[map[k_]]; } while (0)
@@ -365,6 +378,9 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.silhouette = o->silhouette, .fg_threshold = o->fg_threshold,
 							.sil_cutoff = o->sil_cutoff, .coverage = o->coverage,
 							.anchor = o->twist_anchor > 0 ? anchor : NULL, .reference = o->reference, .reference_refresh = o->refresh,
+							.reference_bank = (unsigned)o->bank, .reference_points = (unsigned)o->bank_points,
+							.reference_quality = o->bank_truth > 0 ? 2 : o->bank_quality, .reference_iou = o->bank_iou,
+							.reference_prefer = o->bank_prefer, .reference_cutoff = o->reference_k,
 							.dof_prior = o->twist_prior > 0 ? dprior : NULL,
 							.lo = nlim ? lo : NULL, .hi = nlim ? hi : NULL };
 
@@ -401,10 +417,18 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			}
 			trk_track_step(tt, f, rv, &cam, &res);
 			FROM_RV();
+			if (o->bank_truth > 0 && n % (size_t)o->bank_truth == 0) {
+				/* The oracle bank: entries at the true pose, every K frames. */
+				for (int k = 0; k < nfree; k++)
+					tv[k] = truth->channels[n * (size_t)nc + (size_t)map[k]];
+				nkey += trk_track_bank_add(tt, tv) == 0;
+			}
 			ms[n] = 1e3 * (now_cpu() - t0);
 			st[res.status]++;
 			nlost += res.lost;
 			nrec += res.recovered;
+			nkey += res.keyframe;
+			nbank = res.bank_entries;
 			iou_sum += res.iou;
 		}
 		if (!prev)
@@ -413,8 +437,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			memcpy(prev + (size_t)y * f->width, f->luma + (size_t)y * f->stride, f->width);
 		cap_release(src, f);
 		/* errors of frame n */
-		double sa = 0, s2 = 0;
-		int na = 0, np = 0;
+		double sa = 0, s2 = 0, worst = 0;
+		int na = 0, np = 0, worst_j = 0;
 
 		for (int k = 0; k < nc; k++) {
 			double e = wrap180(values[k] - truth->channels[n * (size_t)nc + (size_t)k]);
@@ -448,15 +472,24 @@ static int run_clip(const struct clip *c, const struct opts *o)
 
 			s2 += d;
 			np++;
-			if (n)
+			if (d > worst) {
+				worst = d;
+				worst_j = j;
+			}
+			if (n) {
 				all2d[n2d++] = d;
+				j2d[j] += d;
+				j2dn[j]++;
+			}
 		}
 		eang[n] = na ? sa / na : 0;
 		e2d[n] = np ? s2 / np : 0;
 		if (o->verbose)
-			printf("  %s frame %3zu: %-14s it %3u rms %6.2f q %.2f  angle %6.2f deg  2D %6.2f px  %.1f ms\n",
+			printf("  %s frame %3zu: %-14s it %3u rms %6.2f q %.2f iou %.2f%s%s  angle %6.2f deg  2D %6.2f px"
+			       " (worst %s %.1f)  %.1f ms\n",
 			       c->name, n, n ? trk_status_name(res.status) : "start", res.iterations,
-			       res.rms_residual, res.quality, eang[n], e2d[n], ms[n]);
+			       res.rms_residual, res.quality, res.iou, res.keyframe ? " key" : "", res.recovered ? " rec" : "",
+			       eang[n], e2d[n], m->joints[worst_j].name, worst, ms[n]);
 		n++;
 	}
 	if (n < 2)
@@ -504,12 +537,42 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			if (jn[i])
 				printf(" %s %.1f", major_names[i], sqrt(jsq[i] / (double)jn[i]));
 		printf("\n");
+		/* Which joints carry the 2D error: the five worst by their mean, and the share of the
+		 * total that the hands' joints (Hand, Finger, Thumb in the name) carry. */
+		{
+			double tot = 0, hands = 0;
+
+			printf("  %s: worst joints in 2D (mean px):", c->name);
+			for (int j = 0; j < nj; j++) {
+				tot += j2d[j];
+				if (strstr(m->joints[j].name, "Hand") || strstr(m->joints[j].name, "Finger") ||
+				    strstr(m->joints[j].name, "Thumb"))
+					hands += j2d[j];
+			}
+			for (int w = 0; w < 5; w++) {
+				int bj = -1;
+
+				for (int j = 0; j < nj; j++)
+					if (j2dn[j] && (bj < 0 || j2d[j] / (double)j2dn[j] > j2d[bj] / (double)j2dn[bj]))
+						bj = j;
+				if (bj < 0)
+					break;
+				printf(" %s %.1f", m->joints[bj].name, j2d[bj] / (double)j2dn[bj]);
+				j2dn[bj] = 0; /* taken */
+			}
+			printf(" | hands' share of the 2D error %.0f %%\n", tot > 0 ? 100 * hands / tot : 0);
+		}
+		if (o->reference > 0)
+			printf("  %s: %zu keyframes, %zu bank entries at the end\n", c->name, nkey, nbank);
 		rc = 0;
 	}
 cleanup:
 	free(major_of);
+	free(j2d);
+	free(j2dn);
 	free(map);
 	free(rv);
+	free(tv);
 	free(share);
 	free(anchor);
 	free(dprior);
@@ -587,6 +650,20 @@ int main(int argc, char **argv)
 			o.reference = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--refresh") && i + 1 < argc)
 			o.refresh = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--bank") && i + 1 < argc)
+			o.bank = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--reference-k") && i + 1 < argc)
+			o.reference_k = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-truth") && i + 1 < argc)
+			o.bank_truth = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-points") && i + 1 < argc)
+			o.bank_points = atoi(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-quality") && i + 1 < argc)
+			o.bank_quality = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-iou") && i + 1 < argc)
+			o.bank_iou = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--bank-prefer") && i + 1 < argc)
+			o.bank_prefer = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--plain"))
 			o.plain = 1;
 		else if (!strcmp(argv[i], "--noise") && i + 1 < argc)
@@ -606,7 +683,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
+				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--reference-k K] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}
@@ -637,7 +714,8 @@ int main(int argc, char **argv)
 	       o.fg_threshold, o.sil_cutoff, o.twist_anchor, o.twist_prior, o.limits, o.plain, o.noise, o.hold ? (*o.hold ? o.hold : "nothing") : "per clip", o.oracle ? ", oracle (every step from the true previous pose)" : "",
 	       o.guess_truth ? ", steps start at the true pose" : "");
 	if (o.reference > 0)
-		printf("track_bench: reference (appearance anchor at frame 0) weight %g, keyframe refresh %g deg\n", o.reference, o.refresh);
+		printf("track_bench: reference (appearance anchor at frame 0) weight %g, keyframe refresh %g deg, bank %d (points %d, quality %g, IoU %g, prefer %g deg)\n",
+		       o.reference, o.refresh, o.bank, o.bank_points, o.bank_quality, o.bank_iou, o.bank_prefer);
 	if (o.ortho)
 		printf("track_bench: --ortho: the scaled orthographic tracker camera, matched at the body in frame 0\n");
 	for (size_t i = 0; i < sizeof(clips) / sizeof(clips[0]); i++)
