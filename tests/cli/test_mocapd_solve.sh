@@ -41,9 +41,18 @@ take() {
 # is checked against the two IoUs either way (which one wins depends on the live track's
 # timing). (A skeleton 20 % off solved in the plain build but not always under ASan, where
 # the take starts at another clip frame.)
-take hop "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90 --retrack-always=yes \
-	--retrack-threads=1
-grep -q "take hop: [0-9]* joints solved in" "$LOG" || fail "the log does not report the solve"
+# The clip starts playing when the daemon does, the take when `start` arrives: on a loaded
+# machine (or under ASan) that can be half a second later, and a hop that starts mid-jump
+# from the clip's first pose finds no joint ("no joint could be solved"). That is the start
+# pose, not the solver, so the take is made again (at most 3 times) until it starts in time.
+for attempt in 1 2 3; do
+	take hop "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90 --retrack-always=yes \
+		--retrack-threads=1
+	grep -q "take hop: [0-9]* joints solved in" "$LOG" && break
+	echo "hop, attempt $attempt: nothing solved from where the take started; again"
+	[ "$attempt" = 3 ] && fail "the log does not report the solve (3 takes)"
+	rm -rf "${TAKES:?}/hop"
+done
 TAKE_S=4.5 SRC_OPTS="&loop=1" take hop2 "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90 \
 	--retrack-always=yes --retrack-threads=2
 take hopexact "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90
@@ -166,7 +175,13 @@ else:
     ts = [l["ts_ns"] for l in re2[1:]]
     # The clip's timestamps start again after its gap: in recording order, not sorted.
     live_ts = [l["ts_ns"] for l in lines(f"{d2}/track.jsonl")[1:] if "pose" in l]
-    assert [t for t in ts if t in set(live_ts)] == live_ts and len(set(ts)) == len(ts), "re-track lines out of order"
+    # The live track may have seen one frame more than frames.y4m holds (the last one, when
+    # `stop` comes between the two; meta.json's frames against frames_recorded): only that
+    # one may be missing, and the rest must come in the live track's order.
+    missing = [t for t in live_ts if t not in set(ts)]
+    assert missing in ([], live_ts[-1:]), ("live frames not re-tracked", missing, len(live_ts))
+    assert [t for t in ts if t in set(live_ts)] == [t for t in live_ts if t not in missing] and \
+        len(set(ts)) == len(ts), "re-track lines out of order"
     gaps = [i for i, l in enumerate(re2[1:]) if l.get("gap")]
     assert gaps and all(re2[1 + i]["pose"]["status"] == "start" for i in gaps), gaps
     e_live2 = truth2d.track_errors(tr, f"{d2}/track.jsonl", truth2d.bvh_offsets(f"{d2}/skeleton.bvh"))
