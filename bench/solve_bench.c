@@ -645,6 +645,211 @@ static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int 
 	return 0;
 }
 
+/* ---- --chain: offsets through the tracker's chain (skel_chain_solve) on the CMU renders -- */
+
+#define HOLD_CMU "*HipJoint,*Shoulder"
+
+static struct trk_track_config chain_track_config(unsigned w, unsigned h)
+{
+	/* mocap track's defaults with the silhouette (the renders' flat background), scale held */
+	struct trk_track_config c = { .width = w, .height = h, .iterations = 8, .prior = 1e-3, .scale_prior = 1e6,
+				      .silhouette = 1, .coverage = 0.3 };
+	return c;
+}
+
+/* Tracks frames[0..n) of the render on skeleton skel (capsules caps) from the true pose of
+ * frame 0 with the chain settings; the mean 2D joint error against the truth over frames
+ * 1..n-1 and all joints but End Sites (px), and frames lost. */
+static int chain_track_error(struct scene3d *s, struct trk_bg *bg, int n, double first, double step,
+			     const struct mo_motion *skel, const struct trk_capsule *caps, int n_caps, double *mean,
+			     double *last, int *lost)
+{
+	struct trk_track_config cfg = chain_track_config(s->w, s->h);
+	struct trk_track *tt = NULL;
+	struct trk_body *tb = NULL;
+	int nj = s->m->n_joints, nc = s->m->n_channels, n_free = 0, rc = -1, cnt = 0;
+	int *map = calloc((size_t)nc + 1, sizeof(int));
+	struct mo_xform *wt = calloc((size_t)nj, sizeof(*wt)), *we = calloc((size_t)nj, sizeof(*we));
+	struct mo_xform *scratch = calloc((size_t)nj, sizeof(*scratch));
+	double *values = calloc((size_t)nc, sizeof(double)), *rv = calloc((size_t)nc + 1, sizeof(double));
+	struct trk_camera cam = s->tcam;
+	double sum = 0;
+
+	*lost = 0;
+	memcpy(values, mo_frame(s->m, (size_t)first), (size_t)nc * sizeof(double));
+	if (trk_body_create_held(skel, HOLD_CMU, values, &tb, map, &n_free))
+		goto done;
+	for (int k = 0; k < n_free; k++)
+		rv[k] = values[map[k]];
+	if (trk_track_create(&cfg, tb, caps, n_caps, &tt) || trk_track_set_background(tt, bg) ||
+	    trk_track_start(tt, s->fp[0], rv, &cam))
+		goto done;
+	for (int f = 1; f < n; f++) {
+		struct trk_track_result res;
+		double fsum = 0;
+		int fc = 0;
+
+		trk_track_step(tt, s->fp[f], rv, &cam, &res);
+		*lost += res.lost;
+		for (int k = 0; k < n_free; k++)
+			values[map[k]] = rv[k];
+		mo_fk(skel, values, we);
+		rnd_pose_at(s->m, first + step * f, wt, scratch);
+		for (int j = 0; j < nj; j++) {
+			double a[2], b[2];
+			if (s->m->joints[j].end_site)
+				continue;
+			trk_camera_project(&cam, we[j].t, a, NULL);
+			trk_camera_project(&s->tcam, wt[j].t, b, NULL);
+			fsum += hypot(a[0] - b[0], a[1] - b[1]);
+			fc++;
+		}
+		sum += fsum;
+		cnt += fc;
+		*last = fsum / fc;
+	}
+	*mean = sum / cnt;
+	rc = 0;
+done:
+	trk_track_destroy(tt);
+	trk_body_destroy(tb);
+	free(map);
+	free(wt);
+	free(we);
+	free(scratch);
+	free(values);
+	free(rv);
+	return rc;
+}
+
+static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, int n, double first, double step)
+{
+	int nj = s->m->n_joints, solved = 0, measured = 0, within = 0, better = 0;
+	struct skel_chain_config cfg = {
+		.track = chain_track_config(s->w, s->h), .bg = bg, .hold = HOLD_CMU,
+		.passes = getenv("CHAIN_PASSES") ? (unsigned)atoi(getenv("CHAIN_PASSES")) : 0,
+		.reset = getenv("CHAIN_RESET") ? atoi(getenv("CHAIN_RESET")) : 0,
+		.limits = getenv("CHAIN_LIMITS") ? atoi(getenv("CHAIN_LIMITS")) : 0,
+		.offset_prior = getenv("CHAIN_OFFSET_PRIOR") ? atof(getenv("CHAIN_OFFSET_PRIOR")) : 0,
+	};
+	struct skel_chain_fit *fits = calloc((size_t)nj, sizeof(*fits));
+	struct mo_motion *out = NULL;
+	const double *values0 = mo_frame(s->m, (size_t)first);
+	double worst = 0, sum_abs = 0, sum_prior = 0;
+
+	double t0 = now_cpu();
+	int r = skel_chain_solve(&cfg, s->fp, n, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, &out);
+	double ms = 1e3 * (now_cpu() - t0);
+	if (r && r != -ENODATA) {
+		printf("| %s | %d | skel_chain_solve failed (%d) |\n", label, n, r);
+		free(fits);
+		return;
+	}
+	for (int k = 0; k < nj; k++) {
+		double lt = norm3(s->m->joints[k].offset);
+		if (fits[k].status != SKEL_SOLVED)
+			continue;
+		solved++;
+		if (lt < 1e-9)
+			continue;
+		double e = 100 * (norm3(out->joints[k].offset) / lt - 1);
+		double ep = 100 * (norm3(s->prior->joints[k].offset) / lt - 1);
+		measured++;
+		within += fabs(e) <= 5;
+		better += fabs(e) < fabs(ep);
+		worst = fmax(worst, fabs(e));
+		sum_abs += fabs(e);
+		sum_prior += fabs(ep);
+	}
+	printf("| %-5s | %3d | %2d | %d of %d | %d | %5.1f (%4.1f) | %5.1f |", label, n, solved, within, measured, better,
+	       measured ? sum_abs / measured : 0, measured ? sum_prior / measured : 0, worst);
+	for (int i = 0; i < N_HINGES3D; i++) {
+		int k = mo_find_joint(s->m, hinges3d[i]);
+		double ax[3], conf;
+		if (k < 0 || fits[k].status != SKEL_SOLVED || fits[k].axis_confidence < 0.5 ||
+		    true_axis(s->m, k, first, step, n, ax, &conf)) {
+			printf("   -   |");
+			continue;
+		}
+		double c = fabs(ax[0] * fits[k].axis[0] + ax[1] * fits[k].axis[1] + ax[2] * fits[k].axis[2]);
+		printf(" %4.1f (%.2f) |", acos(fmin(1, c)) * 180 / M_PI, conf);
+	}
+	/* the tracker's 2D error with the perturbed skeleton and the solved one (same settings) */
+	struct trk_capsule *cs = calloc((size_t)s->n_caps, sizeof(*cs));
+	double mp = NAN, lp = NAN, msv = NAN, ls = NAN;
+	int lostp = 0, losts = 0;
+	memcpy(cs, s->caps, (size_t)s->n_caps * sizeof(*cs));
+	skel_capsules_follow(s->prior, out, cs, s->n_caps);
+	double t1 = now_cpu();
+	chain_track_error(s, bg, n, first, step, s->prior, s->caps, s->n_caps, &mp, &lp, &lostp);
+	double track_ms = 1e3 * (now_cpu() - t1) / (n - 1);
+	chain_track_error(s, bg, n, first, step, out, cs, s->n_caps, &msv, &ls, &losts);
+	printf(" %.2f / %.2f | %.2f / %.2f | %d / %d | %7.0f | %.1f |\n", mp, msv, lp, ls, lostp, losts, ms, track_ms);
+	if (getenv("SOLVE_BENCH_DEBUG"))
+		for (int k = 0; k < nj; k++) {
+			double lt = norm3(s->m->joints[k].offset);
+			if (fits[k].status == SKEL_NO_MOTION && !fits[k].pairs)
+				continue;
+			fprintf(stderr, "%-14s %-12s free %d cond %.3f pairs %3d rot %7.1f rms %.4f step %.4f px %5zu |e| %.3f len %+6.1f %% (prior %+5.1f) axconf %.2f\n",
+				s->m->joints[k].name, skel_status_name(fits[k].status), fits[k].q_free, fits[k].conditioning,
+				fits[k].pairs, fits[k].rotation_deg, fits[k].rms_residual, fits[k].rms_step, fits[k].pixels,
+				fits[k].last_e, lt > 0 ? 100 * (norm3(out->joints[k].offset) / lt - 1) : 0,
+				lt > 0 ? 100 * (norm3(s->prior->joints[k].offset) / lt - 1) : 0, fits[k].axis_confidence);
+		}
+	free(cs);
+	mo_motion_destroy(out);
+	free(fits);
+}
+
+static int bench_chain(const char *data, unsigned w, unsigned h, const int *ns, int n_ns)
+{
+	static const struct {
+		const char *label, *file;
+		double first, step, az;
+	} clips[] = {
+		{ "walk", "bvh/cmu_07_01_walk.bvh", 1, 2, 80 },
+		{ "dance", "bvh/cmu_05_02_dance-expressive-arms-pirouette.bvh", 200, 4, 30 },
+	};
+
+	printf("### Offsets through the chain (skel_chain_solve), %ux%u, prior bones +-20 %%\n\n", w, h);
+	printf("solved joints; bone lengths (the solved joints' OFFSETs) within 5 %% of the truth, of those\n"
+	       "measurable; how many beat the prior; mean |error| %% (the prior's); worst %%; hinge axis error\n"
+	       "(degrees; the truth's rank-1 confidence); the tracker's mean 2D joint error over the frames,\n"
+	       "px, and at the last frame, with the perturbed / the solved skeleton, frames lost; solve CPU ms;\n"
+	       "tracking ms/frame (prior skeleton)\n\n");
+	printf("| clip | N | solved | within 5 %% | beat prior | mean %% (prior) | worst %% |");
+	for (int i = 0; i < N_HINGES3D; i++)
+		printf(" ax %s |", hinges3d[i]);
+	printf(" 2D px perturbed / solved | last frame | lost | solve ms | track ms/f |\n|---|---|---|---|---|---|---|");
+	for (int i = 0; i < N_HINGES3D + 5; i++)
+		printf("---|");
+	printf("\n");
+	for (size_t c = 0; c < sizeof(clips) / sizeof(clips[0]); c++) {
+		char path[1024];
+		struct scene3d s;
+		struct trk_bg *bg = NULL;
+		int most = 0;
+		double step = getenv("SOLVE_BENCH_STEP") ? atof(getenv("SOLVE_BENCH_STEP")) : clips[c].step;
+		for (int i = 0; i < n_ns; i++)
+			most = ns[i] > most ? ns[i] : most;
+		snprintf(path, sizeof(path), "%s/%s", data, clips[c].file);
+		if (scene3d_create(&s, path, w, h, clips[c].first, clips[c].first + step * (MAX_FRAMES - 1),
+				   getenv("SOLVE_BENCH_AZ") ? atof(getenv("SOLVE_BENCH_AZ")) : clips[c].az) ||
+		    trk_bg_create(w, h, &bg)) {
+			fprintf(stderr, "solve_bench: cannot set up %s\n", path);
+			return 1;
+		}
+		trk_bg_set_flat(bg, s.look.bg_level);
+		scene3d_render(&s, most, clips[c].first, step);
+		for (int i = 0; i < n_ns; i++)
+			chain_row(&s, bg, clips[c].label, ns[i], clips[c].first, step);
+		trk_bg_destroy(bg);
+		scene3d_destroy(&s);
+	}
+	printf("\n");
+	return 0;
+}
+
 int main(int argc, char **argv)
 {
 	/* --tracker: only the tracker figure (solved against perturbed skeleton) */
@@ -658,6 +863,21 @@ int main(int argc, char **argv)
 	static const double noises[] = { 0, 2, 5 };
 	struct scene s;
 
+	if (argc > 1 && !strcmp(argv[1], "--chain")) {
+		/* --chain [N ...]: skel_chain_solve on the CMU walk and dance at 640x480 */
+		const char *data = getenv("MOCAP_DATA") ? getenv("MOCAP_DATA") : "../shared/data";
+		int ns[8], n_ns = 0;
+		for (int i = 2; i < argc && n_ns < 8; i++)
+			if (atoi(argv[i]) >= 3 && atoi(argv[i]) <= MAX_FRAMES)
+				ns[n_ns++] = atoi(argv[i]);
+		if (!n_ns) {
+			static const int def[] = { 30, 60, 100 };
+			memcpy(ns, def, sizeof(def));
+			n_ns = 3;
+		}
+		unsigned w = getenv("SOLVE_BENCH_W") ? (unsigned)atoi(getenv("SOLVE_BENCH_W")) : 640;
+		return bench_chain(data, w, w * 3 / 4, ns, n_ns);
+	}
 	if (argc > 1 && !strcmp(argv[1], "--3d")) {
 		/* --3d [N ...]: the 3D image side on the CMU walk and dance at 640x480 */
 		const char *data = getenv("MOCAP_DATA") ? getenv("MOCAP_DATA") : "../shared/data";

@@ -311,6 +311,73 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
 		       const struct trk_capsule *caps, int n_caps, struct skel_joint3d *fits,
 		       struct mo_motion **out);
 
+/* ---- the 3D side through the kinematic chain (skel_chain.c) --------------------------- */
+
+/* Segments followed by the tracker itself (trk_track_*: the whole chain, silhouette and
+ * coverage rows, the caller's camera: scaled orthographic or perspective) with every joint k
+ * to be solved given three position channels before its rotations, whose values are its
+ * OFFSET (trk_body's position channels replace the offset). Let the true offset be o and the
+ * model's o' = o - e. A step j-1 -> j that follows the child's true motion moves the channels
+ * from o' + d_{j-1} to o' + d_j with d_j - R_rel,j d_{j-1} = (I - R_rel,j) e (in the parent's
+ * frame; R_rel,j = R_k(j) R_k(j-1)^T, the change of the joint's rotation relative to its
+ * parent): v = -omega x q of the thesis for a finite turn. Two rows per pair (the image-plane
+ * components in the camera frame; depth is barely seen), least squares over all pairs (3x3
+ * normal matrix; directions no rotation sees, such as a hinge's axis, are taken from the
+ * prior and counted), iteratively reweighted. offsets += e, capsules follow, re-track from
+ * frame 0: `passes` times. */
+struct skel_chain_config {
+	struct trk_track_config track; /* the tracker's settings (width, height required); its
+					* per-DOF arrays are not used (the solver's body has other
+					* DOFs): see limits and offset_prior */
+	struct trk_bg *bg;       /* background for track.silhouette > 0 (borrowed), NULL: none */
+	const char *hold;        /* channels held, trk_body_create_held patterns; NULL: none */
+	int limits;              /* 1: trk_cmu_limits on the rotation channels (CMU names) */
+	unsigned passes;         /* tracking passes, each followed by an offset update; 0: 3 */
+	int reset;               /* 1: the offsets are put back to the model's before every step
+				  * (trk_track_start on frame j-1, d_{j-1} = 0); 0: carried */
+	double offset_prior;     /* the tracker's prior (towards frame t) on the position channels,
+				  * times track.prior; 0: 1 */
+	size_t min_pixels;       /* a joint whose own segment shows fewer support pixels at frame 0
+				  * (prior pose) is not solved; 0: 150 */
+	double min_rotation_deg; /* a joint turning less in all (sum of |R_rel| angles) is
+				  * SKEL_NO_MOTION; 0: 10 */
+	double min_conditioning; /* directions of the normal matrix under this share of its largest
+				  * eigenvalue come from the prior (q_free); 0: 0.05 */
+	double max_move;         /* |e| above this share of the prior bone (+ 2 % of the
+				  * skeleton's size) is SKEL_IMPLAUSIBLE; 0: 0.5 */
+	const int *solve;        /* per joint: non-zero = try to solve it; NULL: every joint with a
+				  * free rotation channel, a parent and enough pixels */
+};
+
+struct skel_chain_fit {
+	int joint;
+	enum skel_status status; /* SKEL_SOLVED, or why the prior's offset was kept */
+	double offset[3];        /* the solved OFFSET (the prior's if unsolved) */
+	double prior_offset[3];
+	int q_free;              /* directions of e taken from the prior (0..3) */
+	double conditioning;     /* lambda_min / lambda_max of the last pass's normal matrix */
+	double rms_residual;     /* of the rows, world units, last pass */
+	double rms_step;         /* rms of the rows' right side (the observed d motion) */
+	int pairs;               /* frame pairs used, last pass */
+	double rotation_deg;     /* sum of the relative turns over the pairs, last pass */
+	double axis[3];          /* rank-1 fit (skel_factor_hinge) of the relative rotations: the
+				  * hinge axis in world coordinates at frame 0 */
+	double axis_confidence;  /* its 1 - s2/s1 (1: a pure hinge) */
+	size_t pixels;           /* the joint's own support pixels at frame 0 */
+	double last_e;           /* |e| of the last pass (world units): how far it still moved */
+};
+
+/* Solves the OFFSETs of the chosen joints from frames[0..n_frames) (n_frames >= 3), skel the
+ * prior, values0 its channel values at frame 0 (the pose the tracker starts from), cam the
+ * camera, caps the prior's capsules. fits gets skel->n_joints entries. *out (may be NULL) gets
+ * a copy of skel with the solved offsets (End Sites and unsolved joints kept). Allocates per
+ * call (the tracker, its body, the rows), not per frame. Returns 0 (some joints may be
+ * unsolved), -EINVAL (logged) or -ENODATA (no joint solved: *out is still the prior's copy). */
+int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
+		     const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+		     const struct trk_capsule *caps, int n_caps, struct skel_chain_fit *fits,
+		     struct mo_motion **out);
+
 #ifdef __cplusplus
 }
 #endif

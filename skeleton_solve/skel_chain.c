@@ -1,0 +1,549 @@
+/* SPDX-License-Identifier: MIT */
+/* skel_chain: joint offsets from the tracker's own chain motions, with free offset channels.
+ *
+ * Design. The prior skeleton is rebuilt with three position channels (Xposition Yposition
+ * Zposition) before the rotations of every joint to be solved; trk_body's position channels
+ * replace the OFFSET, so their values are the offset the tracker may move. The tracker
+ * (trk_track_*, the caller's settings: silhouette, coverage, camera) follows the frames from
+ * values0 at frame 0. Per step j-1 -> j and solved joint k with parent p: R_rel = R_k(j)
+ * R_k(j-1)^T (the joint's rotation relative to its parent, from the world transforms), d the
+ * channel values minus the model's offset o'. If the step follows the child's true motion,
+ * d_j - R_rel d_{j-1} = (I - R_rel) e with e = o - o' (all in p's frame). The camera sees the
+ * two image-plane components of that (rows P = first two rows of cam.r R_p), so every pair
+ * gives 2 rows of a 3-unknown least squares; the 3x3 normal matrix's directions under
+ * min_conditioning of its largest eigenvalue are left at 0 (the prior): a hinge's axis, or
+ * everything when the joint barely turns. Rows are iteratively reweighted (Cauchy, on the
+ * median residual) against frames the tracker followed badly. Then offsets += e, the capsules
+ * follow (skel_capsules_follow), and the frames are tracked again from frame 0: `passes` times.
+ * The hinge axis is the rank-1 factorization (skel_factor_hinge) of the relative rotations'
+ * rotation vectors, taken to world at frame 0.
+ *
+ * Memory: the tracker, bodies and rows are made once per pass; nothing per frame. */
+#include "skeleton_solve/skeleton_solve.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/log.h"
+#include "common/xalloc.h"
+#include "motion/rot.h"
+
+#define TAG "skeleton_solve"
+
+struct row {
+	double a[6], y[2]; /* two rows: A (2x3, row-major), right side */
+	double rv[3];      /* rotation vector of R_rel in the parent's frame */
+	double r0[9];      /* the parent's world rotation at frame 0 (for the axis) */
+};
+
+struct chain_state {
+	const struct mo_motion *skel;
+	struct mo_motion *cur, *aug;
+	int *chmap;        /* skel channel -> aug channel */
+	int *pos;          /* per joint: first aug position channel, or -1 */
+	int *solve;        /* per joint: being solved */
+	struct row *rows;  /* nj * (n_frames - 1) */
+	int *n_rows;       /* per joint */
+};
+
+static double norm3(const double v[3])
+{
+	return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+/* Jacobi eigen-decomposition of a symmetric 3x3 matrix (skel_factor.c keeps its own static;
+ * the same few lines): eigenvalues in lam, eigenvectors as v's columns. */
+static void eig3(const double a_in[9], double lam[3], double v[9])
+{
+	double a[9];
+
+	memcpy(a, a_in, sizeof(a));
+	for (int i = 0; i < 9; i++)
+		v[i] = i % 4 == 0;
+	for (int sweep = 0; sweep < 30; sweep++) {
+		if (fabs(a[1]) + fabs(a[2]) + fabs(a[5]) < 1e-300)
+			break;
+		for (int p = 0; p < 2; p++)
+			for (int q = p + 1; q < 3; q++) {
+				double apq = a[p * 3 + q];
+				if (fabs(apq) < 1e-300)
+					continue;
+				double th = (a[q * 3 + q] - a[p * 3 + p]) / (2 * apq);
+				double tt = (th >= 0 ? 1 : -1) / (fabs(th) + sqrt(th * th + 1));
+				double c = 1 / sqrt(tt * tt + 1), sn = tt * c;
+				for (int k = 0; k < 3; k++) {
+					double akp = a[k * 3 + p], akq = a[k * 3 + q];
+					a[k * 3 + p] = c * akp - sn * akq;
+					a[k * 3 + q] = sn * akp + c * akq;
+				}
+				for (int k = 0; k < 3; k++) {
+					double apk = a[p * 3 + k], aqk = a[q * 3 + k];
+					a[p * 3 + k] = c * apk - sn * aqk;
+					a[q * 3 + k] = sn * apk + c * aqk;
+				}
+				for (int k = 0; k < 3; k++) {
+					double vkp = v[k * 3 + p], vkq = v[k * 3 + q];
+					v[k * 3 + p] = c * vkp - sn * vkq;
+					v[k * 3 + q] = sn * vkp + c * vkq;
+				}
+			}
+	}
+	for (int i = 0; i < 3; i++)
+		lam[i] = a[i * 4];
+}
+
+/* cur's hierarchy with position channels before the rotations of every joint in solve[];
+ * chmap and pos say where the channels went. */
+static struct mo_motion *build_aug(const struct mo_motion *cur, const int *solve, int *chmap, int *pos)
+{
+	struct mo_motion *m = mo_motion_create();
+
+	for (int k = 0; k < cur->n_joints; k++) {
+		const struct mo_joint *j = &cur->joints[k];
+		uint8_t ch[MO_MAX_CHANNELS_PER_JOINT];
+		int n = 0, add = solve[k] ? 3 : 0;
+
+		for (int i = 0; i < add; i++)
+			ch[n++] = (uint8_t)(MO_XPOS + i);
+		for (int c = 0; c < j->n_channels; c++)
+			ch[n++] = j->channels[c];
+		int idx = mo_motion_add_joint(m, j->name, j->parent, j->offset, n ? ch : NULL, n, j->end_site);
+		if (idx != k) {
+			mo_motion_destroy(m);
+			return NULL;
+		}
+		int first = m->joints[k].first_channel;
+		pos[k] = add ? first : -1;
+		for (int c = 0; c < j->n_channels; c++)
+			chmap[j->first_channel + c] = first + add + c;
+	}
+	mo_motion_set_frames(m, 1);
+	return m;
+}
+
+static void expand(const struct chain_state *st, const int *amap, int n_free, const double *rv, double *full)
+{
+	(void)st;
+	for (int k = 0; k < n_free; k++)
+		full[amap[k]] = rv[k];
+}
+
+/* Adds pair (before, after) of aug channel values to every solved joint's rows. */
+static void add_pair(struct chain_state *st, const struct trk_camera *cam, const double *before,
+		     const double *after, struct mo_xform *wb, struct mo_xform *wa, const struct mo_xform *w0,
+		     int t_max)
+{
+	const struct mo_motion *aug = st->aug;
+
+	mo_fk(aug, before, wb);
+	mo_fk(aug, after, wa);
+	for (int k = 0; k < aug->n_joints; k++) {
+		if (!st->solve[k])
+			continue;
+		int p = aug->joints[k].parent;
+		double pt[9], lb[9], la[9], lbt[9], rel[9], cr[9];
+		double db[3], da[3], y[3], m[9];
+
+		mo_mat_transpose(wb[p].r, pt);
+		mo_mat_mul(pt, wb[k].r, lb);
+		mo_mat_transpose(wa[p].r, pt);
+		mo_mat_mul(pt, wa[k].r, la);
+		mo_mat_transpose(lb, lbt);
+		mo_mat_mul(la, lbt, rel);
+		for (int i = 0; i < 3; i++) {
+			db[i] = before[st->pos[k] + i] - st->cur->joints[k].offset[i];
+			da[i] = after[st->pos[k] + i] - st->cur->joints[k].offset[i];
+		}
+		mo_mat_vec(rel, db, y);
+		for (int i = 0; i < 3; i++)
+			y[i] = da[i] - y[i];
+		for (int i = 0; i < 9; i++)
+			m[i] = (i % 4 == 0) - rel[i];
+		mo_mat_mul(cam->r, wa[p].r, cr);
+		struct row *r = &st->rows[(size_t)k * (size_t)t_max + (size_t)st->n_rows[k]++];
+		for (int a = 0; a < 2; a++) {
+			for (int c = 0; c < 3; c++)
+				r->a[a * 3 + c] = cr[a * 3] * m[c] + cr[a * 3 + 1] * m[3 + c] + cr[a * 3 + 2] * m[6 + c];
+			r->y[a] = cr[a * 3] * y[0] + cr[a * 3 + 1] * y[1] + cr[a * 3 + 2] * y[2];
+		}
+		mo_mat_to_rotvec(rel, r->rv);
+		memcpy(r->r0, w0[p].r, sizeof(r->r0));
+	}
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+	double x = *(const double *)a, y = *(const double *)b;
+
+	return (x > y) - (x < y);
+}
+
+/* The least squares of one joint's rows (iteratively reweighted): e, and the fit's figures. */
+static void solve_joint(const struct row *rows, int n, double min_cond, double e[3], struct skel_chain_fit *fit,
+			double *sigma)
+{
+	double *w = xcalloc((size_t)n + 1, sizeof(double)), *res = xcalloc((size_t)n + 1, sizeof(double));
+	double lam[3] = { 0, 0, 0 }, v[9];
+
+	for (int j = 0; j < n; j++)
+		w[j] = 1;
+	memset(e, 0, 3 * sizeof(double));
+	fit->q_free = 3;
+	for (int it = 0; it < 5; it++) {
+		double nm[9] = { 0 }, b[3] = { 0 };
+
+		for (int j = 0; j < n; j++)
+			for (int a = 0; a < 2; a++) {
+				const double *ra = rows[j].a + 3 * a;
+				for (int c = 0; c < 3; c++) {
+					b[c] += w[j] * ra[c] * rows[j].y[a];
+					for (int d = 0; d < 3; d++)
+						nm[c * 3 + d] += w[j] * ra[c] * ra[d];
+				}
+			}
+		eig3(nm, lam, v);
+		double lmax = fmax(lam[0], fmax(lam[1], lam[2]));
+		memset(e, 0, 3 * sizeof(double));
+		fit->q_free = 0;
+		for (int i = 0; i < 3; i++) {
+			if (!(lmax > 0) || lam[i] < min_cond * lmax) {
+				fit->q_free++;
+				continue;
+			}
+			double vb = v[i] * b[0] + v[3 + i] * b[1] + v[6 + i] * b[2];
+			for (int c = 0; c < 3; c++)
+				e[c] += vb / lam[i] * v[c * 3 + i];
+		}
+		for (int j = 0; j < n; j++) {
+			double s = 0;
+			for (int a = 0; a < 2; a++) {
+				const double *ra = rows[j].a + 3 * a;
+				double r = ra[0] * e[0] + ra[1] * e[1] + ra[2] * e[2] - rows[j].y[a];
+				s += r * r;
+			}
+			res[j] = sqrt(s);
+		}
+		/* Cauchy weights on 2.5x the median residual (a pair the tracker followed badly
+		 * gives rows far off the others) */
+		double *tmp = xcalloc((size_t)n + 1, sizeof(double));
+		memcpy(tmp, res, (size_t)n * sizeof(double));
+		qsort(tmp, (size_t)n, sizeof(double), cmp_double);
+		double c = 2.5 * 1.4826 * tmp[n / 2] + 1e-12;
+		free(tmp);
+		for (int j = 0; j < n; j++)
+			w[j] = 1 / (1 + (res[j] / c) * (res[j] / c));
+	}
+	double ss = 0, sy = 0, lmax = fmax(lam[0], fmax(lam[1], lam[2])), lmin = fmin(lam[0], fmin(lam[1], lam[2]));
+	double lmin_used = INFINITY;
+	for (int j = 0; j < n; j++) {
+		ss += res[j] * res[j];
+		sy += rows[j].y[0] * rows[j].y[0] + rows[j].y[1] * rows[j].y[1];
+	}
+	for (int i = 0; i < 3; i++)
+		if (lmax > 0 && lam[i] >= min_cond * lmax)
+			lmin_used = fmin(lmin_used, lam[i]);
+	fit->rms_residual = n ? sqrt(ss / (2.0 * n)) : 0;
+	fit->rms_step = n ? sqrt(sy / (2.0 * n)) : 0;
+	fit->conditioning = lmax > 0 ? fmax(lmin, 0) / lmax : 0;
+	/* the standard error of e along its worst observed direction, as if the rows were
+	 * independent (they are not quite: a tracker's errors run over frames) */
+	*sigma = isfinite(lmin_used) ? fit->rms_residual / sqrt(lmin_used) : INFINITY;
+	free(w);
+	free(res);
+}
+
+/* The hinge axis of one joint's relative rotations (world at frame 0), rank-1 SVD. */
+static void joint_axis(const struct row *rows, int n, struct skel_chain_fit *fit)
+{
+	double *a = xcalloc((size_t)5 * (size_t)n + 1, sizeof(double));
+	struct skel_hinge h;
+
+	for (int j = 0; j < n; j++) {
+		double wv[3];
+		mo_mat_vec(rows[j].r0, rows[j].rv, wv);
+		for (int i = 0; i < 3; i++)
+			a[i * n + j] = wv[i];
+	}
+	if (skel_factor_hinge(a, 5, n, NULL, NULL, &h, NULL) == 0) {
+		memcpy(fit->axis, h.omega, sizeof(fit->axis));
+		fit->axis_confidence = h.confidence;
+	} else {
+		memset(fit->axis, 0, sizeof(fit->axis));
+		fit->axis_confidence = 0;
+	}
+	free(a);
+}
+
+/* Support pixels each joint's capsules show at frame 0 (the prior pose). */
+static void count_pixels(const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+			 const struct trk_capsule *caps, int n_caps, unsigned w, unsigned h, size_t *px)
+{
+	struct mo_xform *world = xcalloc((size_t)skel->n_joints, sizeof(*world));
+	uint8_t *lab = xcalloc((size_t)w * h, 1);
+	float *depth = xcalloc((size_t)w * h, sizeof(float));
+
+	mo_fk(skel, values0, world);
+	trk_support_render(caps, n_caps, world, cam, w, h, lab, depth);
+	memset(px, 0, (size_t)skel->n_joints * sizeof(size_t));
+	for (size_t i = 0; i < (size_t)w * h; i++)
+		if (lab[i] && lab[i] <= n_caps && lab[i] < 255)
+			px[caps[lab[i] - 1].joint]++;
+	free(world);
+	free(lab);
+	free(depth);
+}
+
+/* One pass: track all frames with free offsets on the solved joints, fill the rows. */
+static int track_pass(struct chain_state *st, const struct skel_chain_config *cfg, const struct frame *const *frames,
+		      int n_frames, const double *values0, const struct trk_camera *cam, const struct trk_capsule *caps,
+		      int n_caps)
+{
+	const struct mo_motion *skel = st->skel;
+	int nj = skel->n_joints, t_max = n_frames - 1, rc = -EINVAL;
+	int *amap = NULL, n_free = 0;
+	struct trk_body *body = NULL;
+	struct trk_track *tt = NULL;
+	struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
+	struct mo_xform *wb = xcalloc((size_t)nj, sizeof(*wb)), *wa = xcalloc((size_t)nj, sizeof(*wa));
+	struct mo_xform *w0 = xcalloc((size_t)nj, sizeof(*w0));
+	double *full0, *before, *after, *rv, *dp, *lo = NULL, *hi = NULL;
+	struct trk_camera c = *cam;
+
+	mo_motion_destroy(st->aug);
+	st->aug = build_aug(st->cur, st->solve, st->chmap, st->pos);
+	if (!st->aug) {
+		log_write(LOG_LEVEL_ERROR, TAG, "chain solve: cannot rebuild the skeleton");
+		goto done0;
+	}
+	int na = st->aug->n_channels;
+	full0 = xcalloc((size_t)na + 1, sizeof(double));
+	before = xcalloc((size_t)na + 1, sizeof(double));
+	after = xcalloc((size_t)na + 1, sizeof(double));
+	rv = xcalloc((size_t)na + 1, sizeof(double));
+	dp = xcalloc((size_t)na + 1, sizeof(double));
+	amap = xcalloc((size_t)na + 1, sizeof(int));
+	for (int ch = 0; ch < skel->n_channels; ch++)
+		full0[st->chmap[ch]] = values0[ch];
+	for (int k = 0; k < nj; k++)
+		if (st->pos[k] >= 0)
+			for (int i = 0; i < 3; i++)
+				full0[st->pos[k] + i] = st->cur->joints[k].offset[i];
+	memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+	if (skel_capsules_follow(skel, st->cur, cc, n_caps) < 0)
+		goto done;
+	rc = trk_body_create_held(st->aug, cfg->hold, full0, &body, amap, &n_free);
+	if (rc)
+		goto done;
+	for (int k = 0; k < n_free; k++) {
+		int j = trk_body_dof_joint(body, k);
+		dp[k] = !trk_body_dof_rotation(body, k) && st->pos[j] >= 0 ? (cfg->offset_prior > 0 ? cfg->offset_prior : 1) : 1;
+	}
+	struct trk_track_config tc = cfg->track;
+	tc.dof_prior = dp;
+	tc.anchor = NULL;
+	tc.lo = tc.hi = NULL;
+	if (cfg->limits) {
+		lo = xcalloc((size_t)n_free + 1, sizeof(double));
+		hi = xcalloc((size_t)n_free + 1, sizeof(double));
+		trk_cmu_limits(st->aug, amap, n_free, lo, hi);
+		tc.lo = lo;
+		tc.hi = hi;
+	}
+	rc = trk_track_create(&tc, body, cc, n_caps, &tt);
+	if (rc)
+		goto done;
+	if (cfg->bg && tc.silhouette > 0 && (rc = trk_track_set_background(tt, cfg->bg)))
+		goto done;
+	for (int k = 0; k < n_free; k++)
+		rv[k] = full0[amap[k]];
+	rc = trk_track_start(tt, frames[0], rv, &c);
+	if (rc)
+		goto done;
+	memcpy(before, full0, (size_t)na * sizeof(double));
+	memcpy(after, full0, (size_t)na * sizeof(double));
+	mo_fk(st->aug, full0, w0);
+	memset(st->n_rows, 0, (size_t)nj * sizeof(int));
+	for (int j = 1; j < n_frames; j++) {
+		struct trk_track_result res;
+
+		if (cfg->reset && j > 1) {
+			/* the offsets back to the model's: the step then starts at d = 0 */
+			for (int k = 0; k < n_free; k++)
+				if (!trk_body_dof_rotation(body, k) && st->pos[trk_body_dof_joint(body, k)] >= 0)
+					rv[k] = full0[amap[k]];
+			rc = trk_track_start(tt, frames[j - 1], rv, &c);
+			if (rc)
+				goto done;
+		}
+		expand(st, amap, n_free, rv, before);
+		rc = trk_track_step(tt, frames[j], rv, &c, &res);
+		if (rc)
+			goto done;
+		expand(st, amap, n_free, rv, after);
+		/* a pair the tracker did not follow tells nothing about the offsets */
+		if (res.lost || res.recovered || res.status == TRK_DEGENERATE || res.status == TRK_OUT_OF_VIEW)
+			continue;
+		add_pair(st, &c, before, after, wb, wa, w0, t_max);
+	}
+	rc = 0;
+done:
+	free(full0);
+	free(before);
+	free(after);
+	free(rv);
+	free(dp);
+	free(lo);
+	free(hi);
+done0:
+	trk_track_destroy(tt);
+	trk_body_destroy(body);
+	free(amap);
+	free(cc);
+	free(wb);
+	free(wa);
+	free(w0);
+	return rc;
+}
+
+int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
+		     const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+		     const struct trk_capsule *caps, int n_caps, struct skel_chain_fit *fits,
+		     struct mo_motion **out)
+{
+	struct chain_state st = { .skel = skel };
+	int rc = 0, nj, n_solved = 0;
+
+	if (out)
+		*out = NULL;
+	if (!cfg || !frames || !skel || !values0 || !cam || !caps || n_caps < 1 || !fits || n_frames < 3 ||
+	    !cfg->track.width || !cfg->track.height) {
+		log_write(LOG_LEVEL_ERROR, TAG, "chain solve: bad input (%d frames; at least 3)", n_frames);
+		return -EINVAL;
+	}
+	nj = skel->n_joints;
+	unsigned passes = cfg->passes ? cfg->passes : 3;
+	size_t min_px = cfg->min_pixels ? cfg->min_pixels : 150;
+	double min_rot = cfg->min_rotation_deg > 0 ? cfg->min_rotation_deg : 10;
+	double min_cond = cfg->min_conditioning > 0 ? cfg->min_conditioning : 0.05;
+	double max_move = cfg->max_move > 0 ? cfg->max_move : 0.5;
+	int t_max = n_frames - 1;
+	size_t *px = xcalloc((size_t)nj, sizeof(size_t));
+	int *free_rot = xcalloc((size_t)nj, sizeof(int)), *map = xcalloc((size_t)skel->n_channels + 1, sizeof(int));
+	int *ever = xcalloc((size_t)nj, sizeof(int));
+	struct trk_body *tb = NULL;
+	int n_free = 0;
+	double size = 0;
+
+	/* which joints turn at all under the caller's holds */
+	rc = trk_body_create_held(skel, cfg->hold, values0, &tb, map, &n_free);
+	if (rc)
+		goto done;
+	for (int k = 0; k < n_free; k++)
+		if (trk_body_dof_rotation(tb, k))
+			free_rot[trk_body_dof_joint(tb, k)] = 1;
+	count_pixels(skel, values0, cam, caps, n_caps, cfg->track.width, cfg->track.height, px);
+	for (int k = 0; k < nj; k++)
+		size += norm3(skel->joints[k].offset);
+	st.cur = mo_motion_clone(skel);
+	st.chmap = xcalloc((size_t)skel->n_channels + 1, sizeof(int));
+	st.pos = xcalloc((size_t)nj, sizeof(int));
+	st.solve = xcalloc((size_t)nj, sizeof(int));
+	st.n_rows = xcalloc((size_t)nj, sizeof(int));
+	st.rows = xcalloc((size_t)nj * (size_t)t_max, sizeof(*st.rows));
+	for (int k = 0; k < nj; k++) {
+		const struct mo_joint *j = &skel->joints[k];
+		int has_pos = 0;
+
+		for (int c = 0; c < j->n_channels; c++)
+			has_pos |= j->channels[c] <= MO_ZPOS;
+		memset(&fits[k], 0, sizeof(fits[k]));
+		fits[k].joint = k;
+		fits[k].status = SKEL_NO_MOTION;
+		fits[k].pixels = px[k];
+		memcpy(fits[k].offset, j->offset, sizeof(fits[k].offset));
+		memcpy(fits[k].prior_offset, j->offset, sizeof(fits[k].offset));
+		st.solve[k] = j->parent >= 0 && !j->end_site && free_rot[k] && !has_pos && px[k] >= min_px &&
+			      (!cfg->solve || cfg->solve[k]);
+	}
+	for (unsigned pass = 0; pass < passes; pass++) {
+		int any = 0;
+
+		for (int k = 0; k < nj; k++)
+			any |= st.solve[k];
+		if (!any)
+			break;
+		rc = track_pass(&st, cfg, frames, n_frames, values0, cam, caps, n_caps);
+		if (rc)
+			goto done;
+		for (int k = 0; k < nj; k++) {
+			struct skel_chain_fit *f = &fits[k];
+			double e[3], sigma, rot = 0, bone = norm3(skel->joints[k].offset);
+			int n = st.n_rows[k];
+			const struct row *rows = st.rows + (size_t)k * (size_t)t_max;
+
+			if (!st.solve[k])
+				continue;
+			for (int j = 0; j < n; j++)
+				rot += norm3(rows[j].rv);
+			f->pairs = n;
+			f->rotation_deg = rot * 180 / M_PI;
+			if (n < 2) {
+				f->status = SKEL_TOO_FEW_FRAMES;
+				continue;
+			}
+			if (f->rotation_deg < min_rot) {
+				f->status = SKEL_NO_MOTION;
+				continue;
+			}
+			solve_joint(rows, n, min_cond, e, f, &sigma);
+			joint_axis(rows, n, f);
+			f->last_e = norm3(e);
+			if (f->q_free == 3) {
+				f->status = SKEL_NO_MOTION;
+				continue;
+			}
+			/* a move no bone error could make, or one the rows pin no better than
+			 * 5 % of the bone: the prior is kept */
+			double dist = 0;
+			for (int i = 0; i < 3; i++)
+				dist += (st.cur->joints[k].offset[i] + e[i] - skel->joints[k].offset[i]) *
+					(st.cur->joints[k].offset[i] + e[i] - skel->joints[k].offset[i]);
+			if (sqrt(dist) > max_move * bone + 0.02 * size || !(sigma < 0.05 * bone + 1e-3 * size)) {
+				f->status = SKEL_IMPLAUSIBLE;
+				continue;
+			}
+			f->status = SKEL_SOLVED;
+			ever[k] = 1;
+			for (int i = 0; i < 3; i++)
+				st.cur->joints[k].offset[i] += e[i];
+		}
+	}
+	for (int k = 0; k < nj; k++) {
+		if (ever[k] && fits[k].status != SKEL_SOLVED)
+			fits[k].status = SKEL_SOLVED; /* solved on an earlier pass: its offset stands */
+		memcpy(fits[k].offset, st.cur->joints[k].offset, sizeof(fits[k].offset));
+		n_solved += fits[k].status == SKEL_SOLVED;
+	}
+	if (out) {
+		*out = mo_motion_clone(skel);
+		for (int k = 0; k < nj; k++)
+			memcpy((*out)->joints[k].offset, st.cur->joints[k].offset, sizeof(fits[k].offset));
+	}
+	rc = n_solved ? 0 : -ENODATA;
+done:
+	trk_body_destroy(tb);
+	mo_motion_destroy(st.cur);
+	mo_motion_destroy(st.aug);
+	free(st.chmap);
+	free(st.pos);
+	free(st.solve);
+	free(st.n_rows);
+	free(st.rows);
+	free(px);
+	free(free_rot);
+	free(map);
+	free(ever);
+	return rc;
+}
