@@ -662,7 +662,7 @@ static struct trk_track_config chain_track_config(unsigned w, unsigned h)
  * 1..n-1 and all joints but End Sites (px), and frames lost. */
 static int chain_track_error(struct scene3d *s, struct trk_bg *bg, int n, double first, double step,
 			     const struct mo_motion *skel, const struct trk_capsule *caps, int n_caps, double *mean,
-			     double *last, int *lost)
+			     double *last, int *lost, double *fit)
 {
 	struct trk_track_config cfg = chain_track_config(s->w, s->h);
 	struct trk_track *tt = NULL;
@@ -673,7 +673,7 @@ static int chain_track_error(struct scene3d *s, struct trk_bg *bg, int n, double
 	struct mo_xform *scratch = calloc((size_t)nj, sizeof(*scratch));
 	double *values = calloc((size_t)nc, sizeof(double)), *rv = calloc((size_t)nc + 1, sizeof(double));
 	struct trk_camera cam = s->tcam;
-	double sum = 0;
+	double sum = 0, iou = 0, rms = 0;
 
 	*lost = 0;
 	memcpy(values, mo_frame(s->m, (size_t)first), (size_t)nc * sizeof(double));
@@ -691,6 +691,8 @@ static int chain_track_error(struct scene3d *s, struct trk_bg *bg, int n, double
 
 		trk_track_step(tt, s->fp[f], rv, &cam, &res);
 		*lost += res.lost;
+		iou += res.iou;
+		rms += res.rms_residual;
 		for (int k = 0; k < n_free; k++)
 			values[map[k]] = rv[k];
 		mo_fk(skel, values, we);
@@ -709,6 +711,8 @@ static int chain_track_error(struct scene3d *s, struct trk_bg *bg, int n, double
 		*last = fsum / fc;
 	}
 	*mean = sum / cnt;
+	fit[0] = iou / (n - 1);
+	fit[1] = rms / (n - 1);
 	rc = 0;
 done:
 	trk_track_destroy(tt);
@@ -729,6 +733,10 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 		.track = chain_track_config(s->w, s->h), .bg = bg, .hold = HOLD_CMU,
 		.passes = getenv("CHAIN_PASSES") ? (unsigned)atoi(getenv("CHAIN_PASSES")) : 0,
 		.reset = getenv("CHAIN_RESET") ? atoi(getenv("CHAIN_RESET")) : 0,
+		.all_at_once = getenv("CHAIN_ALL") ? atoi(getenv("CHAIN_ALL")) : 0,
+		.joint_margin = getenv("CHAIN_MARGIN") ? atof(getenv("CHAIN_MARGIN")) : 0,
+		.max_split = getenv("CHAIN_SPLIT") ? atof(getenv("CHAIN_SPLIT")) : 0,
+		.consecutive = getenv("CHAIN_CONSECUTIVE") ? atoi(getenv("CHAIN_CONSECUTIVE")) : 0,
 		.limits = getenv("CHAIN_LIMITS") ? atoi(getenv("CHAIN_LIMITS")) : 0,
 		.offset_prior = getenv("CHAIN_OFFSET_PRIOR") ? atof(getenv("CHAIN_OFFSET_PRIOR")) : 0,
 	};
@@ -736,9 +744,15 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 	struct mo_motion *out = NULL;
 	const double *values0 = mo_frame(s->m, (size_t)first);
 	double worst = 0, sum_abs = 0, sum_prior = 0;
+	struct skel_chain_summary sumr;
 
+	cfg.no_verify = getenv("CHAIN_NOVERIFY") ? atoi(getenv("CHAIN_NOVERIFY")) : 0;
+	if (getenv("CHAIN_SIL"))
+		cfg.track.silhouette = atof(getenv("CHAIN_SIL"));
+	if (getenv("CHAIN_COV"))
+		cfg.track.coverage = atof(getenv("CHAIN_COV"));
 	double t0 = now_cpu();
-	int r = skel_chain_solve(&cfg, s->fp, n, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, &out);
+	int r = skel_chain_solve(&cfg, s->fp, n, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, &sumr, &out);
 	double ms = 1e3 * (now_cpu() - t0);
 	if (r && r != -ENODATA) {
 		printf("| %s | %d | skel_chain_solve failed (%d) |\n", label, n, r);
@@ -761,6 +775,9 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 		sum_abs += fabs(e);
 		sum_prior += fabs(ep);
 	}
+	if (getenv("SOLVE_BENCH_FIT"))
+		fprintf(stderr, "%s %d verify prior %.4f solved %.4f reverted %d\n", label, n, sumr.fit_prior, sumr.fit_solved,
+			sumr.reverted);
 	printf("| %-5s | %3d | %2d | %d of %d | %d | %5.1f (%4.1f) | %5.1f |", label, n, solved, within, measured, better,
 	       measured ? sum_abs / measured : 0, measured ? sum_prior / measured : 0, worst);
 	for (int i = 0; i < N_HINGES3D; i++) {
@@ -781,19 +798,36 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 	memcpy(cs, s->caps, (size_t)s->n_caps * sizeof(*cs));
 	skel_capsules_follow(s->prior, out, cs, s->n_caps);
 	double t1 = now_cpu();
-	chain_track_error(s, bg, n, first, step, s->prior, s->caps, s->n_caps, &mp, &lp, &lostp);
+	double fp[2], fs[2], ft[2];
+	chain_track_error(s, bg, n, first, step, s->prior, s->caps, s->n_caps, &mp, &lp, &lostp, fp);
 	double track_ms = 1e3 * (now_cpu() - t1) / (n - 1);
-	chain_track_error(s, bg, n, first, step, out, cs, s->n_caps, &msv, &ls, &losts);
-	printf(" %.2f / %.2f | %.2f / %.2f | %d / %d | %7.0f | %.1f |\n", mp, msv, lp, ls, lostp, losts, ms, track_ms);
+	chain_track_error(s, bg, n, first, step, out, cs, s->n_caps, &msv, &ls, &losts, fs);
+	/* the floor: the true skeleton with the renderer's own capsules */
+	struct trk_capsule *ct = calloc((size_t)s->rb->n_segments, sizeof(*ct));
+	double mt = NAN, ltr = NAN;
+	int lostt = 0, nct = s->rb->n_segments < 254 ? s->rb->n_segments : 254;
+	for (int i = 0; i < nct; i++) {
+		ct[i].joint = s->rb->seg[i].joint;
+		memcpy(ct[i].a, s->rb->seg[i].a, sizeof(ct->a));
+		memcpy(ct[i].b, s->rb->seg[i].b, sizeof(ct->b));
+		ct[i].radius = s->rb->seg[i].radius;
+	}
+	chain_track_error(s, bg, n, first, step, s->m, ct, nct, &mt, &ltr, &lostt, ft);
+	if (getenv("SOLVE_BENCH_FIT"))
+		fprintf(stderr, "%s %d fit iou/rms prior %.4f %.3f solved %.4f %.3f true %.4f %.3f\n", label, n, fp[0], fp[1],
+			fs[0], fs[1], ft[0], ft[1]);
+	free(ct);
+	printf(" %.2f / %.2f (%.2f) | %.2f / %.2f (%.2f) | %d / %d (%d) | %7.0f | %.1f |\n", mp, msv, mt, lp, ls, ltr, lostp,
+	       losts, lostt, ms, track_ms);
 	if (getenv("SOLVE_BENCH_DEBUG"))
 		for (int k = 0; k < nj; k++) {
 			double lt = norm3(s->m->joints[k].offset);
 			if (fits[k].status == SKEL_NO_MOTION && !fits[k].pairs)
 				continue;
-			fprintf(stderr, "%-14s %-12s free %d cond %.3f pairs %3d rot %7.1f rms %.4f step %.4f px %5zu |e| %.3f len %+6.1f %% (prior %+5.1f) axconf %.2f\n",
+			fprintf(stderr, "%-14s %-12s free %d cond %.3f pairs %3d rot %7.1f rms %.4f step %.4f px %5zu |e| %.3f split %.3f len %+6.1f %% (prior %+5.1f) axconf %.2f\n",
 				s->m->joints[k].name, skel_status_name(fits[k].status), fits[k].q_free, fits[k].conditioning,
 				fits[k].pairs, fits[k].rotation_deg, fits[k].rms_residual, fits[k].rms_step, fits[k].pixels,
-				fits[k].last_e, lt > 0 ? 100 * (norm3(out->joints[k].offset) / lt - 1) : 0,
+				fits[k].last_e, fits[k].split, lt > 0 ? 100 * (norm3(out->joints[k].offset) / lt - 1) : 0,
 				lt > 0 ? 100 * (norm3(s->prior->joints[k].offset) / lt - 1) : 0, fits[k].axis_confidence);
 		}
 	free(cs);
@@ -820,7 +854,7 @@ static int bench_chain(const char *data, unsigned w, unsigned h, const int *ns, 
 	printf("| clip | N | solved | within 5 %% | beat prior | mean %% (prior) | worst %% |");
 	for (int i = 0; i < N_HINGES3D; i++)
 		printf(" ax %s |", hinges3d[i]);
-	printf(" 2D px perturbed / solved | last frame | lost | solve ms | track ms/f |\n|---|---|---|---|---|---|---|");
+	printf(" 2D px perturbed / solved (true) | last frame | lost | solve ms | track ms/f |\n|---|---|---|---|---|---|---|");
 	for (int i = 0; i < N_HINGES3D + 5; i++)
 		printf("---|");
 	printf("\n");

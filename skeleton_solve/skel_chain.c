@@ -333,6 +333,22 @@ static int track_pass(struct chain_state *st, const struct skel_chain_config *cf
 	memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 	if (skel_capsules_follow(skel, st->cur, cc, n_caps) < 0)
 		goto done;
+	if (cfg->joint_margin > 0)
+		for (int i = 0; i < n_caps; i++) {
+			/* the capsule's ends pulled in: around a joint the prior's labels are unsure
+			 * (a bone 20 % off moves the border between parent and child there) */
+			double ab[3], len;
+			for (int a = 0; a < 3; a++)
+				ab[a] = cc[i].b[a] - cc[i].a[a];
+			len = norm3(ab);
+			if (!(len > 0))
+				continue;
+			double m = fmin(0.4 * len, cfg->joint_margin * len + cc[i].radius);
+			for (int a = 0; a < 3; a++) {
+				cc[i].a[a] += ab[a] / len * m;
+				cc[i].b[a] -= ab[a] / len * m;
+			}
+		}
 	rc = trk_body_create_held(st->aug, cfg->hold, full0, &body, amap, &n_free);
 	if (rc)
 		goto done;
@@ -385,7 +401,9 @@ static int track_pass(struct chain_state *st, const struct skel_chain_config *cf
 		/* a pair the tracker did not follow tells nothing about the offsets */
 		if (res.lost || res.recovered || res.status == TRK_DEGENERATE || res.status == TRK_OUT_OF_VIEW)
 			continue;
-		add_pair(st, &c, before, after, wb, wa, w0, t_max);
+		/* rows from frame 0 (d_0 = 0): the turn grows with j, so the rotation centre is
+		 * pinned far better than by one pair's few degrees; or consecutive pairs */
+		add_pair(st, &c, cfg->consecutive ? before : full0, after, wb, wa, w0, t_max);
 	}
 	rc = 0;
 done:
@@ -407,12 +425,61 @@ done0:
 	return rc;
 }
 
+/* How well the plain tracker (no offset channels) follows the frames on skeleton m with
+ * capsules caps: the mean intersection over union with the foreground (silhouette on), else
+ * minus the mean rms residual; higher is better. */
+static int track_fit(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
+		     const struct mo_motion *m, const double *values0, const struct trk_camera *cam,
+		     const struct trk_capsule *caps, int n_caps, double *fit)
+{
+	int *map = xcalloc((size_t)m->n_channels + 1, sizeof(int)), n_free = 0, rc;
+	struct trk_body *body = NULL;
+	struct trk_track *tt = NULL;
+	double *rv = xcalloc((size_t)m->n_channels + 1, sizeof(double)), *lo = NULL, *hi = NULL, sum = 0;
+	struct trk_track_config tc = cfg->track;
+	struct trk_camera c = *cam;
+	int sil = cfg->bg && tc.silhouette > 0;
+
+	tc.dof_prior = tc.anchor = tc.lo = tc.hi = NULL;
+	rc = trk_body_create_held(m, cfg->hold, values0, &body, map, &n_free);
+	if (rc)
+		goto done;
+	if (cfg->limits) {
+		lo = xcalloc((size_t)n_free + 1, sizeof(double));
+		hi = xcalloc((size_t)n_free + 1, sizeof(double));
+		trk_cmu_limits(m, map, n_free, lo, hi);
+		tc.lo = lo;
+		tc.hi = hi;
+	}
+	for (int k = 0; k < n_free; k++)
+		rv[k] = values0[map[k]];
+	if ((rc = trk_track_create(&tc, body, caps, n_caps, &tt)) || (sil && (rc = trk_track_set_background(tt, cfg->bg))) ||
+	    (rc = trk_track_start(tt, frames[0], rv, &c)))
+		goto done;
+	for (int j = 1; j < n_frames; j++) {
+		struct trk_track_result res;
+		if ((rc = trk_track_step(tt, frames[j], rv, &c, &res)))
+			goto done;
+		sum += sil ? res.iou : -res.rms_residual;
+	}
+	*fit = sum / (n_frames - 1);
+done:
+	trk_track_destroy(tt);
+	trk_body_destroy(body);
+	free(map);
+	free(rv);
+	free(lo);
+	free(hi);
+	return rc;
+}
+
 int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
 		     const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
 		     const struct trk_capsule *caps, int n_caps, struct skel_chain_fit *fits,
-		     struct mo_motion **out)
+		     struct skel_chain_summary *sum, struct mo_motion **out)
 {
 	struct chain_state st = { .skel = skel };
+	struct skel_chain_summary dummy;
 	int rc = 0, nj, n_solved = 0;
 
 	if (out)
@@ -423,15 +490,20 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		return -EINVAL;
 	}
 	nj = skel->n_joints;
-	unsigned passes = cfg->passes ? cfg->passes : 3;
+	if (!sum)
+		sum = &dummy;
+	memset(sum, 0, sizeof(*sum));
+	unsigned passes = cfg->passes ? cfg->passes : 4;
 	size_t min_px = cfg->min_pixels ? cfg->min_pixels : 150;
 	double min_rot = cfg->min_rotation_deg > 0 ? cfg->min_rotation_deg : 10;
 	double min_cond = cfg->min_conditioning > 0 ? cfg->min_conditioning : 0.05;
 	double max_move = cfg->max_move > 0 ? cfg->max_move : 0.5;
+	double max_split = cfg->max_split > 0 ? cfg->max_split : 0.1;
 	int t_max = n_frames - 1;
 	size_t *px = xcalloc((size_t)nj, sizeof(size_t));
 	int *free_rot = xcalloc((size_t)nj, sizeof(int)), *map = xcalloc((size_t)skel->n_channels + 1, sizeof(int));
-	int *ever = xcalloc((size_t)nj, sizeof(int));
+	int *ever = xcalloc((size_t)nj, sizeof(int)), *want = xcalloc((size_t)nj, sizeof(int));
+	int *depth = xcalloc((size_t)nj, sizeof(int));
 	struct trk_body *tb = NULL;
 	int n_free = 0;
 	double size = 0;
@@ -464,14 +536,20 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		fits[k].pixels = px[k];
 		memcpy(fits[k].offset, j->offset, sizeof(fits[k].offset));
 		memcpy(fits[k].prior_offset, j->offset, sizeof(fits[k].offset));
-		st.solve[k] = j->parent >= 0 && !j->end_site && free_rot[k] && !has_pos && px[k] >= min_px &&
-			      (!cfg->solve || cfg->solve[k]);
+		want[k] = j->parent >= 0 && !j->end_site && free_rot[k] && !has_pos && px[k] >= min_px &&
+			  (!cfg->solve || cfg->solve[k]);
+		depth[k] = j->parent >= 0 ? depth[j->parent] + 1 : 0;
 	}
 	for (unsigned pass = 0; pass < passes; pass++) {
 		int any = 0;
 
-		for (int k = 0; k < nj; k++)
+		/* With every offset free at once each segment is a free rigid body again (its
+		 * joint's 3 turns and 3 shifts), and the chain no longer ties it to its parent: so
+		 * alternately the joints of odd and of even depth, a parent never with its child. */
+		for (int k = 0; k < nj; k++) {
+			st.solve[k] = want[k] && (cfg->all_at_once || (depth[k] & 1) == (int)(pass & 1));
 			any |= st.solve[k];
+		}
 		if (!any)
 			break;
 		rc = track_pass(&st, cfg, frames, n_frames, values0, cam, caps, n_caps);
@@ -500,6 +578,23 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 			solve_joint(rows, n, min_cond, e, f, &sigma);
 			joint_axis(rows, n, f);
 			f->last_e = norm3(e);
+			/* the two halves of the take solved apart must agree: rows that do not pin e
+			 * (too little turn for the tracker's noise in d) give halves far apart */
+			{
+				struct skel_chain_fit h1 = *f, h2 = *f;
+				double e1[3], e2[3], s1, s2, de[3];
+				int m = n / 2;
+				f->split = INFINITY;
+				if (m >= 3 && n - m >= 3) {
+					solve_joint(rows, m, min_cond, e1, &h1, &s1);
+					solve_joint(rows + m, n - m, min_cond, e2, &h2, &s2);
+					if (h1.q_free == f->q_free && h2.q_free == f->q_free) {
+						for (int i = 0; i < 3; i++)
+							de[i] = e1[i] - e2[i];
+						f->split = norm3(de);
+					}
+				}
+			}
 			if (f->q_free == 3) {
 				f->status = SKEL_NO_MOTION;
 				continue;
@@ -510,7 +605,8 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 			for (int i = 0; i < 3; i++)
 				dist += (st.cur->joints[k].offset[i] + e[i] - skel->joints[k].offset[i]) *
 					(st.cur->joints[k].offset[i] + e[i] - skel->joints[k].offset[i]);
-			if (sqrt(dist) > max_move * bone + 0.02 * size || !(sigma < 0.05 * bone + 1e-3 * size)) {
+			if (sqrt(dist) > max_move * bone + 0.02 * size || !(sigma < 0.05 * bone + 1e-3 * size) ||
+			    !(f->split < max_split * bone + 1e-3 * size)) {
 				f->status = SKEL_IMPLAUSIBLE;
 				continue;
 			}
@@ -523,9 +619,35 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 	for (int k = 0; k < nj; k++) {
 		if (ever[k] && fits[k].status != SKEL_SOLVED)
 			fits[k].status = SKEL_SOLVED; /* solved on an earlier pass: its offset stands */
-		memcpy(fits[k].offset, st.cur->joints[k].offset, sizeof(fits[k].offset));
 		n_solved += fits[k].status == SKEL_SOLVED;
 	}
+	if (n_solved && !cfg->no_verify) {
+		/* The whole answer must let the plain tracker follow the frames at least as well
+		 * as the prior does; the rows' own checks pass solutions that do not (measured on
+		 * the CMU dance: mean IoU 0.92 with the prior, 0.90 solved, 0.98 with the truth). */
+		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
+		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+		skel_capsules_follow(skel, st.cur, cc, n_caps);
+		rc = track_fit(cfg, frames, n_frames, skel, values0, cam, caps, n_caps, &sum->fit_prior);
+		if (!rc)
+			rc = track_fit(cfg, frames, n_frames, st.cur, values0, cam, cc, n_caps, &sum->fit_solved);
+		free(cc);
+		if (rc)
+			goto done;
+		sum->verified = 1;
+		if (sum->fit_solved < sum->fit_prior) {
+			sum->reverted = n_solved;
+			for (int k = 0; k < nj; k++)
+				if (fits[k].status == SKEL_SOLVED) {
+					fits[k].status = SKEL_IMPLAUSIBLE;
+					memcpy(st.cur->joints[k].offset, skel->joints[k].offset, sizeof(double) * 3);
+				}
+			n_solved = 0;
+		}
+	}
+	for (int k = 0; k < nj; k++)
+		memcpy(fits[k].offset, st.cur->joints[k].offset, sizeof(fits[k].offset));
+	sum->n_solved = n_solved;
 	if (out) {
 		*out = mo_motion_clone(skel);
 		for (int k = 0; k < nj; k++)
@@ -545,5 +667,7 @@ done:
 	free(free_rot);
 	free(map);
 	free(ever);
+	free(want);
+	free(depth);
 	return rc;
 }

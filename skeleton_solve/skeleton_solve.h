@@ -332,9 +332,19 @@ struct skel_chain_config {
 	struct trk_bg *bg;       /* background for track.silhouette > 0 (borrowed), NULL: none */
 	const char *hold;        /* channels held, trk_body_create_held patterns; NULL: none */
 	int limits;              /* 1: trk_cmu_limits on the rotation channels (CMU names) */
-	unsigned passes;         /* tracking passes, each followed by an offset update; 0: 3 */
+	unsigned passes;         /* tracking passes, each followed by an offset update; 0: 4 */
+	int all_at_once;         /* 1: every chosen joint's offset free on every pass; 0: the joints
+				  * of even depth on even passes, of odd depth on odd ones (a joint
+				  * and its parent are never free together) */
 	int reset;               /* 1: the offsets are put back to the model's before every step
 				  * (trk_track_start on frame j-1, d_{j-1} = 0); 0: carried */
+	int consecutive;         /* 1: rows from the pairs (j-1, j); 0: from (0, j), where the
+				  * composed motion is the same relation with d_0 = 0 and a turn
+				  * that grows with j */
+	double joint_margin;     /* > 0: every capsule's ends pulled in by this share of its length
+				  * plus its radius (at most 0.4 of it) for the solve's tracking, so
+				  * that the pixels around a joint, whose labels a wrong bone moves,
+				  * are used by no segment; 0: none */
 	double offset_prior;     /* the tracker's prior (towards frame t) on the position channels,
 				  * times track.prior; 0: 1 */
 	size_t min_pixels;       /* a joint whose own segment shows fewer support pixels at frame 0
@@ -345,6 +355,12 @@ struct skel_chain_config {
 				  * eigenvalue come from the prior (q_free); 0: 0.05 */
 	double max_move;         /* |e| above this share of the prior bone (+ 2 % of the
 				  * skeleton's size) is SKEL_IMPLAUSIBLE; 0: 0.5 */
+	double max_split;        /* the halves of the pairs solved apart must give e within this
+				  * share of the prior bone (+ 0.1 % of the skeleton's size), else
+				  * SKEL_IMPLAUSIBLE; 0: 0.1 */
+	int no_verify;           /* 1: skip the final check (summary: the plain tracker on the
+				  * solved skeleton must follow the frames at least as well as on the
+				  * prior, else every joint goes back to the prior) */
 	const int *solve;        /* per joint: non-zero = try to solve it; NULL: every joint with a
 				  * free rotation channel, a parent and enough pixels */
 };
@@ -365,18 +381,29 @@ struct skel_chain_fit {
 	double axis_confidence;  /* its 1 - s2/s1 (1: a pure hinge) */
 	size_t pixels;           /* the joint's own support pixels at frame 0 */
 	double last_e;           /* |e| of the last pass (world units): how far it still moved */
+	double split;            /* |e(first half) - e(second half)|, last pass (INFINITY: a half
+				  * did not pin the same directions) */
 };
 
 /* Solves the OFFSETs of the chosen joints from frames[0..n_frames) (n_frames >= 3), skel the
  * prior, values0 its channel values at frame 0 (the pose the tracker starts from), cam the
  * camera, caps the prior's capsules. fits gets skel->n_joints entries. *out (may be NULL) gets
- * a copy of skel with the solved offsets (End Sites and unsolved joints kept). Allocates per
+ * a copy of skel with the solved offsets (End Sites and unsolved joints kept); summary (may
+ * be NULL) the final check's figures. Allocates per
  * call (the tracker, its body, the rows), not per frame. Returns 0 (some joints may be
  * unsolved), -EINVAL (logged) or -ENODATA (no joint solved: *out is still the prior's copy). */
+struct skel_chain_summary {
+	int n_solved;            /* joints solved in the answer */
+	int verified;            /* 1: the check below ran */
+	double fit_prior, fit_solved; /* the plain tracker over the frames on the prior and on the
+				  * solved skeleton: mean IoU with the foreground (with a
+				  * background), else minus the mean rms residual (grey levels) */
+	int reverted;            /* joints put back to the prior because fit_solved < fit_prior */
+};
 int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
 		     const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
 		     const struct trk_capsule *caps, int n_caps, struct skel_chain_fit *fits,
-		     struct mo_motion **out);
+		     struct skel_chain_summary *summary, struct mo_motion **out);
 
 #ifdef __cplusplus
 }

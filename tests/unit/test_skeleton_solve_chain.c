@@ -83,6 +83,8 @@ int main(void)
 			   .silhouette = 1, .coverage = 0.3 },
 		.bg = bg,
 		.reset = getenv("CHAIN_RESET") ? atoi(getenv("CHAIN_RESET")) : 0,
+		.consecutive = getenv("CHAIN_CONSECUTIVE") ? atoi(getenv("CHAIN_CONSECUTIVE")) : 0,
+		.all_at_once = getenv("CHAIN_ALL") ? atoi(getenv("CHAIN_ALL")) : 0,
 		.passes = getenv("CHAIN_PASSES") ? (unsigned)atoi(getenv("CHAIN_PASSES")) : 0,
 	};
 
@@ -97,7 +99,7 @@ int main(void)
 			fp[f] = &fr[f];
 		}
 		struct mo_motion *solved = NULL;
-		int r = skel_chain_solve(&cfg, fp, N, prior, mo_frame(mm, 0), &cam, caps, pb->n_segments, fits, &solved);
+		int r = skel_chain_solve(&cfg, fp, N, prior, mo_frame(mm, 0), &cam, caps, pb->n_segments, fits, NULL, &solved);
 		for (int k = 0; k < nj; k++) {
 			double d[3];
 			for (int i = 0; i < 3; i++)
