@@ -736,6 +736,8 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 		.all_at_once = getenv("CHAIN_ALL") ? atoi(getenv("CHAIN_ALL")) : 0,
 		.joint_margin = getenv("CHAIN_MARGIN") ? atof(getenv("CHAIN_MARGIN")) : 0,
 		.max_split = getenv("CHAIN_SPLIT") ? atof(getenv("CHAIN_SPLIT")) : 0,
+		.method = getenv("CHAIN_METHOD") ? (enum skel_chain_method)atoi(getenv("CHAIN_METHOD")) : SKEL_CHAIN_SEARCH,
+		.search_sweeps = getenv("CHAIN_SEARCH") ? (unsigned)atoi(getenv("CHAIN_SEARCH")) : 0,
 		.consecutive = getenv("CHAIN_CONSECUTIVE") ? atoi(getenv("CHAIN_CONSECUTIVE")) : 0,
 		.limits = getenv("CHAIN_LIMITS") ? atoi(getenv("CHAIN_LIMITS")) : 0,
 		.offset_prior = getenv("CHAIN_OFFSET_PRIOR") ? atof(getenv("CHAIN_OFFSET_PRIOR")) : 0,
@@ -776,8 +778,8 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 		sum_prior += fabs(ep);
 	}
 	if (getenv("SOLVE_BENCH_FIT"))
-		fprintf(stderr, "%s %d verify prior %.4f solved %.4f reverted %d\n", label, n, sumr.fit_prior, sumr.fit_solved,
-			sumr.reverted);
+		fprintf(stderr, "%s %d verify prior %.4f solved %.4f reverted %d evaluations %d\n", label, n, sumr.fit_prior, sumr.fit_solved,
+			sumr.reverted, sumr.evaluations);
 	printf("| %-5s | %3d | %2d | %d of %d | %d | %5.1f (%4.1f) | %5.1f |", label, n, solved, within, measured, better,
 	       measured ? sum_abs / measured : 0, measured ? sum_prior / measured : 0, worst);
 	for (int i = 0; i < N_HINGES3D; i++) {

@@ -473,6 +473,56 @@ done:
 	return rc;
 }
 
+/* The lengths by search: every chosen bone scaled by 1 +- step in turn, kept where the plain
+ * tracker then follows the frames better (track_fit), step halved each sweep. */
+static int search_lengths(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
+			  const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+			  const struct trk_capsule *caps, int n_caps, const int *want, struct chain_state *st,
+			  struct skel_chain_fit *fits, struct skel_chain_summary *sum)
+{
+	struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
+	double best, step = cfg->search_step > 0 ? cfg->search_step : 0.1;
+	unsigned sweeps = cfg->search_sweeps ? cfg->search_sweeps : 3;
+	int rc;
+
+	memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+	skel_capsules_follow(skel, st->cur, cc, n_caps);
+	rc = track_fit(cfg, frames, n_frames, st->cur, values0, cam, cc, n_caps, &best);
+	if (!sum->verified)
+		sum->fit_prior = best;
+	for (unsigned sweep = 0; !rc && sweep < sweeps; sweep++, step *= 0.5)
+		for (int k = 0; !rc && k < skel->n_joints; k++) {
+			const struct mo_joint *j = &skel->joints[k];
+			double o[3], f;
+			int moved = 0;
+			/* the chosen joints' bones, and the End Sites below them (a shin to the foot's
+			 * end, a forearm to the hand's) */
+			if (!(want[k] || (j->end_site && j->parent >= 0 && want[j->parent])) || !(norm3(j->offset) > 0))
+				continue;
+			memcpy(o, st->cur->joints[k].offset, sizeof(o));
+			for (int sgn = -1; sgn <= 1 && !moved && !rc; sgn += 2)
+				for (int rep = 0; rep < 3 && !rc; rep++) {
+					/* keep going while it improves: a 20 % error is two steps of 0.1 */
+					for (int i = 0; i < 3; i++)
+						st->cur->joints[k].offset[i] = o[i] * (1 + sgn * step);
+					memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+					skel_capsules_follow(skel, st->cur, cc, n_caps);
+					rc = track_fit(cfg, frames, n_frames, st->cur, values0, cam, cc, n_caps, &f);
+					sum->evaluations++;
+					if (rc || !(f > best))
+						break;
+					best = f;
+					moved = 1;
+					memcpy(o, st->cur->joints[k].offset, sizeof(o));
+					fits[k].status = SKEL_SOLVED;
+				}
+			memcpy(st->cur->joints[k].offset, o, sizeof(o));
+		}
+	sum->fit_solved = best;
+	free(cc);
+	return rc;
+}
+
 int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
 		     const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
 		     const struct trk_capsule *caps, int n_caps, struct skel_chain_fit *fits,
@@ -495,7 +545,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 	memset(sum, 0, sizeof(*sum));
 	unsigned passes = cfg->passes ? cfg->passes : 4;
 	size_t min_px = cfg->min_pixels ? cfg->min_pixels : 150;
-	double min_rot = cfg->min_rotation_deg > 0 ? cfg->min_rotation_deg : 10;
+	double min_rot = cfg->min_rotation_deg > 0 ? cfg->min_rotation_deg : 8;
 	double min_cond = cfg->min_conditioning > 0 ? cfg->min_conditioning : 0.05;
 	double max_move = cfg->max_move > 0 ? cfg->max_move : 0.5;
 	double max_split = cfg->max_split > 0 ? cfg->max_split : 0.1;
@@ -540,7 +590,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 			  (!cfg->solve || cfg->solve[k]);
 		depth[k] = j->parent >= 0 ? depth[j->parent] + 1 : 0;
 	}
-	for (unsigned pass = 0; pass < passes; pass++) {
+	for (unsigned pass = 0; pass < passes && cfg->method != SKEL_CHAIN_SEARCH; pass++) {
 		int any = 0;
 
 		/* With every offset free at once each segment is a free rigid body again (its
@@ -564,7 +614,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 			if (!st.solve[k])
 				continue;
 			for (int j = 0; j < n; j++)
-				rot += norm3(rows[j].rv);
+				rot = fmax(rot, norm3(rows[j].rv));
 			f->pairs = n;
 			f->rotation_deg = rot * 180 / M_PI;
 			if (n < 2) {
@@ -621,7 +671,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 			fits[k].status = SKEL_SOLVED; /* solved on an earlier pass: its offset stands */
 		n_solved += fits[k].status == SKEL_SOLVED;
 	}
-	if (n_solved && !cfg->no_verify) {
+	if (n_solved && !cfg->no_verify && cfg->method != SKEL_CHAIN_SEARCH) {
 		/* The whole answer must let the plain tracker follow the frames at least as well
 		 * as the prior does; the rows' own checks pass solutions that do not (measured on
 		 * the CMU dance: mean IoU 0.92 with the prior, 0.90 solved, 0.98 with the truth). */
@@ -644,6 +694,14 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 				}
 			n_solved = 0;
 		}
+	}
+	if (cfg->method != SKEL_CHAIN_RELATION) {
+		rc = search_lengths(cfg, frames, n_frames, skel, values0, cam, caps, n_caps, want, &st, fits, sum);
+		if (rc)
+			goto done;
+		n_solved = 0;
+		for (int k = 0; k < nj; k++)
+			n_solved += fits[k].status == SKEL_SOLVED;
 	}
 	for (int k = 0; k < nj; k++)
 		memcpy(fits[k].offset, st.cur->joints[k].offset, sizeof(fits[k].offset));

@@ -325,7 +325,14 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
  * normal matrix; directions no rotation sees, such as a hinge's axis, are taken from the
  * prior and counted), iteratively reweighted. offsets += e, capsules follow, re-track from
  * frame 0: `passes` times. */
+enum skel_chain_method {
+	SKEL_CHAIN_RELATION = 0, /* the offsets from the rows above */
+	SKEL_CHAIN_SEARCH,       /* only the length search (below) */
+	SKEL_CHAIN_BOTH,         /* the rows, then the search from their answer */
+};
+
 struct skel_chain_config {
+	enum skel_chain_method method;
 	struct trk_track_config track; /* the tracker's settings (width, height required); its
 					* per-DOF arrays are not used (the solver's body has other
 					* DOFs): see limits and offset_prior */
@@ -349,8 +356,10 @@ struct skel_chain_config {
 				  * times track.prior; 0: 1 */
 	size_t min_pixels;       /* a joint whose own segment shows fewer support pixels at frame 0
 				  * (prior pose) is not solved; 0: 150 */
-	double min_rotation_deg; /* a joint turning less in all (sum of |R_rel| angles) is
-				  * SKEL_NO_MOTION; 0: 10 */
+	double min_rotation_deg; /* a joint whose largest turn (R_rel's angle over the rows) is
+				  * under this is SKEL_NO_MOTION; 0: 8 (a knee held still on the
+				  * swinging leg of the test reads 4.7 degrees: the tracker's
+				  * own noise) */
 	double min_conditioning; /* directions of the normal matrix under this share of its largest
 				  * eigenvalue come from the prior (q_free); 0: 0.05 */
 	double max_move;         /* |e| above this share of the prior bone (+ 2 % of the
@@ -361,6 +370,11 @@ struct skel_chain_config {
 	int no_verify;           /* 1: skip the final check (summary: the plain tracker on the
 				  * solved skeleton must follow the frames at least as well as on the
 				  * prior, else every joint goes back to the prior) */
+	unsigned search_sweeps;  /* SEARCH, BOTH: every chosen bone's length (and the End Sites
+				  * below them) scaled by 1 +- search_step in turn, up to 3 steps
+				  * while the plain tracker's fit over the frames (summary) improves;
+				  * this many sweeps, the step halved each; 0: 3 */
+	double search_step;      /* 0: 0.1 */
 	const int *solve;        /* per joint: non-zero = try to solve it; NULL: every joint with a
 				  * free rotation channel, a parent and enough pixels */
 };
@@ -375,7 +389,7 @@ struct skel_chain_fit {
 	double rms_residual;     /* of the rows, world units, last pass */
 	double rms_step;         /* rms of the rows' right side (the observed d motion) */
 	int pairs;               /* frame pairs used, last pass */
-	double rotation_deg;     /* sum of the relative turns over the pairs, last pass */
+	double rotation_deg;     /* the largest relative turn over the rows, last pass */
 	double axis[3];          /* rank-1 fit (skel_factor_hinge) of the relative rotations: the
 				  * hinge axis in world coordinates at frame 0 */
 	double axis_confidence;  /* its 1 - s2/s1 (1: a pure hinge) */
@@ -399,11 +413,19 @@ struct skel_chain_summary {
 				  * solved skeleton: mean IoU with the foreground (with a
 				  * background), else minus the mean rms residual (grey levels) */
 	int reverted;            /* joints put back to the prior because fit_solved < fit_prior */
+	int evaluations;         /* tracking runs of the length search */
 };
 int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
 		     const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
 		     const struct trk_capsule *caps, int n_caps, struct skel_chain_fit *fits,
 		     struct skel_chain_summary *summary, struct mo_motion **out);
+
+/* skel_solve_take with skel_chain_solve instead of the planar side (cfg->hold gives the body's
+ * held channels; out->fits in the planar side's terms: status, pixels, uv and prior_uv at frame
+ * 0, hinge empty). The same returns and ownership as skel_solve_take. */
+int skel_solve_take_chain(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
+			  const struct mo_motion *prior, const double *values0, const struct trk_camera *cam,
+			  const struct trk_capsule *caps, int n_caps, struct skel_take *out);
 
 #ifdef __cplusplus
 }
