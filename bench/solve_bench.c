@@ -9,7 +9,14 @@
  * markers). Per case: which joints are solved and each one's image distance at the first frame
  * from where the true skeleton puts it (pixels), against the prior's; and the solve's thread
  * CPU time (the machine is shared). Speed: 100 frames (the hop resampled at 0.85 source frames
- * per frame). */
+ * per frame).
+ *
+ * --3d [N ...]: the 3D image side (skel_solve3d) on the CMU walk and dance rendered at 640x480.
+ * --chain [N ...]: skel_chain_solve on the same renders (CHAIN_METHOD=0 the offset rows, 1 the
+ * length search (default), 2 both; CHAIN_PASSES, CHAIN_ALL, CHAIN_CONSECUTIVE, CHAIN_RESET,
+ * CHAIN_SIL, CHAIN_MARGIN, CHAIN_OFFSET_PRIOR, CHAIN_SPLIT, CHAIN_NOVERIFY, CHAIN_SEARCH set the
+ * config's fields): bone lengths, hinge axes, and the tracker's 2D joint error over the frames
+ * with the perturbed, the solved and the true skeleton (same settings). */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
