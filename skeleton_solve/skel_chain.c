@@ -123,9 +123,8 @@ static struct mo_motion *build_aug(const struct mo_motion *cur, const int *solve
 	return m;
 }
 
-static void expand(const struct chain_state *st, const int *amap, int n_free, const double *rv, double *full)
+static void expand(const int *amap, int n_free, const double *rv, double *full)
 {
-	(void)st;
 	for (int k = 0; k < n_free; k++)
 		full[amap[k]] = rv[k];
 }
@@ -393,11 +392,11 @@ static int track_pass(struct chain_state *st, const struct skel_chain_config *cf
 			if (rc)
 				goto done;
 		}
-		expand(st, amap, n_free, rv, before);
+		expand(amap, n_free, rv, before);
 		rc = trk_track_step(tt, frames[j], rv, &c, &res);
 		if (rc)
 			goto done;
-		expand(st, amap, n_free, rv, after);
+		expand(amap, n_free, rv, after);
 		/* a pair the tracker did not follow tells nothing about the offsets */
 		if (res.lost || res.recovered || res.status == TRK_DEGENERATE || res.status == TRK_OUT_OF_VIEW)
 			continue;

@@ -324,7 +324,9 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
  * components in the camera frame; depth is barely seen), least squares over all pairs (3x3
  * normal matrix; directions no rotation sees, such as a hinge's axis, are taken from the
  * prior and counted), iteratively reweighted. offsets += e, capsules follow, re-track from
- * frame 0: `passes` times. */
+ * frame 0: `passes` times. Or (method SEARCH) each bone's length searched on how well the plain
+ * tracker follows the frames with it (mean IoU with the foreground). docs/skeleton_solve.md
+ * "Through the kinematic chain" has what each gives on real motion (the rows: nothing yet). */
 enum skel_chain_method {
 	SKEL_CHAIN_RELATION = 0, /* the offsets from the rows above */
 	SKEL_CHAIN_SEARCH,       /* only the length search (below) */
@@ -399,13 +401,6 @@ struct skel_chain_fit {
 				  * did not pin the same directions) */
 };
 
-/* Solves the OFFSETs of the chosen joints from frames[0..n_frames) (n_frames >= 3), skel the
- * prior, values0 its channel values at frame 0 (the pose the tracker starts from), cam the
- * camera, caps the prior's capsules. fits gets skel->n_joints entries. *out (may be NULL) gets
- * a copy of skel with the solved offsets (End Sites and unsolved joints kept); summary (may
- * be NULL) the final check's figures. Allocates per
- * call (the tracker, its body, the rows), not per frame. Returns 0 (some joints may be
- * unsolved), -EINVAL (logged) or -ENODATA (no joint solved: *out is still the prior's copy). */
 struct skel_chain_summary {
 	int n_solved;            /* joints solved in the answer */
 	int verified;            /* 1: the check below ran */
@@ -415,6 +410,15 @@ struct skel_chain_summary {
 	int reverted;            /* joints put back to the prior because fit_solved < fit_prior */
 	int evaluations;         /* tracking runs of the length search */
 };
+
+/* Solves the OFFSETs of the chosen joints from frames[0..n_frames) (n_frames >= 3), skel the
+ * prior, values0 its channel values at frame 0 (the pose the tracker starts from), cam the
+ * camera, caps the prior's capsules. fits gets skel->n_joints entries. *out (may be NULL) gets
+ * a copy of skel with the solved offsets (End Sites and unsolved joints kept); summary (may
+ * be NULL) the final check's and the search's figures. Allocates per call (the tracker, its
+ * body, the rows), not per frame; every search step is one tracking run over the frames.
+ * Returns 0 (some joints may be unsolved), -EINVAL (logged) or -ENODATA (no joint solved: *out
+ * is still the prior's copy). */
 int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
 		     const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
 		     const struct trk_capsule *caps, int n_caps, struct skel_chain_fit *fits,
