@@ -744,6 +744,7 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 		.joint_margin = getenv("CHAIN_MARGIN") ? atof(getenv("CHAIN_MARGIN")) : 0,
 		.max_split = getenv("CHAIN_SPLIT") ? atof(getenv("CHAIN_SPLIT")) : 0,
 		.method = getenv("CHAIN_METHOD") ? (enum skel_chain_method)atoi(getenv("CHAIN_METHOD")) : SKEL_CHAIN_SEARCH,
+		.abort_margin = getenv("CHAIN_ABORT") ? atof(getenv("CHAIN_ABORT")) : 0,
 		.search_sweeps = getenv("CHAIN_SEARCH") ? (unsigned)atoi(getenv("CHAIN_SEARCH")) : 0,
 		.consecutive = getenv("CHAIN_CONSECUTIVE") ? atoi(getenv("CHAIN_CONSECUTIVE")) : 0,
 		.limits = getenv("CHAIN_LIMITS") ? atoi(getenv("CHAIN_LIMITS")) : 0,
@@ -873,6 +874,9 @@ static int bench_chain(const char *data, unsigned w, unsigned h, const int *ns, 
 		struct trk_bg *bg = NULL;
 		int most = 0;
 		double step = getenv("SOLVE_BENCH_STEP") ? atof(getenv("SOLVE_BENCH_STEP")) : clips[c].step;
+		/* CHAIN_CLIP=walk|dance: that clip only */
+		if (getenv("CHAIN_CLIP") && strcmp(getenv("CHAIN_CLIP"), clips[c].label))
+			continue;
 		for (int i = 0; i < n_ns; i++)
 			most = ns[i] > most ? ns[i] : most;
 		snprintf(path, sizeof(path), "%s/%s", data, clips[c].file);

@@ -429,7 +429,7 @@ done0:
  * minus the mean rms residual; higher is better. */
 static int track_fit(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
 		     const struct mo_motion *m, const double *values0, const struct trk_camera *cam,
-		     const struct trk_capsule *caps, int n_caps, double *fit)
+		     const struct trk_capsule *caps, int n_caps, double *fit, double *record, const double *bound)
 {
 	int *map = xcalloc((size_t)m->n_channels + 1, sizeof(int)), n_free = 0, rc;
 	struct trk_body *body = NULL;
@@ -460,6 +460,14 @@ static int track_fit(const struct skel_chain_config *cfg, const struct frame *co
 		if ((rc = trk_track_step(tt, frames[j], rv, &c, &res)))
 			goto done;
 		sum += sil ? res.iou : -res.rms_residual;
+		if (record)
+			record[j] = sum;
+		/* a try already behind the best by more than abort_margin a frame will not catch up
+		 * (the fit falls as a track drifts): stop it, it loses */
+		if (bound && j >= 5 && sum < bound[j] - cfg->abort_margin * j) {
+			*fit = -INFINITY;
+			goto done;
+		}
 	}
 	*fit = sum / (n_frames - 1);
 done:
@@ -486,7 +494,9 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct fram
 
 	memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 	skel_capsules_follow(skel, st->cur, cc, n_caps);
-	rc = track_fit(cfg, frames, n_frames, st->cur, values0, cam, cc, n_caps, &best);
+	double *best_rec = xcalloc((size_t)n_frames, sizeof(double)), *rec = xcalloc((size_t)n_frames, sizeof(double));
+	const double *bound = cfg->abort_margin > 0 ? best_rec : NULL;
+	rc = track_fit(cfg, frames, n_frames, st->cur, values0, cam, cc, n_caps, &best, best_rec, NULL);
 	if (!sum->verified)
 		sum->fit_prior = best;
 	for (unsigned sweep = 0; !rc && sweep < sweeps; sweep++, step *= 0.5)
@@ -506,11 +516,12 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct fram
 						st->cur->joints[k].offset[i] = o[i] * (1 + sgn * step);
 					memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 					skel_capsules_follow(skel, st->cur, cc, n_caps);
-					rc = track_fit(cfg, frames, n_frames, st->cur, values0, cam, cc, n_caps, &f);
+					rc = track_fit(cfg, frames, n_frames, st->cur, values0, cam, cc, n_caps, &f, rec, bound);
 					sum->evaluations++;
 					if (rc || !(f > best))
 						break;
 					best = f;
+					memcpy(best_rec, rec, (size_t)n_frames * sizeof(double));
 					moved = 1;
 					memcpy(o, st->cur->joints[k].offset, sizeof(o));
 					fits[k].status = SKEL_SOLVED;
@@ -519,6 +530,8 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct fram
 		}
 	sum->fit_solved = best;
 	free(cc);
+	free(best_rec);
+	free(rec);
 	return rc;
 }
 
@@ -677,9 +690,9 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
 		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 		skel_capsules_follow(skel, st.cur, cc, n_caps);
-		rc = track_fit(cfg, frames, n_frames, skel, values0, cam, caps, n_caps, &sum->fit_prior);
+		rc = track_fit(cfg, frames, n_frames, skel, values0, cam, caps, n_caps, &sum->fit_prior, NULL, NULL);
 		if (!rc)
-			rc = track_fit(cfg, frames, n_frames, st.cur, values0, cam, cc, n_caps, &sum->fit_solved);
+			rc = track_fit(cfg, frames, n_frames, st.cur, values0, cam, cc, n_caps, &sum->fit_solved, NULL, NULL);
 		free(cc);
 		if (rc)
 			goto done;

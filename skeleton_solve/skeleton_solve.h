@@ -377,6 +377,9 @@ struct skel_chain_config {
 				  * while the plain tracker's fit over the frames (summary) improves;
 				  * this many sweeps, the step halved each; 0: 3 */
 	double search_step;      /* 0: 0.1 */
+	double abort_margin;     /* > 0: a search try whose running fit falls behind the best's by
+				  * more than this a frame (after frame 5) is stopped as lost; 0:
+				  * every try runs over all frames */
 	const int *solve;        /* per joint: non-zero = try to solve it; NULL: every joint with a
 				  * free rotation channel, a parent and enough pixels */
 };
