@@ -311,6 +311,129 @@ int skel_solve3d_solve(struct skel_solve3d *s, const struct frame *const *frames
 		       const struct trk_capsule *caps, int n_caps, struct skel_joint3d *fits,
 		       struct mo_motion **out);
 
+/* ---- the 3D side through the kinematic chain (skel_chain.c) --------------------------- */
+
+/* Segments followed by the tracker itself (trk_track_*: the whole chain, silhouette and
+ * coverage rows, the caller's camera: scaled orthographic or perspective) with every joint k
+ * to be solved given three position channels before its rotations, whose values are its
+ * OFFSET (trk_body's position channels replace the offset). Let the true offset be o and the
+ * model's o' = o - e. A step j-1 -> j that follows the child's true motion moves the channels
+ * from o' + d_{j-1} to o' + d_j with d_j - R_rel,j d_{j-1} = (I - R_rel,j) e (in the parent's
+ * frame; R_rel,j = R_k(j) R_k(j-1)^T, the change of the joint's rotation relative to its
+ * parent): v = -omega x q of the thesis for a finite turn. Two rows per pair (the image-plane
+ * components in the camera frame; depth is barely seen), least squares over all pairs (3x3
+ * normal matrix; directions no rotation sees, such as a hinge's axis, are taken from the
+ * prior and counted), iteratively reweighted. offsets += e, capsules follow, re-track from
+ * frame 0: `passes` times. Or (method SEARCH) each bone's length searched on how well the plain
+ * tracker follows the frames with it (mean IoU with the foreground). docs/skeleton_solve.md
+ * "Through the kinematic chain" has what each gives on real motion (the rows: nothing yet). */
+enum skel_chain_method {
+	SKEL_CHAIN_RELATION = 0, /* the offsets from the rows above */
+	SKEL_CHAIN_SEARCH,       /* only the length search (below) */
+	SKEL_CHAIN_BOTH,         /* the rows, then the search from their answer */
+};
+
+struct skel_chain_config {
+	enum skel_chain_method method;
+	struct trk_track_config track; /* the tracker's settings (width, height required); its
+					* per-DOF arrays are not used (the solver's body has other
+					* DOFs): see limits and offset_prior */
+	struct trk_bg *bg;       /* background for track.silhouette > 0 (borrowed), NULL: none */
+	const char *hold;        /* channels held, trk_body_create_held patterns; NULL: none */
+	int limits;              /* 1: trk_cmu_limits on the rotation channels (CMU names) */
+	unsigned passes;         /* tracking passes, each followed by an offset update; 0: 4 */
+	int all_at_once;         /* 1: every chosen joint's offset free on every pass; 0: the joints
+				  * of even depth on even passes, of odd depth on odd ones (a joint
+				  * and its parent are never free together) */
+	int reset;               /* 1: the offsets are put back to the model's before every step
+				  * (trk_track_start on frame j-1, d_{j-1} = 0); 0: carried */
+	int consecutive;         /* 1: rows from the pairs (j-1, j); 0: from (0, j), where the
+				  * composed motion is the same relation with d_0 = 0 and a turn
+				  * that grows with j */
+	double joint_margin;     /* > 0: every capsule's ends pulled in by this share of its length
+				  * plus its radius (at most 0.4 of it) for the solve's tracking, so
+				  * that the pixels around a joint, whose labels a wrong bone moves,
+				  * are used by no segment; 0: none */
+	double offset_prior;     /* the tracker's prior (towards frame t) on the position channels,
+				  * times track.prior; 0: 1 */
+	size_t min_pixels;       /* a joint whose own segment shows fewer support pixels at frame 0
+				  * (prior pose) is not solved; 0: 150 */
+	double min_rotation_deg; /* a joint whose largest turn (R_rel's angle over the rows) is
+				  * under this is SKEL_NO_MOTION; 0: 8 (a knee held still on the
+				  * swinging leg of the test reads 4.7 degrees: the tracker's
+				  * own noise) */
+	double min_conditioning; /* directions of the normal matrix under this share of its largest
+				  * eigenvalue come from the prior (q_free); 0: 0.05 */
+	double max_move;         /* |e| above this share of the prior bone (+ 2 % of the
+				  * skeleton's size) is SKEL_IMPLAUSIBLE; 0: 0.5 */
+	double max_split;        /* the halves of the pairs solved apart must give e within this
+				  * share of the prior bone (+ 0.1 % of the skeleton's size), else
+				  * SKEL_IMPLAUSIBLE; 0: 0.1 */
+	int no_verify;           /* 1: skip the final check (summary: the plain tracker on the
+				  * solved skeleton must follow the frames at least as well as on the
+				  * prior, else every joint goes back to the prior) */
+	unsigned search_sweeps;  /* SEARCH, BOTH: every chosen bone's length (and the End Sites
+				  * below them) scaled by 1 +- search_step in turn, up to 3 steps
+				  * while the plain tracker's fit over the frames (summary) improves;
+				  * this many sweeps, the step halved each; 0: 3 */
+	double search_step;      /* 0: 0.1 */
+	double abort_margin;     /* > 0: a search try whose running fit falls behind the best's by
+				  * more than this a frame (after frame 5) is stopped as lost; 0:
+				  * every try runs over all frames */
+	const int *solve;        /* per joint: non-zero = try to solve it; NULL: every joint with a
+				  * free rotation channel, a parent and enough pixels */
+};
+
+struct skel_chain_fit {
+	int joint;
+	enum skel_status status; /* SKEL_SOLVED, or why the prior's offset was kept */
+	double offset[3];        /* the solved OFFSET (the prior's if unsolved) */
+	double prior_offset[3];
+	int q_free;              /* directions of e taken from the prior (0..3) */
+	double conditioning;     /* lambda_min / lambda_max of the last pass's normal matrix */
+	double rms_residual;     /* of the rows, world units, last pass */
+	double rms_step;         /* rms of the rows' right side (the observed d motion) */
+	int pairs;               /* frame pairs used, last pass */
+	double rotation_deg;     /* the largest relative turn over the rows, last pass */
+	double axis[3];          /* rank-1 fit (skel_factor_hinge) of the relative rotations: the
+				  * hinge axis in world coordinates at frame 0 */
+	double axis_confidence;  /* its 1 - s2/s1 (1: a pure hinge) */
+	size_t pixels;           /* the joint's own support pixels at frame 0 */
+	double last_e;           /* |e| of the last pass (world units): how far it still moved */
+	double split;            /* |e(first half) - e(second half)|, last pass (INFINITY: a half
+				  * did not pin the same directions) */
+};
+
+struct skel_chain_summary {
+	int n_solved;            /* joints solved in the answer */
+	int verified;            /* 1: the check below ran */
+	double fit_prior, fit_solved; /* the plain tracker over the frames on the prior and on the
+				  * solved skeleton: mean IoU with the foreground (with a
+				  * background), else minus the mean rms residual (grey levels) */
+	int reverted;            /* joints put back to the prior because fit_solved < fit_prior */
+	int evaluations;         /* tracking runs of the length search */
+};
+
+/* Solves the OFFSETs of the chosen joints from frames[0..n_frames) (n_frames >= 3), skel the
+ * prior, values0 its channel values at frame 0 (the pose the tracker starts from), cam the
+ * camera, caps the prior's capsules. fits gets skel->n_joints entries. *out (may be NULL) gets
+ * a copy of skel with the solved offsets (End Sites and unsolved joints kept); summary (may
+ * be NULL) the final check's and the search's figures. Allocates per call (the tracker, its
+ * body, the rows), not per frame; every search step is one tracking run over the frames.
+ * Returns 0 (some joints may be unsolved), -EINVAL (logged) or -ENODATA (no joint solved: *out
+ * is still the prior's copy). */
+int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
+		     const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
+		     const struct trk_capsule *caps, int n_caps, struct skel_chain_fit *fits,
+		     struct skel_chain_summary *summary, struct mo_motion **out);
+
+/* skel_solve_take with skel_chain_solve instead of the planar side (cfg->hold gives the body's
+ * held channels; out->fits in the planar side's terms: status, pixels, uv and prior_uv at frame
+ * 0, hinge empty). The same returns and ownership as skel_solve_take. */
+int skel_solve_take_chain(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
+			  const struct mo_motion *prior, const double *values0, const struct trk_camera *cam,
+			  const struct trk_capsule *caps, int n_caps, struct skel_take *out);
+
 #ifdef __cplusplus
 }
 #endif
