@@ -11,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "capture/capture.h"
 #include "common/atomic_file.h"
@@ -51,6 +52,15 @@ static const char usage_text[] =
     "      --refine N             then at most N Gauss-Newton steps refining every solved\n"
     "                             joint's place and angles on the brightness of all frames\n"
     "                             (0: none, the default; gains on 30+ frames, costs 2-3x)\n"
+    "      --chain[=METHOD]       3D instead: the segments followed by the tracker itself\n"
+    "                             (the whole chain, the camera as given, perspective too),\n"
+    "                             the offsets from a search of bone lengths on how well the\n"
+    "                             tracker then covers the silhouette (METHOD search, the\n"
+    "                             default), from the motions with free offsets (rows), or\n"
+    "                             both; each search step tracks every frame again: seconds\n"
+    "                             to minutes (docs/skeleton_solve.md)\n"
+    "      --background flat:L    with --camera and --chain: the empty scene is level L, so\n"
+    "                             the tracker follows the silhouette (--calibrate has its own)\n"
     "      --report R.json        per joint: status, solved and prior image position,\n"
     "                             confidence (1 - s2/s1), axis, pixels, offsets\n"
     "  -q, --quiet                no summary line\n";
@@ -58,8 +68,8 @@ static const char usage_text[] =
 struct options {
 	const char *video, *init, *camera, *out, *shape, *report;
 	long init_frame, first, last, min_pixels, calibrate, refine;
-	double joint_margin, fg_threshold;
-	int quiet;
+	double joint_margin, fg_threshold, bg_flat; /* bg_flat < 0: none */
+	int quiet, chain;                           /* chain: 1 + enum skel_chain_method; 0 planar */
 };
 
 static int parse(int argc, char **argv, struct options *o)
@@ -71,6 +81,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "report", required_argument, NULL, 'r' },	{ "calibrate", required_argument, NULL, 'C' },
 		{ "joint-margin", required_argument, NULL, 'm' }, { "min-pixels", required_argument, NULL, 'p' },
 		{ "fg-threshold", required_argument, NULL, 'T' }, { "refine", required_argument, NULL, 'R' },
+		{ "chain", optional_argument, NULL, 'X' },	{ "background", required_argument, NULL, 'B' },
 		{ "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -78,6 +89,7 @@ static int parse(int argc, char **argv, struct options *o)
 	memset(o, 0, sizeof(*o));
 	o->last = 10;
 	o->fg_threshold = 10;
+	o->bg_flat = -1;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "o:q", opts, NULL)) != -1) {
 		switch (c) {
@@ -123,6 +135,25 @@ static int parse(int argc, char **argv, struct options *o)
 			if (cli_parse_long("--refine", optarg, 0, 100, &o->refine))
 				return 2;
 			break;
+		case 'X':
+			if (!optarg || !strcmp(optarg, "search"))
+				o->chain = 1 + SKEL_CHAIN_SEARCH;
+			else if (!strcmp(optarg, "rows"))
+				o->chain = 1 + SKEL_CHAIN_RELATION;
+			else if (!strcmp(optarg, "both"))
+				o->chain = 1 + SKEL_CHAIN_BOTH;
+			else
+				return cli_usage_error("solve", "--chain=%s: expected search, rows or both", optarg);
+			break;
+		case 'B': {
+			char *end;
+			if (strncmp(optarg, "flat:", 5))
+				return cli_usage_error("solve", "--background %s: expected flat:LEVEL", optarg);
+			o->bg_flat = strtod(optarg + 5, &end);
+			if (end == optarg + 5 || *end || !(o->bg_flat >= 0 && o->bg_flat <= 255))
+				return cli_usage_error("solve", "--background %s: a level in 0..255", optarg);
+			break;
+		}
 		case 'T':
 			if (cli_parse_double("--fg-threshold", optarg, &o->fg_threshold))
 				return 2;
@@ -144,6 +175,11 @@ static int parse(int argc, char **argv, struct options *o)
 		return cli_usage_error("solve", "no camera: give --camera C.json or --calibrate N");
 	if (o->camera && o->calibrate)
 		return cli_usage_error("solve", "--calibrate fits the camera: not with --camera");
+	if (o->bg_flat >= 0 && (!o->chain || o->calibrate))
+		return cli_usage_error("solve", "--background goes with --chain and --camera (--calibrate "
+				       "learns its own)");
+	if (o->chain && o->refine)
+		return cli_usage_error("solve", "--refine refines the planar solve: not with --chain");
 	return 0;
 }
 
@@ -198,6 +234,112 @@ static void write_report(FILE *fp, const struct options *o, const struct mo_moti
 	fputs("]}\n", fp);
 }
 
+static void write_chain_report(FILE *fp, const struct options *o, const struct mo_motion *prior,
+			       const struct skel_chain_fit *fits, const struct skel_chain_summary *sum, double ms,
+			       const struct trk_camera *cam)
+{
+	static const char *const method[] = { "rows", "search", "both" };
+
+	fputs("{\n\"format\":\"mocap-solve-report\",\"version\":1,\n\"video\":", fp);
+	json_write_string(fp, o->video);
+	fputs(",\"prior\":", fp);
+	json_write_string(fp, o->init);
+	fprintf(fp, ",\"frames\":[%ld,%ld],\"init_frame\":%ld,\"model\":\"chain\",\"method\":\"%s\","
+		"\"solve_ms\":%.1f,\n", o->first, o->last, o->init_frame, method[o->chain - 1], ms);
+	fprintf(fp, "\"calibrate\":%ld,\"camera\":{\"scale\":%.6g,\"cx\":%.6g,\"cy\":%.6g,\"focal\":%.6g},\n",
+		o->calibrate, cam->scale, cam->cx, cam->cy, cam->focal);
+	/* how well the plain tracker followed the frames on each skeleton: mean IoU with the
+	 * silhouette, or minus the mean rms residual without a background */
+	fprintf(fp, "\"fit\":{\"measure\":\"%s\",\"prior\":%.6g,\"solved\":%.6g,\"reverted\":%d,"
+		"\"tracking_runs\":%d},\n", o->calibrate || o->bg_flat >= 0 ? "mean_iou" : "minus_rms_residual",
+		sum->fit_prior, sum->fit_solved, sum->reverted, sum->evaluations);
+	fputs("\"units\":{\"offset\":\"BVH file units\",\"axis\":\"world, at the first frame used\"},\n"
+	      "\"joints\":[\n", fp);
+	for (int k = 0; k < prior->n_joints; k++) {
+		const struct skel_chain_fit *f = &fits[k];
+		fprintf(fp, " {\"name\":");
+		json_write_string(fp, prior->joints[k].name);
+		fprintf(fp, ",\"status\":\"%s\",\"pixels\":%zu,\"pairs\":%d,\"max_rotation_deg\":%.4g,"
+			"\"q_free\":%d,\"conditioning\":%.4g,\"axis\":", skel_status_name(f->status), f->pixels,
+			f->pairs, f->rotation_deg, f->q_free, f->conditioning);
+		write_vec(fp, f->axis, 3);
+		fprintf(fp, ",\"axis_confidence\":%.4g,\"prior_offset\":", f->axis_confidence);
+		write_vec(fp, prior->joints[k].offset, 3);
+		fputs(",\"offset\":", fp);
+		write_vec(fp, f->offset, 3);
+		fprintf(fp, "}%s\n", k + 1 < prior->n_joints ? "," : "");
+	}
+	fputs("]}\n", fp);
+}
+
+/* --chain: skel_chain_solve with mocap track's settings (the silhouette where there is a
+ * background), the skeleton and the report written as for the planar side. */
+static int run_chain(const struct options *o, const struct body_model *bm, const struct frame *const *fp,
+		     int n, const double *values0, const struct trk_camera *cam, struct trk_bg *bg,
+		     unsigned w, unsigned h)
+{
+	const struct mo_motion *m = bm->skel;
+	struct skel_chain_config cfg = {
+		.method = (enum skel_chain_method)(o->chain - 1), .bg = bg, .hold = bm->held,
+		.track = { .width = w, .height = h, .iterations = 8, .prior = 1e-3, .scale_prior = 1e6,
+			   .silhouette = bg ? 1 : 0, .coverage = bg ? 0.3 : 0, .fg_threshold = o->fg_threshold },
+		.min_pixels = o->min_pixels > 0 ? (size_t)o->min_pixels : 0,
+	};
+	struct skel_chain_fit *fits = xcalloc((size_t)m->n_joints, sizeof(*fits));
+	struct skel_chain_summary sum = { 0 };
+	struct mo_motion *solved = NULL;
+	struct atomic_file out = { 0 }, rep = { 0 };
+	struct timespec t0, t1;
+	int rc = 1;
+
+	if (!o->quiet && isatty(STDERR_FILENO))
+		fprintf(stderr, "solve: %s on %d frames: every step tracks them all again...\r",
+			o->chain - 1 == SKEL_CHAIN_RELATION ? "offset rows" : "bone-length search", n);
+	clock_gettime(CLOCK_MONOTONIC, &t0);
+	int r = skel_chain_solve(&cfg, fp, n, m, values0, cam, bm->caps, bm->n_caps, fits, &sum, &solved);
+	clock_gettime(CLOCK_MONOTONIC, &t1);
+	double ms = 1e3 * (double)(t1.tv_sec - t0.tv_sec) + 1e-6 * (double)(t1.tv_nsec - t0.tv_nsec);
+	if (r == -ENODATA) {
+		fprintf(stderr, "mocap solve: %s: frames %ld:%ld: no joint could be solved (do the limbs move?)\n",
+			o->video, o->first, o->last);
+		for (int k = 0; k < m->n_joints; k++)
+			if (fits[k].pixels)
+				fprintf(stderr, "  %s: %s, %zu pixels, largest turn %.1f degrees\n", m->joints[k].name,
+					skel_status_name(fits[k].status), fits[k].pixels, fits[k].rotation_deg);
+		goto done;
+	}
+	if (r) {
+		fprintf(stderr, "mocap solve: %s: the chain solve failed: %s\n", o->video, strerror(-r));
+		goto done;
+	}
+	mo_motion_set_frames(solved, 1);
+	memcpy(mo_frame(solved, 0), values0, (size_t)m->n_channels * sizeof(double));
+	if (atomic_file_open(&out, o->out))
+		goto done;
+	if (mo_bvh_write_stream(solved, out.fp) || atomic_file_commit(&out)) {
+		fprintf(stderr, "mocap solve: %s: cannot write the skeleton\n", o->out);
+		goto done;
+	}
+	if (o->report) {
+		if (atomic_file_open(&rep, o->report))
+			goto done;
+		write_chain_report(rep.fp, o, m, fits, &sum, ms, cam);
+		if (atomic_file_commit(&rep))
+			goto done;
+	}
+	if (!o->quiet)
+		fprintf(stderr, "solve: %d frames, %d joints solved (chain; fit %.4g -> %.4g, %d tracking runs), "
+			"%.1f s -> %s\n", n, sum.n_solved, sum.fit_prior, sum.fit_solved, sum.evaluations, ms * 1e-3,
+			o->out);
+	rc = 0;
+done:
+	atomic_file_abort(&out);
+	atomic_file_abort(&rep);
+	mo_motion_destroy(solved);
+	free(fits);
+	return rc;
+}
+
 static int run(const struct options *o)
 {
 	struct mo_motion *m = NULL, *solved = NULL;
@@ -231,7 +373,9 @@ static int run(const struct options *o)
 	world = xcalloc((size_t)m->n_joints, sizeof(*world));
 	mo_fk(m, values0, world);
 	if (rcam)
-		body_model_camera(&bm, world[0].t, rcam->width, rcam->height, 0, &cam);
+		/* the planar side needs the scaled orthographic camera; the chain's tracker takes
+		 * the render camera itself, perspective included */
+		body_model_camera(&bm, world[0].t, rcam->width, rcam->height, o->chain ? 1 : 0, &cam);
 
 	size_t ulen = strlen(o->video) + 8;
 	uri = xmalloc(ulen);
@@ -251,11 +395,13 @@ static int run(const struct options *o)
 			fprintf(stderr, "mocap solve: %s: cannot read frame %ld\n", o->video, vidx);
 			goto done;
 		}
-		if (o->calibrate && !bg) {
+		if ((o->calibrate || o->bg_flat >= 0) && !bg) {
 			if (trk_bg_create(f->width, f->height, &bg)) {
 				cap_release(src, f);
 				goto done;
 			}
+			if (o->bg_flat >= 0)
+				trk_bg_set_flat(bg, o->bg_flat);
 			fg = xcalloc((size_t)f->width * f->height, 1);
 		}
 		if (idx < 0) {
@@ -317,6 +463,10 @@ static int run(const struct options *o)
 		goto done;
 	}
 
+	if (o->chain) {
+		rc = run_chain(o, &bm, fp, n, values0, &cam, bg, rcam ? rcam->width : fw, rcam ? rcam->height : fh);
+		goto done;
+	}
 	struct skel_planar_config cfg = { .width = rcam ? rcam->width : fw, .height = rcam ? rcam->height : fh,
 					  .joint_margin = o->joint_margin, .min_pixels = (size_t)o->min_pixels,
 					  .refine = (unsigned)o->refine };

@@ -50,6 +50,39 @@ if solved < 2:
 PY
 fi
 
+# --chain: the same prior through the kinematic chain (the bone-length search on the
+# tracker's silhouette fit, flat background 90: the renders'). Measured: 7 of 14 joints
+# solved, the tracker's mean IoU over the frames 0.587 -> 0.627, 62 tracking runs, 3.3 s;
+# the bones come out mixed on this small planar figure (head 20 % -> 6.5 % off, the tail 20 %
+# -> 56 %: docs/skeleton_solve.md has the CMU figures). Checked: the report's fit rose (the
+# search keeps only gains), a joint solved, the unsolved ones keep the prior's offset
+# exactly, and the BVH has the prior's hierarchy.
+"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --init-frame 20 --frames 20:30 --camera "$cam" \
+	--shape "$fx/planar_hop.shape" --chain --background flat:90 -o "$t/chain.bvh" --report "$t/chain.json" -q \
+	|| fail "solve the hop through the chain"
+"$MOCAP" bvh info "$t/chain.bvh" | grep -q "joints:    10 (1 root: Pelvis), 4 End Sites" || fail "chain skeleton joints"
+if command -v python3 >/dev/null; then
+	python3 - "$t/chain.json" <<'PY' || fail "chain report"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["model"] == "chain" and r["method"] == "search", (r["model"], r["method"])
+f = r["fit"]
+assert f["measure"] == "mean_iou" and f["solved"] > f["prior"] and f["tracking_runs"] > 0, f
+solved = [j for j in r["joints"] if j["status"] == "solved"]
+assert solved, "no joint solved"
+for j in r["joints"]:
+    if j["status"] != "solved":
+        assert j["offset"] == j["prior_offset"], j
+PY
+fi
+"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --background flat:90 -o "$t/keep.bvh" 2>/dev/null
+[ $? = 2 ] || fail "--background without --chain: usage error"
+"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --chain=bogus -o "$t/keep.bvh" 2> "$t/err"
+[ $? = 2 ] && grep -q -- "--chain=bogus" "$t/err" || fail "--chain=bogus: $(cat "$t/err")"
+"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --chain --background flat:300 -o "$t/keep.bvh" \
+	2>/dev/null
+[ $? = 2 ] || fail "--background flat:300: usage error"
+
 # errors: exit non-zero, say what is wrong, keep an existing output
 echo keep > "$t/keep.bvh"
 "$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --frames 5:6 -o "$t/keep.bvh" 2> "$t/err" \
