@@ -21,7 +21,9 @@
  * entry, --bank-points/-quality/-iou/-prefer its other settings), and -v prints per frame the
  * worst joint and whether the frame became a keyframe or was recovered. --bank-truth K fills the
  * bank with the true pose of every K-th frame instead of the tracker's own keyframes (what an
- * exact bank could do). --reference-k K sets the anchor rows' Tukey cut-off (grey levels). The
+ * exact bank could do). --reference-k K sets the anchor rows' Tukey cut-off (grey levels).
+ * --limb-search re-detects lost limbs from the silhouette (limb_search; --limb-lost, --limb-range
+ * and --limb-margin its settings) and prints how many limbs were flagged and moved. The
  * silhouette's
  * background is the renders' flat level (--bg-level, 90).
  *
@@ -162,6 +164,8 @@ struct opts {
 	int bank, bank_points;                            /* --bank N, --bank-points P */
 	int bank_truth;                                   /* --bank-truth K: entries at the truth */
 	double reference_k;                               /* --reference-k K: the anchor's Tukey cut-off */
+	int limb_search;                                  /* --limb-search: per-limb re-detection */
+	double limb_lost, limb_range, limb_margin;        /* --limb-lost, --limb-range, --limb-margin */
 	double noise;                     /* --noise: sensor noise sigma of the new render */
 	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
 	int ortho;                        /* --ortho: the scaled orthographic camera on any render */
@@ -295,7 +299,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	size_t nf = truth->n_frames;
 	double *e2d = calloc(nf, sizeof(double)), *eang = calloc(nf, sizeof(double));
 	double *all2d = calloc(nf * (size_t)nj, sizeof(double)), *ms = calloc(nf, sizeof(double));
-	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0, nkey = 0, nbank = 0;
+	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0, nkey = 0, nbank = 0, nlimb = 0, nlimb_moved = 0;
 	double iou_sum = 0, sq_sum = 0, root_sum = 0;
 	size_t sq_n = 0;
 	/* Angle RMS per major joint (its rotation channels), over frames 1.. */
@@ -381,6 +385,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.reference_bank = (unsigned)o->bank, .reference_points = (unsigned)o->bank_points,
 							.reference_quality = o->bank_truth > 0 ? 2 : o->bank_quality, .reference_iou = o->bank_iou,
 							.reference_prefer = o->bank_prefer, .reference_cutoff = o->reference_k,
+							.limb_search = o->limb_search, .limb_lost = o->limb_lost,
+							.limb_range = o->limb_range, .limb_margin = o->limb_margin,
 							.dof_prior = o->twist_prior > 0 ? dprior : NULL,
 							.lo = nlim ? lo : NULL, .hi = nlim ? hi : NULL };
 
@@ -427,6 +433,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 			st[res.status]++;
 			nlost += res.lost;
 			nrec += res.recovered;
+			nlimb += res.limbs_lost;
+			nlimb_moved += res.limbs_redetected;
 			nkey += res.keyframe;
 			nbank = res.bank_entries;
 			iou_sum += res.iou;
@@ -564,6 +572,9 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		}
 		if (o->reference > 0)
 			printf("  %s: %zu keyframes, %zu bank entries at the end\n", c->name, nkey, nbank);
+		if (o->limb_search)
+			printf("  %s: limb search: %zu limbs flagged lost, %zu re-detected (over all frames)\n", c->name,
+			       nlimb, nlimb_moved);
 		rc = 0;
 	}
 cleanup:
@@ -664,6 +675,14 @@ int main(int argc, char **argv)
 			o.bank_iou = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--bank-prefer") && i + 1 < argc)
 			o.bank_prefer = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--limb-search"))
+			o.limb_search = 1;
+		else if (!strcmp(argv[i], "--limb-lost") && i + 1 < argc)
+			o.limb_lost = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--limb-range") && i + 1 < argc)
+			o.limb_range = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--limb-margin") && i + 1 < argc)
+			o.limb_margin = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--plain"))
 			o.plain = 1;
 		else if (!strcmp(argv[i], "--noise") && i + 1 < argc)
@@ -683,7 +702,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--reference-k K] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
+				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--reference-k K] [--limb-search] [--limb-lost Q] [--limb-range DEG] [--limb-margin M] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}

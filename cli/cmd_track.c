@@ -77,6 +77,8 @@ static const char usage_text[] =
     "      --reference-bank N    keep up to N (2-16) references with --reference: the first\n"
     "                            frame and good frames whose view of some segment is new (DEG\n"
     "                            of --reference, 20), each segment held to the nearest view\n"
+    "      --limb-search         with a background: a limb (arm, leg) whose segments slid off\n"
+    "                            the silhouette is searched again, the rest of the body held\n"
     "      --no-limits           no anatomical joint limits (default: CMU joint names limited)\n"
     "      --log L.jsonl         per frame: status, iterations, residual, quality, IoU with the\n"
     "                            silhouette, lost/recovered, per-joint quality, 2D joints, channels\n"
@@ -90,7 +92,7 @@ struct options {
 	double radius_scale, robust, prior, silhouette, coverage, fg_threshold, twist_anchor;
 	double reference, reference_refresh;
 	long reference_bank;
-	int no_limits;
+	int no_limits, limb_search;
 	int predict, quiet, free_scale;
 };
 
@@ -99,7 +101,7 @@ static int parse(int argc, char **argv, struct options *o)
 {
 	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE,
 	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX, O_SKELETON,
-	       O_ANCHOR, O_NOLIM, O_REF, O_BANK };
+	       O_ANCHOR, O_NOLIM, O_REF, O_BANK, O_LIMB };
 	static const struct option opts[] = {
 		{ "output", required_argument, NULL, 'o' },     { "init", required_argument, NULL, O_INIT },
 		{ "init-frame", required_argument, NULL, O_INIT_FRAME },
@@ -117,6 +119,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "twist-anchor", required_argument, NULL, O_ANCHOR }, { "no-limits", no_argument, NULL, O_NOLIM },
 		{ "reference", required_argument, NULL, O_REF },
 		{ "reference-bank", required_argument, NULL, O_BANK },
+		{ "limb-search", no_argument, NULL, O_LIMB },
 		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -191,6 +194,7 @@ static int parse(int argc, char **argv, struct options *o)
 				return cli_usage_error("track", "--prior %s: expected W >= 0", optarg);
 			break;
 		case O_LOG: o->log = optarg; break;
+		case O_LIMB: o->limb_search = 1; break;
 		case O_CALIB:
 			if (cli_parse_long("--calibrate", optarg, 1, 100000, &o->calibrate))
 				return 2;
@@ -246,8 +250,11 @@ static void log_frame(FILE *fp, size_t index, const struct trk_track_result *res
 		res ? res->iterations : 0, res ? res->rms_residual : 0, res ? res->quality : 1,
 		res ? res->pixels : 0, cam->scale);
 	if (sil && res) {
-		fprintf(fp, ",\"iou\":%.4f,\"lost\":%s,\"recovered\":%s,\"segment_quality\":[", res->iou,
-			res->lost ? "true" : "false", res->recovered ? "true" : "false");
+		fprintf(fp, ",\"iou\":%.4f,\"lost\":%s,\"recovered\":%s", res->iou, res->lost ? "true" : "false",
+			res->recovered ? "true" : "false");
+		if (res->limbs_lost)
+			fprintf(fp, ",\"limbs_lost\":%u,\"limbs_redetected\":%u", res->limbs_lost, res->limbs_redetected);
+		fprintf(fp, ",\"segment_quality\":[");
 		for (int j = 0; j < m->n_joints; j++) {
 			double q = trk_track_segment_quality(tt, j);
 
@@ -481,6 +488,7 @@ static int run(const struct options *o)
 							.anchor = o->twist_anchor > 0 ? anchor : NULL,
 							.reference = o->reference, .reference_refresh = o->reference_refresh,
 							.reference_bank = (unsigned)o->reference_bank,
+							.limb_search = o->limb_search,
 							.lo = n_limited ? lo : NULL, .hi = n_limited ? hi : NULL };
 
 			if (rc_cam && (f->width != rc_cam->width || f->height != rc_cam->height)) {

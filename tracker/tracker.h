@@ -337,6 +337,20 @@ struct trk_track_config {
 	double reference_prefer; /* bank: degrees within which the start frame's view of a segment
 				  * is taken over a nearer entry's (it is the only exact one); 0: 10,
 				  * < 0: never preferred */
+	int limb_search;         /* 1 (with silhouette): per-limb loss detection and re-detection.
+				  * After each step, a limb (the chain below a shoulder or hip: the
+				  * joint and the next one down, their rotations) one of whose
+				  * segments has under limb_lost of its support pixels on foreground
+				  * is searched with the rest of the body held: random and
+				  * coordinate-descent hypotheses of its angles within limb_range
+				  * degrees, scored by how its capsules cover foreground the rest of
+				  * the body does not claim; the best replaces the limb's angles (the
+				  * next step starts there) if it beats them by limb_margin of the
+				  * limb's area (docs/tracker.md, eighth part); 0: off */
+	double limb_lost;        /* limb search: a segment's foreground share below which its limb
+				  * is lost; 0: 0.5 */
+	double limb_range;       /* limb search: half-width (degrees) of the random hypotheses; 0: 40 */
+	double limb_margin;      /* limb search: least gain, as a share of the limb's area; 0: 0.1 */
 	/* Per-DOF priors and joint limits (arrays of trk_body_n_dofs entries, borrowed: they
 	 * must outlive the tracker; NULL: none). */
 	const double *dof_prior; /* multiplies `prior` for each DOF; NULL: 1 each */
@@ -369,6 +383,8 @@ struct trk_track_result {
 	unsigned bank_entries;   /* with a bank: entries held after this step */
 	double reference_quality; /* with a bank: share of the bank rows used at the finest level with
 				  * |It| under 10 grey levels (as quality), -1 if none was used */
+	unsigned limbs_lost;     /* with limb_search: limbs flagged lost after the step */
+	unsigned limbs_redetected; /* of them, put back by the search (values has their new angles) */
 };
 
 struct trk_track; /* opaque: both frames' pyramids and gradients, the support data per level */

@@ -29,3 +29,30 @@ size_t trk_warp_row(const struct trk_image *src, double sx, double sy, double ds
 
 /* Aligned allocation that aborts on out of memory (as xalloc does). */
 void *trk_alloc_aligned(size_t bytes);
+
+/* Per-limb loss detection and re-detection from the foreground (trk_limb.c,
+ * trk_track_config.limb_search). Limbs are found from the body once; body and caps are
+ * borrowed and must outlive it. lost, range_deg, margin: the config's limb_lost, limb_range,
+ * limb_margin (0: defaults 0.5, 40, 0.1). */
+struct trk_limb;
+struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_capsule *caps, int n_caps,
+				 double lost, double range_deg, double margin);
+void trk_limb_destroy(struct trk_limb *ls); /* NULL is fine */
+void trk_limb_reset(struct trk_limb *ls);   /* the random hypotheses start again (track start) */
+int trk_limb_count(const struct trk_limb *ls); /* limbs found in the body */
+
+/* What one search looks at, all at the estimate of frame t+1 (level 0, borrowed). */
+struct trk_limb_frame {
+	const struct trk_camera *cam;
+	unsigned width, height;
+	const uint8_t *labels;     /* support map (trk_support_render) at values */
+	const uint8_t *fg;         /* foreground mask */
+	const size_t *seg_pixels, *seg_fg; /* per joint: support pixels, of them foreground */
+	const double *prev;        /* frame t's pose, tried as a hypothesis; NULL: none */
+	const double *lo, *hi;     /* joint limits or NULL */
+};
+/* Flags every limb one of whose segments (with enough support pixels) has under `lost` of them
+ * on foreground, and searches its joint angles with the rest of values held; a hypothesis
+ * that scores clearly better replaces them in values. Returns the limbs moved, *flagged (may
+ * be NULL) gets the limbs flagged. Does not allocate. */
+int trk_limb_search(struct trk_limb *ls, const struct trk_limb_frame *fr, double *values, int *flagged);

@@ -20,6 +20,7 @@
 #include "common/log.h"
 #include "common/xalloc.h"
 #include "motion/rot.h"
+#include "tracker/trk_private.h"
 
 struct level_support {
 	unsigned w, h;
@@ -130,6 +131,7 @@ struct trk_track {
 	int *bank_sel;              /* per joint: the entry its rows come from this step, or -1 */
 	uint8_t *owns, *bank_ok;    /* per joint: owns a capsule; may be stored now */
 	size_t *bank_pick, *bank_cursor; /* scratch: chosen support indices, per joint cursors */
+	struct trk_limb *limb;      /* cfg.limb_search: per-limb re-detection, or NULL */
 };
 
 /* The joint limits: v clamped into [lo, hi] per DOF. */
@@ -810,6 +812,8 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 	t->m = xcalloc((size_t)nj, sizeof(*t->m));
 	if (cfg->reference > 0 && cfg->reference_bank >= 2)
 		bank_create(t);
+	if (cfg->limb_search)
+		t->limb = trk_limb_create(body, caps, n_caps, cfg->limb_lost, cfg->limb_range, cfg->limb_margin);
 	*out = t;
 	return 0;
 }
@@ -866,6 +870,7 @@ void trk_track_destroy(struct trk_track *t)
 	free(t->world);
 	free(t->m);
 	bank_destroy(t);
+	trk_limb_destroy(t->limb);
 	free(t);
 }
 
@@ -894,6 +899,8 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
 	t->have_prev = 0;
 	t->have_guess = 0;
 	t->have_good = 0;
+	if (t->limb)
+		trk_limb_reset(t->limb);
 	build_support(t);
 	if (t->bank) {
 		/* Entry 0, the start frame: every segment it shows. */
@@ -1044,6 +1051,30 @@ static void joint_maps(struct trk_track *t, const struct trk_camera *c)
 		for (int i = 0; i < 3; i++)
 			t->m[j][9 + i] = s * (tt[i] + c->t[i]);
 	}
+}
+
+/* Per-limb re-detection (cfg.limb_search) after check_track: limbs whose segments slid off the
+ * foreground are searched with the rest of the body held. A moved limb changes the pose of
+ * frame t+1, so its support and the frame's check are made again; a frame the search makes
+ * good is then not lost, and only a frame still lost falls back to the whole-body recovery. */
+static void limb_search(struct trk_track *t, struct trk_track_result *res)
+{
+	const struct level_support *s0 = &t->sup[0];
+	struct trk_limb_frame fr = {
+		.cam = &t->cam, .width = s0->w, .height = s0->h, .labels = s0->labels, .fg = t->fg,
+		.seg_pixels = t->seg_pixels, .seg_fg = t->seg_fg, .prev = t->prev_values,
+		.lo = t->cfg.lo, .hi = t->cfg.hi,
+	};
+	int flagged = 0, moved = trk_limb_search(t->limb, &fr, t->values, &flagged);
+
+	res->limbs_lost = (unsigned)flagged;
+	res->limbs_redetected = (unsigned)moved;
+	if (!moved)
+		return;
+	/* No velocity for the moved limb: its jump is a correction, not motion. */
+	t->have_prev = 0;
+	build_support(t);
+	check_track(t, res);
 }
 
 int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, struct trk_camera *cam,
@@ -1411,6 +1442,8 @@ out:
 	build_support(t);
 	if (sil) {
 		check_track(t, res);
+		if (t->limb)
+			limb_search(t, res);
 		if (res->lost && t->have_good) {
 			/* Recovery without a restart: the last good pose, moved by the shift of the
 			 * foreground's centroid since then, becomes frame t+1's pose, and the next

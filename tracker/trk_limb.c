@@ -1,0 +1,370 @@
+/* SPDX-License-Identifier: MIT */
+/* trk_limb: per-limb loss detection and re-detection from the foreground mask, with the rest of
+ * the body held (trk_track_config.limb_search).
+ *
+ * A limb is the chain below a joint whose rotation DOFs move at most LIMB_MAX_SEGMENTS of the
+ * body's segments and that is not the root: an upper arm with its forearm and hand, a thigh
+ * with its shin and foot. Its search DOFs are the rotations of that joint (shoulder, hip) and of
+ * the next joint down its chain (elbow, knee). A limb is flagged when one of its segments with
+ * enough support pixels at the estimate has most of them on background (the per-segment
+ * quality check_track measures). Its joint angles are then searched: the current ones, frame
+ * t's, a fixed number of random hypotheses in a box around the current ones, then a coordinate
+ * descent with halving steps from the best. Each hypothesis is scored by sample points inside
+ * the limb's capsules, projected into the frame: +1 on foreground the rest of the body does not
+ * claim (the support map at the estimate), 0 on foreground it claims, -1 on background or
+ * outside the image, each weighted by its capsule's size. The best hypothesis replaces the
+ * limb's angles only if it beats the current one by a margin. Every buffer is made in
+ * trk_limb_create; a search allocates nothing and draws its random hypotheses from a generator
+ * reset at each start, so tracks are repeatable. */
+#include "tracker/trk_private.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "common/xalloc.h"
+
+/* A limb's proximal joint moves at most this many segment-owning joints (a CMU arm moves 6 with
+ * its fingers, a leg 4, the spine above them 13 or more). */
+#define LIMB_MAX_SEGMENTS 8
+#define LIMB_MAX_DOFS 6
+/* A segment votes for its limb's loss only with this many support pixels at level 0: a hand of
+ * a few pixels has a noisy share. */
+#define LIMB_MIN_PIXELS 16
+/* Samples per capsule: axial stations times the cross (centre and four points at 0.6 radii). */
+#define LIMB_AXIAL 7
+#define LIMB_CROSS 5
+#define LIMB_SAMPLES (LIMB_AXIAL * LIMB_CROSS)
+#define LIMB_RANDOM 64 /* random hypotheses per flagged limb */
+#define LIMB_PASSES 4  /* coordinate-descent passes per step size at most */
+
+struct limb {
+	int root;                 /* proximal joint */
+	int n_dofs, dof[LIMB_MAX_DOFS];
+	int n_caps, first_cap;    /* its capsules: cap_list[first_cap ..] */
+	double weight;            /* sum of its samples' weights */
+};
+
+struct trk_limb {
+	const struct trk_body *body;
+	const struct trk_capsule *caps;
+	int n_caps, n_joints, n_dofs;
+	double lost, range, margin;
+	int n_limbs;
+	struct limb *limb;
+	int *joint_limb;          /* per joint: the limb it flags, or -1 */
+	uint8_t *member;          /* n_limbs x n_joints: joint moves with the limb */
+	int *cap_list;
+	float (*sample)[3];       /* per capsule LIMB_SAMPLES points in its joint's frame */
+	double *sample_w;         /* per capsule: one sample's weight */
+	double *hyp, *best;
+	struct mo_xform *world;
+	uint64_t rng;
+};
+
+static uint64_t next_random(uint64_t *s)
+{
+	/* xorshift64*: fast, and the same sequence on every platform. */
+	*s ^= *s >> 12;
+	*s ^= *s << 25;
+	*s ^= *s >> 27;
+	return *s * 2685821657736338717ull;
+}
+
+static double uniform(uint64_t *s) /* in [-1, 1) */
+{
+	return (double)(next_random(s) >> 11) * 0x1p-52 - 1.0;
+}
+
+/* First rotation DOF of joint j, or -1. */
+static int first_rotation(const struct trk_body *b, int j)
+{
+	for (int k = 0; k < trk_body_n_dofs(b); k++)
+		if (trk_body_dof_joint(b, k) == j && trk_body_dof_rotation(b, k))
+			return k;
+	return -1;
+}
+
+/* Segment-owning joints that joint a's DOFs move (a itself included). */
+static int moved_segments(const struct trk_body *b, const uint8_t *owns, int a)
+{
+	int k = first_rotation(b, a), n = 0;
+
+	for (int j = 0; k >= 0 && j < trk_body_n_joints(b); j++)
+		n += owns[j] && trk_body_dof_moves(b, k, j);
+	return n;
+}
+
+static void capsule_samples(const struct trk_capsule *c, float (*out)[3], double *w)
+{
+	double u[3] = { c->b[0] - c->a[0], c->b[1] - c->a[1], c->b[2] - c->a[2] };
+	double len = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]), r = c->radius, e1[3], e2[3];
+
+	if (len > 1e-9)
+		for (int i = 0; i < 3; i++)
+			u[i] /= len;
+	else
+		u[0] = 1, u[1] = u[2] = 0, len = 0;
+	/* Two directions across the axis: the axis crossed with the coordinate axis least along it. */
+	int m = fabs(u[0]) < fabs(u[1]) ? (fabs(u[0]) < fabs(u[2]) ? 0 : 2) : (fabs(u[1]) < fabs(u[2]) ? 1 : 2);
+	double x[3] = { m == 0, m == 1, m == 2 };
+
+	e1[0] = u[1] * x[2] - u[2] * x[1];
+	e1[1] = u[2] * x[0] - u[0] * x[2];
+	e1[2] = u[0] * x[1] - u[1] * x[0];
+	double n1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+
+	for (int i = 0; i < 3; i++)
+		e1[i] /= n1;
+	e2[0] = u[1] * e1[2] - u[2] * e1[1];
+	e2[1] = u[2] * e1[0] - u[0] * e1[2];
+	e2[2] = u[0] * e1[1] - u[1] * e1[0];
+	/* Stations from half a radius before a to half a radius past b: all inside the solid, and
+	 * the cross's points at 0.6 radii stay inside the end spheres there (0.78 radii out). */
+	static const double cross[LIMB_CROSS][2] = { { 0, 0 }, { 0.6, 0 }, { -0.6, 0 }, { 0, 0.6 }, { 0, -0.6 } };
+
+	for (int s = 0; s < LIMB_AXIAL; s++) {
+		double along = -0.5 * r + (len + r) * s / (LIMB_AXIAL - 1);
+
+		for (int q = 0; q < LIMB_CROSS; q++)
+			for (int i = 0; i < 3; i++)
+				out[s * LIMB_CROSS + q][i] = (float)(c->a[i] + along * u[i] + r * (cross[q][0] * e1[i] +
+													cross[q][1] * e2[i]));
+	}
+	/* The capsule's outline area in the image is about (len + 2 r) 2 r world units squared. */
+	*w = (len + 2 * r) * 2 * r / LIMB_SAMPLES;
+}
+
+struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_capsule *caps, int n_caps,
+				 double lost, double range_deg, double margin)
+{
+	struct trk_limb *ls = xcalloc(1, sizeof(*ls));
+	int nj = trk_body_n_joints(body), nd = trk_body_n_dofs(body);
+	uint8_t *owns = xcalloc((size_t)nj, 1);
+	int *count = xcalloc((size_t)nj, sizeof(int)), *root_limb = xcalloc((size_t)nj, sizeof(int));
+
+	ls->body = body;
+	ls->caps = caps;
+	ls->n_caps = n_caps;
+	ls->n_joints = nj;
+	ls->n_dofs = nd;
+	ls->lost = lost > 0 ? lost : 0.5;
+	ls->range = range_deg > 0 ? range_deg : 40;
+	ls->margin = margin > 0 ? margin : 0.1;
+	ls->limb = xcalloc((size_t)nj, sizeof(*ls->limb));
+	ls->joint_limb = xcalloc((size_t)nj, sizeof(int));
+	ls->member = xcalloc((size_t)nj * (size_t)nj, 1);
+	ls->cap_list = xcalloc((size_t)n_caps * (size_t)nj, sizeof(int));
+	ls->sample = xcalloc((size_t)n_caps * LIMB_SAMPLES, sizeof(*ls->sample));
+	ls->sample_w = xcalloc((size_t)n_caps, sizeof(double));
+	ls->hyp = xcalloc((size_t)nd + 1, sizeof(double));
+	ls->best = xcalloc((size_t)nd + 1, sizeof(double));
+	ls->world = xcalloc((size_t)nj, sizeof(*ls->world));
+	for (int c = 0; c < n_caps; c++) {
+		owns[caps[c].joint] = 1;
+		capsule_samples(&caps[c], ls->sample + (size_t)c * LIMB_SAMPLES, &ls->sample_w[c]);
+	}
+	for (int j = 0; j < nj; j++) {
+		count[j] = first_rotation(body, j) >= 0 ? moved_segments(body, owns, j) : 0;
+		root_limb[j] = -1;
+	}
+	int n_caps_listed = 0;
+
+	for (int j = 0; j < nj; j++) {
+		int r = -1;
+
+		ls->joint_limb[j] = -1;
+		if (!owns[j])
+			continue;
+		/* The most proximal limb joint above (or at) j: the one moving the most segments. */
+		for (int a = 1; a < nj; a++)
+			if (count[a] > 0 && count[a] <= LIMB_MAX_SEGMENTS &&
+			    trk_body_dof_moves(body, first_rotation(body, a), j) && (r < 0 || count[a] > count[r]))
+				r = a;
+		if (r < 0)
+			continue;
+		if (root_limb[r] < 0) {
+			struct limb *L = &ls->limb[ls->n_limbs];
+			int kr = first_rotation(body, r), next = -1;
+
+			root_limb[r] = ls->n_limbs++;
+			L->root = r;
+			/* The next joint down: moved by r, the most segments below r's own count. */
+			for (int b = 0; b < nj; b++)
+				if (b != r && count[b] > 0 && count[b] < count[r] && trk_body_dof_moves(body, kr, b) &&
+				    (next < 0 || count[b] > count[next]))
+					next = b;
+			for (int k = 0; k < nd && L->n_dofs < LIMB_MAX_DOFS; k++) {
+				int dj = trk_body_dof_joint(body, k);
+
+				if (trk_body_dof_rotation(body, k) && (dj == r || dj == next))
+					L->dof[L->n_dofs++] = k;
+			}
+			L->first_cap = n_caps_listed;
+			for (int b = 0; b < nj; b++)
+				ls->member[(size_t)root_limb[r] * nj + b] = (uint8_t)trk_body_dof_moves(body, kr, b);
+			for (int c = 0; c < n_caps; c++)
+				if (ls->member[(size_t)root_limb[r] * nj + caps[c].joint]) {
+					ls->cap_list[n_caps_listed++] = c;
+					L->weight += ls->sample_w[c] * LIMB_SAMPLES;
+				}
+			L->n_caps = n_caps_listed - L->first_cap;
+		}
+		ls->joint_limb[j] = root_limb[r];
+	}
+	free(owns);
+	free(count);
+	free(root_limb);
+	trk_limb_reset(ls);
+	return ls;
+}
+
+void trk_limb_destroy(struct trk_limb *ls)
+{
+	if (!ls)
+		return;
+	free(ls->limb);
+	free(ls->joint_limb);
+	free(ls->member);
+	free(ls->cap_list);
+	free(ls->sample);
+	free(ls->sample_w);
+	free(ls->hyp);
+	free(ls->best);
+	free(ls->world);
+	free(ls);
+}
+
+void trk_limb_reset(struct trk_limb *ls)
+{
+	ls->rng = 0x9e3779b97f4a7c15ull;
+}
+
+int trk_limb_count(const struct trk_limb *ls)
+{
+	return ls->n_limbs;
+}
+
+/* The limb's cover of the frame at pose v (see the file's note). */
+static double limb_score(struct trk_limb *ls, const struct limb *L, const uint8_t *member, const double *v,
+			 const struct trk_limb_frame *fr)
+{
+	double score = 0;
+
+	trk_body_pose(ls->body, v, ls->world);
+	for (int i = 0; i < L->n_caps; i++) {
+		int c = ls->cap_list[L->first_cap + i];
+		const struct mo_xform *w = &ls->world[ls->caps[c].joint];
+		const float(*p)[3] = ls->sample + (size_t)c * LIMB_SAMPLES;
+		double sw = ls->sample_w[c];
+
+		for (int s = 0; s < LIMB_SAMPLES; s++) {
+			double x[3], img[2], z;
+
+			for (int a = 0; a < 3; a++)
+				x[a] = w->r[3 * a] * p[s][0] + w->r[3 * a + 1] * p[s][1] + w->r[3 * a + 2] * p[s][2] + w->t[a];
+			trk_camera_project(fr->cam, x, img, &z);
+			double fx = floor(img[0] + 0.5), fy = floor(img[1] + 0.5);
+
+			if ((fr->cam->focal > 0 && !(z > 0)) || !(fx >= 0 && fy >= 0 && fx < fr->width && fy < fr->height)) {
+				score -= sw;
+				continue;
+			}
+			size_t k = (size_t)fy * fr->width + (size_t)fx;
+			uint8_t lab = fr->labels[k];
+
+			if (!fr->fg[k])
+				score -= sw;
+			else if (!lab || lab == 255 || member[ls->caps[lab - 1].joint])
+				score += sw;
+		}
+	}
+	return score;
+}
+
+static void clamp_dofs(const struct limb *L, const struct trk_limb_frame *fr, double *v)
+{
+	if (!fr->lo || !fr->hi)
+		return;
+	for (int i = 0; i < L->n_dofs; i++) {
+		int k = L->dof[i];
+
+		v[k] = fmin(fmax(v[k], fr->lo[k]), fr->hi[k]);
+	}
+}
+
+/* Tries hypothesis hyp (limb DOFs set, clamped here): keeps it in best if it scores higher. */
+static int try_hypothesis(struct trk_limb *ls, const struct limb *L, const uint8_t *member,
+			  const struct trk_limb_frame *fr, double *best_score)
+{
+	clamp_dofs(L, fr, ls->hyp);
+	double s = limb_score(ls, L, member, ls->hyp, fr);
+
+	if (!(s > *best_score))
+		return 0;
+	*best_score = s;
+	for (int i = 0; i < L->n_dofs; i++)
+		ls->best[L->dof[i]] = ls->hyp[L->dof[i]];
+	return 1;
+}
+
+static int search_limb(struct trk_limb *ls, int li, const struct trk_limb_frame *fr, double *values)
+{
+	const struct limb *L = &ls->limb[li];
+	const uint8_t *member = ls->member + (size_t)li * ls->n_joints;
+	size_t nv = (size_t)ls->n_dofs * sizeof(double);
+
+	memcpy(ls->hyp, values, nv);
+	memcpy(ls->best, values, nv);
+	double s0 = limb_score(ls, L, member, values, fr), best = s0;
+
+	if (fr->prev) {
+		for (int i = 0; i < L->n_dofs; i++)
+			ls->hyp[L->dof[i]] = fr->prev[L->dof[i]];
+		try_hypothesis(ls, L, member, fr, &best);
+	}
+	for (int n = 0; n < LIMB_RANDOM; n++) {
+		for (int i = 0; i < L->n_dofs; i++)
+			ls->hyp[L->dof[i]] = values[L->dof[i]] + ls->range * uniform(&ls->rng);
+		try_hypothesis(ls, L, member, fr, &best);
+	}
+	for (double step = ls->range / 4; step >= ls->range / 32; step /= 2)
+		for (int pass = 0, better = 1; better && pass < LIMB_PASSES; pass++) {
+			better = 0;
+			for (int i = 0; i < L->n_dofs; i++)
+				for (int sgn = -1; sgn <= 1; sgn += 2) {
+					memcpy(ls->hyp, ls->best, nv);
+					ls->hyp[L->dof[i]] += sgn * step;
+					better |= try_hypothesis(ls, L, member, fr, &best);
+				}
+		}
+	if (!(best > s0 + ls->margin * L->weight))
+		return 0;
+	for (int i = 0; i < L->n_dofs; i++)
+		values[L->dof[i]] = ls->best[L->dof[i]];
+	return 1;
+}
+
+int trk_limb_search(struct trk_limb *ls, const struct trk_limb_frame *fr, double *values, int *flagged)
+{
+	int n_flag = 0, n_moved = 0;
+	uint8_t flag[64] = { 0 }; /* limbs of a body: a handful (LIMB_MAX_SEGMENTS keeps them apart) */
+
+	for (int j = 0; j < ls->n_joints; j++) {
+		int li = ls->joint_limb[j];
+
+		if (li < 0 || li >= 64 || fr->seg_pixels[j] < LIMB_MIN_PIXELS)
+			continue;
+		if ((double)fr->seg_fg[j] < ls->lost * (double)fr->seg_pixels[j])
+			flag[li] = 1;
+	}
+	for (int li = 0; li < ls->n_limbs && li < 64; li++) {
+		if (!flag[li] || !ls->limb[li].n_dofs)
+			continue;
+		n_flag++;
+		n_moved += search_limb(ls, li, fr, values);
+	}
+	if (flagged)
+		*flagged = n_flag;
+	return n_moved;
+}
