@@ -300,6 +300,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	double *e2d = calloc(nf, sizeof(double)), *eang = calloc(nf, sizeof(double));
 	double *all2d = calloc(nf * (size_t)nj, sizeof(double)), *ms = calloc(nf, sizeof(double));
 	size_t n2d = 0, n = 0, st[4] = { 0 }, nlost = 0, nrec = 0, nkey = 0, nbank = 0, nlimb = 0, nlimb_moved = 0;
+	size_t nlimb_frames[3] = { 0 };
+	double dlimb[3] = { 0 }; /* frames with a re-detection, flagged only, neither: sum of 2D changes */
 	double iou_sum = 0, sq_sum = 0, root_sum = 0;
 	size_t sq_n = 0;
 	/* Angle RMS per major joint (its rotation channels), over frames 1.. */
@@ -492,6 +494,13 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		}
 		eang[n] = na ? sa / na : 0;
 		e2d[n] = np ? s2 / np : 0;
+		if (n > 0) {
+			/* Does a re-detection help? The frame's 2D change, by what the search did. */
+			int kind = res.limbs_redetected ? 0 : res.limbs_lost ? 1 : 2;
+
+			dlimb[kind] += e2d[n] - e2d[n - 1];
+			nlimb_frames[kind]++;
+		}
 		if (o->verbose)
 			printf("  %s frame %3zu: %-14s it %3u rms %6.2f q %.2f iou %.2f%s%s  angle %6.2f deg  2D %6.2f px"
 			       " (worst %s %.1f)  %.1f ms\n",
@@ -573,8 +582,11 @@ static int run_clip(const struct clip *c, const struct opts *o)
 		if (o->reference > 0)
 			printf("  %s: %zu keyframes, %zu bank entries at the end\n", c->name, nkey, nbank);
 		if (o->limb_search)
-			printf("  %s: limb search: %zu limbs flagged lost, %zu re-detected (over all frames)\n", c->name,
-			       nlimb, nlimb_moved);
+			printf("  %s: limb search: %zu limbs flagged lost, %zu re-detected (over all frames) | mean 2D change"
+			       " of a frame: with a re-detection %+.2f px (%zu), flagged only %+.2f (%zu), else %+.2f (%zu)\n",
+			       c->name, nlimb, nlimb_moved, nlimb_frames[0] ? dlimb[0] / (double)nlimb_frames[0] : 0,
+			       nlimb_frames[0], nlimb_frames[1] ? dlimb[1] / (double)nlimb_frames[1] : 0, nlimb_frames[1],
+			       nlimb_frames[2] ? dlimb[2] / (double)nlimb_frames[2] : 0, nlimb_frames[2]);
 		rc = 0;
 	}
 cleanup:

@@ -348,9 +348,10 @@ struct trk_track_config {
 				  * next step starts there) if it beats them by limb_margin of the
 				  * limb's area (docs/tracker.md, eighth part); 0: off */
 	double limb_lost;        /* limb search: a segment's foreground share below which its limb
-				  * is lost; 0: 0.5 */
+				  * is lost; 0: 0.3 */
 	double limb_range;       /* limb search: half-width (degrees) of the random hypotheses; 0: 40 */
-	double limb_margin;      /* limb search: least gain, as a share of the limb's area; 0: 0.1 */
+	double limb_margin;      /* limb search: least gain of foreground no other segment claims, as a
+				  * share of the limb's area; 0: 0.3 */
 	/* Per-DOF priors and joint limits (arrays of trk_body_n_dofs entries, borrowed: they
 	 * must outlive the tracker; NULL: none). */
 	const double *dof_prior; /* multiplies `prior` for each DOF; NULL: 1 each */

@@ -27,7 +27,11 @@
 /* A limb's proximal joint moves at most this many segment-owning joints (a CMU arm moves 6 with
  * its fingers, a leg 4, the spine above them 13 or more). */
 #define LIMB_MAX_SEGMENTS 8
-#define LIMB_MAX_DOFS 6
+/* Joints searched per limb, from its proximal one down (shoulder, elbow). */
+#ifndef LIMB_JOINTS
+#define LIMB_JOINTS 2
+#endif
+#define LIMB_MAX_DOFS (3 * LIMB_JOINTS)
 /* A segment votes for its limb's loss only with this many support pixels at level 0: a hand of
  * a few pixels has a noisy share. */
 #define LIMB_MIN_PIXELS 16
@@ -37,6 +41,7 @@
 #define LIMB_SAMPLES (LIMB_AXIAL * LIMB_CROSS)
 #define LIMB_RANDOM 64 /* random hypotheses per flagged limb */
 #define LIMB_PASSES 4  /* coordinate-descent passes per step size at most */
+#define LIMB_PULL 0.1  /* see try_hypothesis */
 
 struct limb {
 	int root;                 /* proximal joint */
@@ -148,9 +153,9 @@ struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_c
 	ls->n_caps = n_caps;
 	ls->n_joints = nj;
 	ls->n_dofs = nd;
-	ls->lost = lost > 0 ? lost : 0.5;
+	ls->lost = lost > 0 ? lost : 0.3;
 	ls->range = range_deg > 0 ? range_deg : 40;
-	ls->margin = margin > 0 ? margin : 0.1;
+	ls->margin = margin > 0 ? margin : 0.3;
 	ls->limb = xcalloc((size_t)nj, sizeof(*ls->limb));
 	ls->joint_limb = xcalloc((size_t)nj, sizeof(int));
 	ls->member = xcalloc((size_t)nj * (size_t)nj, 1);
@@ -185,19 +190,31 @@ struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_c
 			continue;
 		if (root_limb[r] < 0) {
 			struct limb *L = &ls->limb[ls->n_limbs];
-			int kr = first_rotation(body, r), next = -1;
+			int kr = first_rotation(body, r), chain[LIMB_JOINTS];
 
+			for (int i = 0; i < LIMB_JOINTS; i++)
+				chain[i] = i ? -1 : r;
 			root_limb[r] = ls->n_limbs++;
 			L->root = r;
-			/* The next joint down: moved by r, the most segments below r's own count. */
-			for (int b = 0; b < nj; b++)
-				if (b != r && count[b] > 0 && count[b] < count[r] && trk_body_dof_moves(body, kr, b) &&
-				    (next < 0 || count[b] > count[next]))
-					next = b;
-			for (int k = 0; k < nd && L->n_dofs < LIMB_MAX_DOFS; k++) {
-				int dj = trk_body_dof_joint(body, k);
+			/* The next joints down: each moved by the one above, the most segments below its
+			 * count (the elbow under the shoulder, the wrist under the elbow). */
+			for (int i = 1; i < LIMB_JOINTS; i++) {
+				int up = chain[i - 1], ku = first_rotation(body, up), next = -1;
 
-				if (trk_body_dof_rotation(body, k) && (dj == r || dj == next))
+				for (int b = 0; b < nj; b++)
+					if (b != up && count[b] > 0 && count[b] < count[up] && trk_body_dof_moves(body, ku, b) &&
+					    (next < 0 || count[b] > count[next]))
+						next = b;
+				chain[i] = next;
+				if (next < 0)
+					break;
+			}
+			for (int k = 0; k < nd && L->n_dofs < LIMB_MAX_DOFS; k++) {
+				int dj = trk_body_dof_joint(body, k), in = 0;
+
+				for (int i = 0; i < LIMB_JOINTS; i++)
+					in |= chain[i] >= 0 && dj == chain[i];
+				if (trk_body_dof_rotation(body, k) && in)
 					L->dof[L->n_dofs++] = k;
 			}
 			L->first_cap = n_caps_listed;
@@ -245,11 +262,12 @@ int trk_limb_count(const struct trk_limb *ls)
 	return ls->n_limbs;
 }
 
-/* The limb's cover of the frame at pose v (see the file's note). */
+/* The limb's cover of the frame at pose v (see the file's note); *unclaimed gets the part of it
+ * on foreground the rest of the body does not claim. */
 static double limb_score(struct trk_limb *ls, const struct limb *L, const uint8_t *member, const double *v,
-			 const struct trk_limb_frame *fr)
+			 const struct trk_limb_frame *fr, double *unclaimed)
 {
-	double score = 0;
+	double score = 0, u = 0;
 
 	trk_body_pose(ls->body, v, ls->world);
 	for (int i = 0; i < L->n_caps; i++) {
@@ -276,9 +294,10 @@ static double limb_score(struct trk_limb *ls, const struct limb *L, const uint8_
 			if (!fr->fg[k])
 				score -= sw;
 			else if (!lab || lab == 255 || member[ls->caps[lab - 1].joint])
-				score += sw;
+				score += sw, u += sw;
 		}
 	}
+	*unclaimed = u;
 	return score;
 }
 
@@ -293,16 +312,25 @@ static void clamp_dofs(const struct limb *L, const struct trk_limb_frame *fr, do
 	}
 }
 
-/* Tries hypothesis hyp (limb DOFs set, clamped here): keeps it in best if it scores higher. */
+/* Tries hypothesis hyp (limb DOFs set, clamped here) against the current values cur: keeps it in
+ * best if it scores higher. Over foreground the rest of the body claims (a limb in front of the
+ * torso) every place scores alike, so a small pull towards the current angles (LIMB_PULL of the
+ * limb's area per range of RMS change) picks the nearest of equals. */
 static int try_hypothesis(struct trk_limb *ls, const struct limb *L, const uint8_t *member,
-			  const struct trk_limb_frame *fr, double *best_score)
+			  const struct trk_limb_frame *fr, const double *cur, double *best_score, double *best_u)
 {
+	double d2 = 0, u;
+
 	clamp_dofs(L, fr, ls->hyp);
-	double s = limb_score(ls, L, member, ls->hyp, fr);
+	for (int i = 0; i < L->n_dofs; i++)
+		d2 += (ls->hyp[L->dof[i]] - cur[L->dof[i]]) * (ls->hyp[L->dof[i]] - cur[L->dof[i]]);
+	double s = limb_score(ls, L, member, ls->hyp, fr, &u) -
+		   LIMB_PULL * L->weight * sqrt(d2 / L->n_dofs) / ls->range;
 
 	if (!(s > *best_score))
 		return 0;
 	*best_score = s;
+	*best_u = u;
 	for (int i = 0; i < L->n_dofs; i++)
 		ls->best[L->dof[i]] = ls->hyp[L->dof[i]];
 	return 1;
@@ -316,17 +344,17 @@ static int search_limb(struct trk_limb *ls, int li, const struct trk_limb_frame 
 
 	memcpy(ls->hyp, values, nv);
 	memcpy(ls->best, values, nv);
-	double s0 = limb_score(ls, L, member, values, fr), best = s0;
+	double u0, s0 = limb_score(ls, L, member, values, fr, &u0), best = s0, best_u = u0;
 
 	if (fr->prev) {
 		for (int i = 0; i < L->n_dofs; i++)
 			ls->hyp[L->dof[i]] = fr->prev[L->dof[i]];
-		try_hypothesis(ls, L, member, fr, &best);
+		try_hypothesis(ls, L, member, fr, values, &best, &best_u);
 	}
 	for (int n = 0; n < LIMB_RANDOM; n++) {
 		for (int i = 0; i < L->n_dofs; i++)
 			ls->hyp[L->dof[i]] = values[L->dof[i]] + ls->range * uniform(&ls->rng);
-		try_hypothesis(ls, L, member, fr, &best);
+		try_hypothesis(ls, L, member, fr, values, &best, &best_u);
 	}
 	for (double step = ls->range / 4; step >= ls->range / 32; step /= 2)
 		for (int pass = 0, better = 1; better && pass < LIMB_PASSES; pass++) {
@@ -335,10 +363,12 @@ static int search_limb(struct trk_limb *ls, int li, const struct trk_limb_frame 
 				for (int sgn = -1; sgn <= 1; sgn += 2) {
 					memcpy(ls->hyp, ls->best, nv);
 					ls->hyp[L->dof[i]] += sgn * step;
-					better |= try_hypothesis(ls, L, member, fr, &best);
+					better |= try_hypothesis(ls, L, member, fr, values, &best, &best_u);
 				}
 		}
-	if (!(best > s0 + ls->margin * L->weight))
+	/* Clearly better, and by covering more of the foreground nobody else explains: moving a
+	 * limb off the background onto the torso's pixels is no re-detection. */
+	if (!(best > s0 && best_u > u0 + ls->margin * L->weight))
 		return 0;
 	for (int i = 0; i < L->n_dofs; i++)
 		values[L->dof[i]] = ls->best[L->dof[i]];

@@ -33,7 +33,7 @@ void *trk_alloc_aligned(size_t bytes);
 /* Per-limb loss detection and re-detection from the foreground (trk_limb.c,
  * trk_track_config.limb_search). Limbs are found from the body once; body and caps are
  * borrowed and must outlive it. lost, range_deg, margin: the config's limb_lost, limb_range,
- * limb_margin (0: defaults 0.5, 40, 0.1). */
+ * limb_margin (0: defaults 0.3, 40, 0.3). */
 struct trk_limb;
 struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_capsule *caps, int n_caps,
 				 double lost, double range_deg, double margin);
