@@ -6,16 +6,17 @@
  * body's segments and that is not the root: an upper arm with its forearm and hand, a thigh
  * with its shin and foot. Its search DOFs are the rotations of that joint (shoulder, hip) and of
  * the next joint down its chain (elbow, knee). A limb is flagged when one of its segments with
- * enough support pixels at the estimate has most of them on background (the per-segment
+ * enough support pixels at the estimate has under limb_lost of them on foreground (the per-segment
  * quality check_track measures). Its joint angles are then searched: the current ones, frame
  * t's, a fixed number of random hypotheses in a box around the current ones, then a coordinate
  * descent with halving steps from the best. Each hypothesis is scored by sample points inside
  * the limb's capsules, projected into the frame: +1 on foreground the rest of the body does not
  * claim (the support map at the estimate), 0 on foreground it claims, -1 on background or
- * outside the image, each weighted by its capsule's size. The best hypothesis replaces the
- * limb's angles only if it beats the current one by a margin. Every buffer is made in
- * trk_limb_create; a search allocates nothing and draws its random hypotheses from a generator
- * reset at each start, so tracks are repeatable. */
+ * outside the image, each weighted by its capsule's size, less a small pull towards the current
+ * angles. The best hypothesis replaces the limb's angles only if it scores higher and covers
+ * more unclaimed foreground than the current one, by a margin of the limb's area. Every buffer
+ * is made in trk_limb_create; a search allocates nothing and draws its random hypotheses from
+ * a generator reset at each start, so tracks are repeatable. */
 #include "tracker/trk_private.h"
 
 #include <math.h>

@@ -99,12 +99,12 @@ int main(void)
 	CHECK(plain.knee_err[JUMP] > 20);
 	CHECK(plain_after > 20);
 	/* The search flags the shin's limb at the jump and moves it back within the frame
-	 * (measured 3.5 degrees: its finest step is 40 / 32 degrees, and its pull towards the
+	 * (measured 3.8 degrees: its finest step is 40 / 32 degrees, and its pull towards the
 	 * current angles holds it short on the flat top of the score). */
 	CHECK(found.lost[JUMP] >= 1 && found.moved[JUMP] >= 1 && !found.whole_lost[JUMP]);
 	CHECK(found.knee_err[JUMP] < 5);
 	/* Afterwards the frame-to-frame rows follow it; their lag on the folded shin is 2-4 degrees
-	 * (measured 3.95 at most), steady rather than growing. */
+	 * (measured 3.5 at most), steady rather than growing. */
 	CHECK(found_after < 5);
 	CHECK(found.knee_err[FRAMES - 1] < 5);
 	test_leg_clip_free(&clip);
