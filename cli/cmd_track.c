@@ -238,6 +238,12 @@ static int parse(int argc, char **argv, struct options *o)
 					      (o->calibrate && o->have_box)))
 		return cli_usage_error("track", "--calibrate and --init-box find the camera (--calibrate also the "
 					       "background): not with --truth, --camera, each other, or --calibrate --background");
+	/* options that would do nothing are refused rather than ignored */
+	if (o->reference_bank > 1 && !(o->reference > 0))
+		return cli_usage_error("track", "--reference-bank keeps references: give --reference W too");
+	if (o->limb_search && !o->background && !o->calibrate)
+		return cli_usage_error("track", "--limb-search searches the silhouette: give --background or "
+				       "--calibrate too");
 	return 0;
 }
 

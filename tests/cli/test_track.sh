@@ -70,6 +70,36 @@ sys.exit(0 if mean < 3 and iou > 0.7 else 1)
 PY
 fi
 
+# The drift options that are off by default, together on the same clip: a bank of 8
+# appearance references (--reference 3 --reference-bank 8) and the per-limb search of the
+# silhouette (--limb-search). Measured: 3.0 px over all 60 frames, lowest IoU 0.86, 12 limb
+# flags over 11 frames (none re-detected); the plain silhouette run gives about 3-4 px over
+# the 60 (docs/tracker.md, fixture case 1). Checked: under 5 px and IoU over 0.7 (a lost
+# model is far over both), and the log's limb counts are consistent.
+"$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" -o "$t/take3.bvh" --log "$t/log3.jsonl" -q \
+	--background flat:90 --reference 3 --reference-bank 8 --limb-search || fail "track with a bank and the limb search"
+if command -v python3 >/dev/null; then
+	python3 - "$t/log3.jsonl" "$truth" <<'PY' || fail "bank + limb search run"
+import json, math, sys
+log = [json.loads(l) for l in open(sys.argv[1])]
+truth = json.load(open(sys.argv[2]))
+errs = []
+for d, tf in zip(log[1:], truth["frames"][1:]):
+    for uv, tuv, vis in zip(d["uv"], tf["uv"], tf["visible"]):
+        if vis:
+            errs.append(math.dist(uv, tuv))
+mean = sum(errs) / len(errs)
+iou = min(d["iou"] for d in log[1:])
+print(f"bank + limb search: mean 2D joint error {mean:.2f} px over {len(log) - 1} frames, lowest IoU {iou:.2f}")
+assert len(log) == 60 and mean < 5 and iou > 0.7, (len(log), mean, iou)
+assert all(d.get("limbs_redetected", 0) <= d.get("limbs_lost", 0) for d in log)
+PY
+fi
+"$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" -o "$t/keep.bvh" --reference-bank 8 2> "$t/err"
+[ $? = 2 ] && grep -q -- "--reference W" "$t/err" || fail "--reference-bank without --reference: $(cat "$t/err")"
+"$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" -o "$t/keep.bvh" --limb-search 2> "$t/err"
+[ $? = 2 ] && grep -q -- "--background" "$t/err" || fail "--limb-search without a background: $(cat "$t/err")"
+
 # Kiosk start: 4 frames of the empty scene (rendered with every bone hidden but a speck),
 # then the planar hopper; the camera is fitted from the silhouette alone.
 hop=$fx/planar_hop.bvh
