@@ -140,6 +140,12 @@ int config_set(struct mocapd_config *c, const char *key_in, const char *v, char 
 		rc = parse_bool(v, &c->retrack_always);
 	else if (!strcmp(key, "retrack_threads"))
 		rc = parse_uint(v, 1, 8, &c->retrack_threads);
+	else if (!strcmp(key, "solve_method")) {
+		if (!strcmp(v, "planar") || !strcmp(v, "chain"))
+			c->solve_chain = !strcmp(v, "chain");
+		else
+			rc = -EINVAL;
+	}
 	else if (!strcmp(key, "ring_frames"))
 		rc = parse_uint(v, 2, 256, &c->ring_frames);
 	else if (!strcmp(key, "watchdog_stale_s")) {

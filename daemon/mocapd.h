@@ -44,6 +44,9 @@ struct mocapd_config {
 	bool retrack_always;      /* the re-track replaces the live take.bvh even when it fits
 				   * the silhouette worse (default: only when not worse) */
 	unsigned retrack_threads; /* the re-track in this many segments at once (1-8) */
+	bool solve_chain;         /* solve_method=chain: the process step solves through the
+				   * tracker's chain (skel_solve_take_chain, a bone-length search on
+				   * the silhouette fit) instead of the planar factorization */
 };
 
 void config_defaults(struct mocapd_config *c);
@@ -202,6 +205,7 @@ struct take_solve_info {
 	unsigned solve_frames;     /* frames it used */
 	uint64_t first_seq;        /* source sequence of the first */
 	double solve_ms;
+	const char *solve_method;  /* "planar" or "chain" */
 	/* re-track */
 	bool retracked;            /* retrack.jsonl and skeleton-solved.bvh written */
 	size_t retrack_frames, poses, lost, recovered, iou_n;
@@ -223,7 +227,7 @@ struct take_solve_info {
  * files are then not written. */
 int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned solve_frames,
 		       const char *bg_dir, double bg_flat, double fps, const struct trk_camera *cam0,
-		       unsigned threads, struct take_solve_info *info);
+		       unsigned threads, bool chain, struct take_solve_info *info);
 
 /* preview.c: preview-1..3.png (sketch beside textured-1) rendered offscreen into the take;
  * record gets the step's JSON. Returns 0 or a negative errno (-EPERM: no JIT allowed). */

@@ -52,7 +52,7 @@ static int read_pgm(const char *path, unsigned w, unsigned h, uint8_t *px)
 /* calibrate's background model as a trk_bg: its files keep the mean (rounded) and the
  * standard deviation x 4; two frames mean - sd and mean + sd have exactly that mean and
  * (population) deviation, up to the 8-bit rounding of each frame (half a grey level). */
-static int load_calibration(const char *dir, unsigned w, unsigned h, struct trk_bg *bg)
+int stage_chain_load_background(const char *dir, unsigned w, unsigned h, struct trk_bg *bg)
 {
 	char path[1200];
 	size_t n = (size_t)w * h;
@@ -106,7 +106,7 @@ static int chain_create(const struct stage_config *cfg, void **state)
 		free(s);
 		return err;
 	}
-	if (cfg->bg_dir && (err = load_calibration(cfg->bg_dir, cfg->width, cfg->height, s->bg))) {
+	if (cfg->bg_dir && (err = stage_chain_load_background(cfg->bg_dir, cfg->width, cfg->height, s->bg))) {
 		if (cfg->note)
 			snprintf(cfg->note, cfg->note_len, "none: the calibration in %s does not fit %ux%u "
 				 "frames (%s)", cfg->bg_dir, cfg->width, cfg->height, strerror(-err));

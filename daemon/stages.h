@@ -74,5 +74,9 @@ extern const struct tracking_stage stage_global_motion;
  * from the configured pose on a take's first frame and again after every gap (a replay
  * clip that loops, a camera that came back). body = true. */
 extern const struct tracking_stage stage_kinematic_chain;
+/* The background model calibrate stored in dir (background.pgm and background-sd.pgm,
+ * w x h) into bg, as the kinematic-chain stage loads it. Returns 0 or a negative errno. */
+struct trk_bg;
+int stage_chain_load_background(const char *dir, unsigned w, unsigned h, struct trk_bg *bg);
 /* Records nothing but what the source says (timestamp, sequence, dropped). */
 extern const struct tracking_stage stage_none;

@@ -272,12 +272,13 @@ static bool process_solve(struct daemon *d, struct take *t, const char *dir, cha
 	int err;
 
 	err = take_solve_retrack(&d->model, dir, d->cfg.solve_frames, t->bg_dir, t->bg_flat, t->fps,
-				 t->have_cam0 ? &t->cam0 : NULL, d->cfg.retrack_threads, &si);
+				 t->have_cam0 ? &t->cam0 : NULL, d->cfg.retrack_threads, d->cfg.solve_chain, &si);
 	json_escape(si.why, esc, sizeof(esc));
 	if (si.solve_ran)
-		snprintf(solve_json, solve_len, "{\"ms\": %.1f, \"frames\": %u, \"first_seq\": %" PRIu64 ", "
-			 "\"joints_solved\": %d, \"joints\": %d, \"solved\": \"%s\"%s%s%s}", si.solve_ms,
-			 si.solve_frames, si.first_seq, si.joints_solved, si.joints, si.solved_names,
+		snprintf(solve_json, solve_len, "{\"ms\": %.1f, \"method\": \"%s\", \"frames\": %u, "
+			 "\"first_seq\": %" PRIu64 ", \"joints_solved\": %d, \"joints\": %d, \"solved\": \"%s\"%s%s%s}",
+			 si.solve_ms, si.solve_method, si.solve_frames, si.first_seq, si.joints_solved, si.joints,
+			 si.solved_names,
 			 si.solve_err ? ", \"error\": \"" : "", si.solve_err ? esc : "", si.solve_err ? "\"" : "");
 	else
 		snprintf(solve_json, solve_len, "{\"frames\": %u, \"error\": \"%s\"}", si.solve_frames, esc);

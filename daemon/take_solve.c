@@ -7,6 +7,7 @@
  * was and where the gaps are), on the texture worker, never on the per-frame path. */
 #define LOG_TAG "mocapd"
 #include "daemon/mocapd.h"
+#include "daemon/stages.h"
 
 #include <errno.h>
 #include <inttypes.h>
@@ -447,7 +448,7 @@ done:
 
 int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned solve_frames,
 		       const char *bg_dir, double bg_flat, double fps, const struct trk_camera *cam0,
-		       unsigned threads, struct take_solve_info *info)
+		       unsigned threads, bool chain, struct take_solve_info *info)
 {
 	struct seen *seen = NULL;
 	size_t n_seen;
@@ -455,6 +456,7 @@ int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned so
 	struct frame *frames = xcalloc(solve_frames + 1, sizeof(*frames));
 	const struct frame **fp = xcalloc(solve_frames + 1, sizeof(*fp));
 	struct skel_planar *sp = NULL;
+	struct trk_bg *bg = NULL;
 	struct skel_take st = { 0 };
 	struct mo_xform *world = xcalloc((size_t)bm->skel->n_joints, sizeof(*world));
 	double *values0 = xcalloc((size_t)bm->skel->n_channels + 1, sizeof(double));
@@ -465,6 +467,7 @@ int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned so
 
 	memset(info, 0, sizeof(*info));
 	info->joints = bm->skel->n_joints;
+	info->solve_method = chain ? "chain" : "planar";
 	snprintf(path, sizeof(path), "%s/frames.y4m", dir);
 	if (access(path, R_OK)) {
 		snprintf(info->why, sizeof(info->why), "no frames.y4m (record_frames=no): nothing to solve on");
@@ -506,12 +509,40 @@ int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned so
 	struct skel_planar_config pc = { .width = frames[0].width, .height = frames[0].height };
 
 	t0 = now_ns();
-	if ((err = skel_planar_create(&pc, &sp))) {
-		snprintf(info->why, sizeof(info->why), "solver: %s", strerror(-err));
-		goto done;
+	if (chain) {
+		/* mocap solve --chain's settings: the live stage's tracker (scale held, the
+		 * silhouette of the take's background where it has one) searching bone lengths */
+		unsigned w = frames[0].width, h = frames[0].height;
+
+		if ((bg_dir && *bg_dir) || bg_flat >= 0) {
+			if ((err = trk_bg_create(w, h, &bg))) {
+				snprintf(info->why, sizeof(info->why), "solver: %s", strerror(-err));
+				goto done;
+			}
+			if (bg_dir && *bg_dir)
+				err = stage_chain_load_background(bg_dir, w, h, bg);
+			else
+				trk_bg_set_flat(bg, bg_flat);
+			if (err) {
+				snprintf(info->why, sizeof(info->why), "solver: background %s: %s", bg_dir, strerror(-err));
+				goto done;
+			}
+		}
+		struct skel_chain_config cc = {
+			.method = SKEL_CHAIN_SEARCH, .bg = bg, .hold = bm->held,
+			.track = { .width = w, .height = h, .iterations = 8, .prior = 1e-3, .scale_prior = 1e6,
+				   .silhouette = bg ? 1 : 0, .coverage = bg ? 0.3 : 0 },
+		};
+		info->solve_ran = true;
+		err = skel_solve_take_chain(&cc, fp, got, bm->skel, values0, &cam, bm->caps, bm->n_caps, &st);
+	} else {
+		if ((err = skel_planar_create(&pc, &sp))) {
+			snprintf(info->why, sizeof(info->why), "solver: %s", strerror(-err));
+			goto done;
+		}
+		info->solve_ran = true;
+		err = skel_solve_take(sp, fp, got, bm->skel, values0, &cam, bm->caps, bm->n_caps, bm->held, &st);
 	}
-	info->solve_ran = true;
-	err = skel_solve_take(sp, fp, got, bm->skel, values0, &cam, bm->caps, bm->n_caps, bm->held, &st);
 	info->solve_ms = ms_since(t0);
 	info->solve_err = err;
 	if (err) {
@@ -541,6 +572,7 @@ int take_solve_retrack(const struct body_model *bm, const char *dir, unsigned so
 done:
 	skel_take_release(&st);
 	skel_planar_destroy(sp);
+	trk_bg_destroy(bg);
 	for (int i = 0; i < got; i++)
 		free(luma[i]);
 	free(luma);

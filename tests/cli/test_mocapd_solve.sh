@@ -17,6 +17,7 @@ walk=$fx/walk_cmu07_320x240.y4m.xz
 
 "$MOCAPD" --solve-frames=500 --config=/dev/null 2>/dev/null && fail "solve_frames=500 was accepted"
 "$MOCAPD" --retrack-threads=0 --config=/dev/null 2>/dev/null && fail "retrack_threads=0 was accepted"
+"$MOCAPD" --solve-method=svd --config=/dev/null 2>/dev/null && fail "solve_method=svd was accepted"
 
 # take NAME SOURCE FLAGS...: one take of the clip played once from its first frame (2.4 s),
 # published, then the daemon stopped.
@@ -56,6 +57,9 @@ done
 TAKE_S=4.5 SRC_OPTS="&loop=1" take hop2 "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90 \
 	--retrack-always=yes --retrack-threads=2
 take hopexact "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90
+# solve_method=chain: the bone-length search through the tracker's chain, on 10 frames
+take hopchain "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90 --solve-method=chain \
+	--solve-frames=10 --retrack-always=yes --retrack-threads=1
 take rest "$walk" --body-init="$MOCAP_ROOT/data/cmu_skeleton.bvh" --body-camera="$fx/walk_cmu07_320x240.truth.json" \
 	--body-background=flat:90
 take noframes "$walk" --record-frames=no --body-background=flat:90
@@ -121,6 +125,7 @@ assert st["from"] == "retrack.jsonl" and "on the solved skeleton" in st["result"
 # Measured: 5 of the hop's 14 joints (Tail, TailTip, Thigh, Knee, Ankle) from 30 frames,
 # as mocap solve finds from the truth's pose; 3 is what skeleton_solve's own test asks.
 assert sv["frames"] == 30 and sv["joints"] == 14 and sv["joints_solved"] >= 3 and sv["ms"] > 0, sv
+assert sv["method"] == "planar", sv
 solved = sv["solved"].split(",")
 assert len(solved) == sv["joints_solved"], sv
 _, live_off, _ = bvh(f"{d}/skeleton.bvh")
@@ -192,6 +197,23 @@ else:
     assert truth2d.mean(e_re2) < 1.5 * truth2d.mean(e_live2) + 2, (truth2d.mean(e_re2), truth2d.mean(e_live2))
     if st2["from"] == "retrack.jsonl":
         same_poses(f"{d2}/take.bvh", f"{d2}/skeleton-solved.bvh", f"{d2}/retrack.jsonl")
+
+# -- solve_method=chain: meta.json says so; solved, the re-track on its skeleton is take.bvh
+# (retrack_always); nothing solved (the exact skeleton may leave the search no gain), the
+# live track's, with the reason
+d = f"{takes}/hopchain"
+st = json.load(open(f"{d}/meta.json"))["steps"]["process"]
+sv = st["solve"]
+assert sv["method"] == "chain" and sv["frames"] == 10, sv
+if "error" in sv:
+    print("hopchain: nothing solved:", sv["error"])
+    assert st["from"] == "track.jsonl", st
+    same_poses(f"{d}/take.bvh", f"{d}/skeleton.bvh", f"{d}/track.jsonl")
+else:
+    print("hopchain: solved", sv["solved"], "in %.0f ms" % sv["ms"])
+    assert sv["joints_solved"] >= 1 and len(sv["solved"].split(",")) == sv["joints_solved"], sv
+    assert st["from"] == "retrack.jsonl", st
+    same_poses(f"{d}/take.bvh", f"{d}/skeleton-solved.bvh", f"{d}/retrack.jsonl")
 
 # -- the exact skeleton: the re-track replaces take.bvh only if its mean IoU is not under the
 # live track's (less 0.005); otherwise meta.json says the live one was kept
