@@ -29,6 +29,16 @@ void *trk_alloc_aligned(size_t bytes)
 	return p;
 }
 
+void trk_prefault(void *zeroed, size_t bytes)
+{
+	/* volatile: a store of a zero into memory known to be zero could be dropped. 4096: the
+	 * smallest page size; larger pages only take more stores. */
+	volatile unsigned char *b = zeroed;
+
+	for (size_t i = 0; i < bytes; i += 4096)
+		b[i] = 0;
+}
+
 int trk_image_create(struct trk_image *img, unsigned width, unsigned height)
 {
 	memset(img, 0, sizeof(*img));

@@ -30,6 +30,12 @@ size_t trk_warp_row(const struct trk_image *src, double sx, double sy, double ds
 /* Aligned allocation that aborts on out of memory (as xalloc does). */
 void *trk_alloc_aligned(size_t bytes);
 
+/* Maps the pages of a fresh zeroed allocation (xcalloc) now, by writing a zero into each:
+ * the kernel maps a calloc'd block page by page at its first write, and a tracking step that
+ * is the first to write its frame-sized scratch paid for that (about 1 000 faults, 11 ms of
+ * system time, on the first step at 640x480). For buffers a step writes; create time. */
+void trk_prefault(void *zeroed, size_t bytes);
+
 /* Per-limb loss detection and re-detection from the foreground (trk_limb.c,
  * trk_track_config.limb_search). Limbs are found from the body once; body and caps are
  * borrowed and must outlive it. lost, range_deg, margin: the config's limb_lost, limb_range,

@@ -63,6 +63,13 @@ int trk_bg_create(unsigned width, unsigned height, struct trk_bg **out)
 	bg->d = xcalloc(m, sizeof(double));
 	bg->z = xcalloc(m + 1, sizeof(double));
 	bg->v = xcalloc(m, sizeof(int));
+	/* The per-frame scratch, so that the first frame's foreground and distances do not fault
+	 * its pages in (trk_prefault). */
+	trk_prefault(bg->tmp, n);
+	trk_prefault(bg->rows, n);
+	trk_prefault(bg->colup, n * sizeof(int32_t));
+	trk_prefault(bg->g, n * sizeof(float));
+	trk_prefault(bg->stack, (n + 2 * m) * sizeof(uint32_t));
 	*out = bg;
 	return 0;
 }

@@ -782,6 +782,10 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 	t->near = xcalloc((size_t)cfg->width * cfg->height, sizeof(int32_t));
 	t->cov = xcalloc(4 * (size_t)cfg->width * cfg->height, sizeof(float));
 	t->cov_b = xcalloc((size_t)cfg->width * cfg->height, sizeof(int32_t));
+	/* Written by every step over the whole frame (fg) or wherever the foreground is (near):
+	 * mapped now, not by the first step (trk_prefault). */
+	trk_prefault(t->fg, (size_t)cfg->width * cfg->height);
+	trk_prefault(t->near, (size_t)cfg->width * cfg->height * sizeof(int32_t));
 	t->seg_pixels = xcalloc((size_t)nj, sizeof(size_t));
 	t->seg_fg = xcalloc((size_t)nj, sizeof(size_t));
 	t->good = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
