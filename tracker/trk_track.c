@@ -212,6 +212,29 @@ static int sample3(const struct trk_image *a, const struct trk_image *b, const s
 	return 1;
 }
 
+/* A coarser level's support map from level 0's: pixel x of level l is pixel 2^l x of level 0
+ * under the halved camera (level_camera). Every quantity of the ray cast (trk_support_render)
+ * is then 2^-l times level 0's (ray offsets, capsule ends and radius, its box), which scales
+ * every rounding exactly, so the labels are the same and the depth is 2^-l times level 0's
+ * (scaled orthographic; under perspective the rays are the same rays, and so is the depth):
+ * the same maps as casting the level, at a copy's cost. */
+static void subsample_support(const struct level_support *s0, struct level_support *s, unsigned l, int persp)
+{
+	float f = persp ? 1.0f : ldexpf(1.0f, -(int)l);
+
+	for (unsigned y = 0; y < s->h; y++) {
+		const uint8_t *lab0 = s0->labels + ((size_t)y << l) * s0->w;
+		const float *dep0 = s0->depth + ((size_t)y << l) * s0->w;
+		uint8_t *lab = s->labels + (size_t)y * s->w;
+		float *dep = s->depth + (size_t)y * s->w;
+
+		for (unsigned x = 0; x < s->w; x++) {
+			lab[x] = lab0[(size_t)x << l];
+			dep[x] = dep0[(size_t)x << l] * f;
+		}
+	}
+}
+
 /* Rebuilds every level's support pixels for frame t (pyr[cur]) at pose (values, cam). */
 static void build_support(struct trk_track *t)
 {
@@ -221,7 +244,10 @@ static void build_support(struct trk_track *t)
 		struct trk_camera c = level_camera(&t->cam, l);
 		const struct trk_image *img = trk_pyramid_level(t->pyr[t->cur], l);
 
-		trk_support_render(t->caps, t->n_caps, t->world, &c, s->w, s->h, s->labels, s->depth);
+		if (l == 0)
+			trk_support_render(t->caps, t->n_caps, t->world, &c, s->w, s->h, s->labels, s->depth);
+		else
+			subsample_support(&t->sup[0], s, l, c.focal > 0);
 		if (l == 0) {
 			memset(t->osite, 0, (size_t)s->w * s->h);
 			for (size_t k = 0; k < (size_t)s->w * s->h; k++)
