@@ -234,6 +234,24 @@ static void write_report(FILE *fp, const struct options *o, const struct mo_moti
 	fputs("]}\n", fp);
 }
 
+/* The solved skeleton to o->out, atomically, with one frame: the starting pose, so the file
+ * shows the solved skeleton as it was filmed. Returns 0 or -1 (said). */
+static int write_skeleton(const struct options *o, struct mo_motion *solved, const double *values0)
+{
+	struct atomic_file out = { 0 };
+
+	mo_motion_set_frames(solved, 1);
+	memcpy(mo_frame(solved, 0), values0, (size_t)solved->n_channels * sizeof(double));
+	if (atomic_file_open(&out, o->out))
+		return -1;
+	if (mo_bvh_write_stream(solved, out.fp) || atomic_file_commit(&out)) {
+		fprintf(stderr, "mocap solve: %s: cannot write the skeleton\n", o->out);
+		atomic_file_abort(&out);
+		return -1;
+	}
+	return 0;
+}
+
 static void write_chain_report(FILE *fp, const struct options *o, const struct mo_motion *prior,
 			       const struct skel_chain_fit *fits, const struct skel_chain_summary *sum, double ms,
 			       const struct trk_camera *cam)
@@ -288,7 +306,7 @@ static int run_chain(const struct options *o, const struct body_model *bm, const
 	struct skel_chain_fit *fits = xcalloc((size_t)m->n_joints, sizeof(*fits));
 	struct skel_chain_summary sum = { 0 };
 	struct mo_motion *solved = NULL;
-	struct atomic_file out = { 0 }, rep = { 0 };
+	struct atomic_file rep = { 0 };
 	struct timespec t0, t1;
 	int rc = 1;
 
@@ -312,14 +330,8 @@ static int run_chain(const struct options *o, const struct body_model *bm, const
 		fprintf(stderr, "mocap solve: %s: the chain solve failed: %s\n", o->video, strerror(-r));
 		goto done;
 	}
-	mo_motion_set_frames(solved, 1);
-	memcpy(mo_frame(solved, 0), values0, (size_t)m->n_channels * sizeof(double));
-	if (atomic_file_open(&out, o->out))
+	if (write_skeleton(o, solved, values0))
 		goto done;
-	if (mo_bvh_write_stream(solved, out.fp) || atomic_file_commit(&out)) {
-		fprintf(stderr, "mocap solve: %s: cannot write the skeleton\n", o->out);
-		goto done;
-	}
 	if (o->report) {
 		if (atomic_file_open(&rep, o->report))
 			goto done;
@@ -333,7 +345,6 @@ static int run_chain(const struct options *o, const struct body_model *bm, const
 			o->out);
 	rc = 0;
 done:
-	atomic_file_abort(&out);
 	atomic_file_abort(&rep);
 	mo_motion_destroy(solved);
 	free(fits);
@@ -347,7 +358,7 @@ static int run(const struct options *o)
 	struct cap_source *src = NULL;
 	struct skel_planar *sp = NULL;
 	struct skel_joint_fit *fits = NULL;
-	struct atomic_file out = { 0 }, rep = { 0 };
+	struct atomic_file rep = { 0 };
 	struct mo_xform *world = NULL;
 	uint8_t **luma = NULL;
 	struct frame *frames = NULL;
@@ -487,15 +498,8 @@ static int run(const struct options *o)
 					skel_status_name(fits[k].status), fits[k].pixels, fits[k].hinge.confidence);
 		goto done;
 	}
-	/* one frame: the starting pose, so the file shows the solved skeleton as it was filmed */
-	mo_motion_set_frames(solved, 1);
-	memcpy(mo_frame(solved, 0), values0, (size_t)m->n_channels * sizeof(double));
-	if (atomic_file_open(&out, o->out))
+	if (write_skeleton(o, solved, values0))
 		goto done;
-	if (mo_bvh_write_stream(solved, out.fp) || atomic_file_commit(&out)) {
-		fprintf(stderr, "mocap solve: %s: cannot write the skeleton\n", o->out);
-		goto done;
-	}
 	if (o->report) {
 		if (atomic_file_open(&rep, o->report))
 			goto done;
@@ -511,7 +515,6 @@ static int run(const struct options *o)
 	}
 	rc = 0;
 done:
-	atomic_file_abort(&out);
 	atomic_file_abort(&rep);
 	cap_close(src);
 	skel_planar_destroy(sp);
