@@ -28,6 +28,7 @@
 
 #include "common/log.h"
 #include "common/xalloc.h"
+#include "skeleton_solve/skel_private.h"
 #include "motion/rot.h"
 
 #define TAG "skeleton_solve"
@@ -51,47 +52,6 @@ struct chain_state {
 static double norm3(const double v[3])
 {
 	return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-}
-
-/* Jacobi eigen-decomposition of a symmetric 3x3 matrix (skel_factor.c keeps its own static;
- * the same few lines): eigenvalues in lam, eigenvectors as v's columns. */
-static void eig3(const double a_in[9], double lam[3], double v[9])
-{
-	double a[9];
-
-	memcpy(a, a_in, sizeof(a));
-	for (int i = 0; i < 9; i++)
-		v[i] = i % 4 == 0;
-	for (int sweep = 0; sweep < 30; sweep++) {
-		if (fabs(a[1]) + fabs(a[2]) + fabs(a[5]) < 1e-300)
-			break;
-		for (int p = 0; p < 2; p++)
-			for (int q = p + 1; q < 3; q++) {
-				double apq = a[p * 3 + q];
-				if (fabs(apq) < 1e-300)
-					continue;
-				double th = (a[q * 3 + q] - a[p * 3 + p]) / (2 * apq);
-				double tt = (th >= 0 ? 1 : -1) / (fabs(th) + sqrt(th * th + 1));
-				double c = 1 / sqrt(tt * tt + 1), sn = tt * c;
-				for (int k = 0; k < 3; k++) {
-					double akp = a[k * 3 + p], akq = a[k * 3 + q];
-					a[k * 3 + p] = c * akp - sn * akq;
-					a[k * 3 + q] = sn * akp + c * akq;
-				}
-				for (int k = 0; k < 3; k++) {
-					double apk = a[p * 3 + k], aqk = a[q * 3 + k];
-					a[p * 3 + k] = c * apk - sn * aqk;
-					a[q * 3 + k] = sn * apk + c * aqk;
-				}
-				for (int k = 0; k < 3; k++) {
-					double vkp = v[k * 3 + p], vkq = v[k * 3 + q];
-					v[k * 3 + p] = c * vkp - sn * vkq;
-					v[k * 3 + q] = sn * vkp + c * vkq;
-				}
-			}
-	}
-	for (int i = 0; i < 3; i++)
-		lam[i] = a[i * 4];
 }
 
 /* cur's hierarchy with position channels before the rotations of every joint in solve[];
@@ -202,7 +162,7 @@ static void solve_joint(const struct row *rows, int n, double min_cond, double e
 						nm[c * 3 + d] += w[j] * ra[c] * ra[d];
 				}
 			}
-		eig3(nm, lam, v);
+		skel_eigen3(nm, lam, v);
 		double lmax = fmax(lam[0], fmax(lam[1], lam[2]));
 		memset(e, 0, 3 * sizeof(double));
 		fit->q_free = 0;

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "common/xalloc.h"
+#include "skeleton_solve/skel_private.h"
 
 #define STACK_T 256
 
@@ -204,7 +205,7 @@ int skel_factor_hinge(const double *a, int rows, int t, const double *q_prior,
 
 /* Jacobi eigen-decomposition of a symmetric 3x3 matrix: a's eigenvalues in lam, eigenvectors
  * as the columns of v. A few sweeps suffice at this size. */
-static void eigen3(const double a_in[9], double lam[3], double v[9])
+void skel_eigen3(const double a_in[9], double lam[3], double v[9])
 {
 	double a[9];
 
@@ -279,7 +280,7 @@ int skel_ball_center(const double *a, int t, const double *q_prior, struct skel_
 		return -EDOM;
 	}
 	double lam[3], v[9], dq[3] = { 0, 0, 0 }, lmax = 0;
-	eigen3(n, lam, v);
+	skel_eigen3(n, lam, v);
 	for (int i = 0; i < 3; i++)
 		lmax = fmax(lmax, lam[i]);
 	out->q_free = 0;

@@ -20,6 +20,9 @@ void skel_clear_discs(float *d, unsigned w, unsigned h, const double (*discs)[3]
 /* Solves the n x n system a x = b in place (Gaussian elimination, partial pivoting).
  * Returns 0 or -1 if singular. */
 int skel_solve_small(double *a, double *b, int n);
+/* Jacobi eigen-decomposition of a symmetric 3x3 matrix (skel_factor.c): a_in's eigenvalues
+ * in lam, its eigenvectors as the columns of v (the ball centre and the chain's offsets). */
+void skel_eigen3(const double a_in[9], double lam[3], double v[9]);
 
 /* Gauss-Newton (Levenberg-Marquardt damped, Tukey-weighted with cut-off robust_k) refinement
  * of one hinge (skel_refine.c): the joint location q (image pixels at frame 0) and the angles
