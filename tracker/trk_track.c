@@ -343,6 +343,28 @@ static void to_camera(const struct trk_camera *c, const struct mo_xform *world, 
 		out[i] = (float)(r[3 * i] * v[0] + r[3 * i + 1] * v[1] + r[3 * i + 2] * v[2]);
 }
 
+/* The outward normal of the capsule's surface at p (its joint's frame): from the nearest
+ * point of the capsule's axis. */
+static void capsule_normal(const struct trk_capsule *cp, const float *p, float *n)
+{
+	double ab[3], ap[3], ab2 = 0, u = 0, d[3], len = 0;
+
+	for (int k = 0; k < 3; k++) {
+		ab[k] = cp->b[k] - cp->a[k];
+		ap[k] = p[k] - cp->a[k];
+		ab2 += ab[k] * ab[k];
+		u += ab[k] * ap[k];
+	}
+	u = ab2 > 0 ? fmin(fmax(u / ab2, 0), 1) : 0;
+	for (int k = 0; k < 3; k++) {
+		d[k] = ap[k] - u * ab[k];
+		len += d[k] * d[k];
+	}
+	len = len > 0 ? sqrt(len) : 1;
+	for (int k = 0; k < 3; k++)
+		n[k] = (float)(d[k] / len);
+}
+
 /* Keeps frame t's support pixels (pyr[cur], sup, world at its pose) as the reference. */
 static void capture_reference(struct trk_track *t)
 {
@@ -358,23 +380,8 @@ static void capture_reference(struct trk_track *t)
 		for (size_t i = 0; i < s->n; i++) {
 			const struct trk_capsule *cp = &t->caps[s->cap[i]];
 			const float *p = s->p + 3 * i;
-			double ab[3], ap[3], ab2 = 0, u = 0, d[3], len = 0;
 
-			/* Outward normal: from the nearest point of the capsule's axis. */
-			for (int k = 0; k < 3; k++) {
-				ab[k] = cp->b[k] - cp->a[k];
-				ap[k] = p[k] - cp->a[k];
-				ab2 += ab[k] * ab[k];
-				u += ab[k] * ap[k];
-			}
-			u = ab2 > 0 ? fmin(fmax(u / ab2, 0), 1) : 0;
-			for (int k = 0; k < 3; k++) {
-				d[k] = ap[k] - u * ab[k];
-				len += d[k] * d[k];
-			}
-			len = len > 0 ? sqrt(len) : 1;
-			for (int k = 0; k < 3; k++)
-				r->nj[3 * i + k] = (float)(d[k] / len);
+			capsule_normal(cp, p, r->nj + 3 * i);
 			to_camera(&t->cam, t->world, r->joint[i], r->nj + 3 * i, r->nc + 3 * i);
 		}
 	}
@@ -513,26 +520,11 @@ static void bank_capture(struct trk_track *t, unsigned e)
 			size_t i = t->bank_pick[k], o = t->bank_cursor[s->joint[i]]++;
 			const struct trk_capsule *cp = &t->caps[s->cap[i]];
 			const float *p = s->p + 3 * i;
-			double ab[3], ap[3], ab2 = 0, u = 0, d[3], len = 0;
 
 			memcpy(bl->p + 3 * o, p, 3 * sizeof(float));
 			bl->joint[o] = s->joint[i];
 			bl->i0[o] = s->i0[i];
-			/* Outward normal: from the nearest point of the capsule's axis. */
-			for (int q = 0; q < 3; q++) {
-				ab[q] = cp->b[q] - cp->a[q];
-				ap[q] = p[q] - cp->a[q];
-				ab2 += ab[q] * ab[q];
-				u += ab[q] * ap[q];
-			}
-			u = ab2 > 0 ? fmin(fmax(u / ab2, 0), 1) : 0;
-			for (int q = 0; q < 3; q++) {
-				d[q] = ap[q] - u * ab[q];
-				len += d[q] * d[q];
-			}
-			len = len > 0 ? sqrt(len) : 1;
-			for (int q = 0; q < 3; q++)
-				bl->nj[3 * o + q] = (float)(d[q] / len);
+			capsule_normal(cp, p, bl->nj + 3 * o);
 			to_camera(&t->cam, t->world, s->joint[i], bl->nj + 3 * o, bl->nc + 3 * o);
 		}
 		bl->n = n;
