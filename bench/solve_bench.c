@@ -27,6 +27,7 @@
 #include "motion/motion.h"
 #include "motion/rot.h"
 #include "render/render.h"
+#include "skeleton_solve/body_setup.h"
 #include "skeleton_solve/skeleton_solve.h"
 #include "tracker/tracker.h"
 
@@ -105,12 +106,7 @@ static int scene_create(struct scene *s, const char *root, unsigned scale)
 		return -1;
 	s->n_caps = s->prior_body->n_segments;
 	s->caps = calloc((size_t)s->n_caps, sizeof(*s->caps));
-	for (int i = 0; i < s->n_caps; i++) {
-		s->caps[i].joint = s->prior_body->seg[i].joint;
-		memcpy(s->caps[i].a, s->prior_body->seg[i].a, sizeof(s->caps->a));
-		memcpy(s->caps[i].b, s->prior_body->seg[i].b, sizeof(s->caps->b));
-		s->caps[i].radius = s->prior_body->seg[i].radius;
-	}
+	body_capsules(s->prior_body, 1, s->caps, s->n_caps);
 	for (int f = 0; f < MAX_FRAMES; f++)
 		s->img[f] = malloc((size_t)s->w * s->h);
 	return 0;
@@ -283,12 +279,7 @@ static void tracker_figure(struct scene *s, int n, int n_solve, double step)
 	double mean, last, ms, mm;
 	int *mask = calloc((size_t)s->m->n_joints, sizeof(int));
 
-	for (int i = 0; i < s->rb->n_segments; i++) {
-		caps_true[i].joint = s->rb->seg[i].joint;
-		memcpy(caps_true[i].a, s->rb->seg[i].a, sizeof(caps_true->a));
-		memcpy(caps_true[i].b, s->rb->seg[i].b, sizeof(caps_true->b));
-		caps_true[i].radius = s->rb->seg[i].radius;
-	}
+	body_capsules(s->rb, 1, caps_true, s->rb->n_segments);
 	render(s, n, 20, step, 0);
 	double t0 = now_cpu();
 	int r = skel_planar_create(&cfg, &sp) ? -1
@@ -443,12 +434,7 @@ static int scene3d_create(struct scene3d *s, const char *bvh, unsigned w, unsign
 		return -1;
 	s->n_caps = s->pb->n_segments < 254 ? s->pb->n_segments : 254;
 	s->caps = calloc((size_t)s->n_caps, sizeof(*s->caps));
-	for (int i = 0; i < s->n_caps; i++) {
-		s->caps[i].joint = s->pb->seg[i].joint;
-		memcpy(s->caps[i].a, s->pb->seg[i].a, sizeof(s->caps->a));
-		memcpy(s->caps[i].b, s->pb->seg[i].b, sizeof(s->caps->b));
-		s->caps[i].radius = s->pb->seg[i].radius;
-	}
+	body_capsules(s->pb, 1, s->caps, s->n_caps);
 	s->cam = (struct rnd_camera){ .proj = RND_ORTHO, .width = w, .height = h };
 	rnd_body_bounds(s->rb, s->m, (size_t)first, (size_t)last + 1, 4, lo, hi);
 	rnd_camera_frame_box(&s->cam, az, 10, lo, hi, 0.05);
@@ -816,12 +802,7 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 	struct trk_capsule *ct = calloc((size_t)s->rb->n_segments, sizeof(*ct));
 	double mt = NAN, ltr = NAN;
 	int lostt = 0, nct = s->rb->n_segments < 254 ? s->rb->n_segments : 254;
-	for (int i = 0; i < nct; i++) {
-		ct[i].joint = s->rb->seg[i].joint;
-		memcpy(ct[i].a, s->rb->seg[i].a, sizeof(ct->a));
-		memcpy(ct[i].b, s->rb->seg[i].b, sizeof(ct->b));
-		ct[i].radius = s->rb->seg[i].radius;
-	}
+	body_capsules(s->rb, 1, ct, nct);
 	chain_track_error(s, bg, n, first, step, s->m, ct, nct, &mt, &ltr, &lostt, ft);
 	if (getenv("SOLVE_BENCH_FIT"))
 		fprintf(stderr, "%s %d fit iou/rms prior %.4f %.3f solved %.4f %.3f true %.4f %.3f\n", label, n, fp[0], fp[1],

@@ -47,6 +47,7 @@
 #include "capture/capture.h"
 #include "motion/motion.h"
 #include "render/render.h"
+#include "skeleton_solve/body_setup.h"
 #include "tracker/tracker.h"
 
 struct clip {
@@ -319,11 +320,8 @@ static int run_clip(const struct clip *c, const struct opts *o)
 	double *rv = NULL, *tv = NULL;
 	const struct rnd_camera *rcam = &truth->camera;
 
+	body_capsules(rb, o->radius_scale, caps, n_caps);
 	for (int i = 0; i < n_caps; i++) {
-		caps[i].joint = rb->seg[i].joint;
-		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
-		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
-		caps[i].radius = rb->seg[i].radius * o->radius_scale;
 		if (o->shapes_off > 0 || (o->shapes_off < 0 && c->shapes_off))
 			caps[i].radius *= shape_factor(i);
 		owns[caps[i].joint] = 1;

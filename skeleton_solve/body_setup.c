@@ -101,12 +101,7 @@ int body_model_load(const struct body_options *o, struct body_model *bm, char *w
 	}
 	/* The support map's labels are 8-bit: at most 254 capsules. */
 	bm->caps = xcalloc((size_t)rb->n_segments + 1, sizeof(*bm->caps));
-	for (int i = 0; i < rb->n_segments && bm->n_caps < 254; i++, bm->n_caps++) {
-		bm->caps[bm->n_caps].joint = rb->seg[i].joint;
-		memcpy(bm->caps[bm->n_caps].a, rb->seg[i].a, sizeof(bm->caps->a));
-		memcpy(bm->caps[bm->n_caps].b, rb->seg[i].b, sizeof(bm->caps->b));
-		bm->caps[bm->n_caps].radius = rb->seg[i].radius * rscale;
-	}
+	bm->n_caps = body_capsules(rb, rscale, bm->caps, 254);
 	rnd_body_destroy(rb);
 	bm->held = o->hold ? xstrdup(o->hold) : default_hold(bm, o->restarts);
 	bm->map = xcalloc((size_t)bm->skel->n_channels + 1, sizeof(*bm->map));
@@ -210,4 +205,17 @@ int body_fit_camera(const struct trk_capsule *caps, int n_caps, const struct mo_
 	cam->t[0] = ((fx0 + fx1) / 2.0 - cam->cx) / cam->scale - (lo[0] + hi[0]) / 2;
 	cam->t[1] = ((fy0 + fy1) / 2.0 - cam->cy) / cam->scale - (lo[1] + hi[1]) / 2;
 	return 0;
+}
+
+int body_capsules(const struct rnd_body *rb, double rscale, struct trk_capsule *caps, int max)
+{
+	int n = rb->n_segments < max ? rb->n_segments : max;
+
+	for (int i = 0; i < n; i++) {
+		caps[i].joint = rb->seg[i].joint;
+		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps->a));
+		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps->b));
+		caps[i].radius = rb->seg[i].radius * rscale;
+	}
+	return n;
 }

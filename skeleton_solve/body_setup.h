@@ -59,6 +59,11 @@ struct body_model {
 int body_model_load(const struct body_options *o, struct body_model *out, char *why, size_t why_len);
 void body_model_destroy(struct body_model *bm);   /* a zeroed model is fine */
 
+/* The tracker's capsules of a render body (the same description: owner joint, axis ends in
+ * its frame, radius): the first min(rb->n_segments, max) segments, radii times rscale (the
+ * support map's labels are 8-bit: max 254 at most). Returns how many were written. */
+int body_capsules(const struct rnd_body *rb, double rscale, struct trk_capsule *caps, int max);
+
 /* The pose to start tracking from at clip frame `frame`: the truth's channels of that frame
  * (modulo its length: a looped clip) or, without truth, the skeleton's init_frame. values
  * has skel->n_channels entries. */

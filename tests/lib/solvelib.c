@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "tests/check.h"
+#include "skeleton_solve/body_setup.h"
 
 void test_hop_create(struct test_hop *h, int n, size_t first, unsigned scale)
 {
@@ -69,12 +70,7 @@ void test_hop_create(struct test_hop *h, int n, size_t first, unsigned scale)
 	CHECK(rnd_body_create(h->prior, first, shape, &h->prior_body) == 0);
 	h->n_caps = h->prior_body->n_segments;
 	h->caps = calloc((size_t)h->n_caps, sizeof(*h->caps));
-	for (int i = 0; i < h->n_caps; i++) {
-		h->caps[i].joint = h->prior_body->seg[i].joint;
-		memcpy(h->caps[i].a, h->prior_body->seg[i].a, sizeof(h->caps->a));
-		memcpy(h->caps[i].b, h->prior_body->seg[i].b, sizeof(h->caps->b));
-		h->caps[i].radius = h->prior_body->seg[i].radius;
-	}
+	body_capsules(h->prior_body, 1, h->caps, h->n_caps);
 }
 
 void test_hop_destroy(struct test_hop *h)

@@ -5,6 +5,7 @@
  * and a swinging thigh give the knee back where the true skeleton has it, its axis, and the
  * thigh's length; one frame pair, and a knee that never bends, are reported unsolvable. */
 #include "skeleton_solve/skeleton_solve.h"
+#include "skeleton_solve/body_setup.h"
 
 #include <errno.h>
 #include <math.h>
@@ -69,12 +70,7 @@ int main(void)
 	}
 	CHECK(rnd_body_create(prior, 0, NULL, &pb) == 0);
 	struct trk_capsule *caps = calloc((size_t)pb->n_segments, sizeof(*caps));
-	for (int i = 0; i < pb->n_segments; i++) {
-		caps[i].joint = pb->seg[i].joint;
-		memcpy(caps[i].a, pb->seg[i].a, sizeof(caps->a));
-		memcpy(caps[i].b, pb->seg[i].b, sizeof(caps->b));
-		caps[i].radius = pb->seg[i].radius;
-	}
+	body_capsules(pb, 1, caps, pb->n_segments);
 	struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
 	struct skel_joint3d *fits = calloc((size_t)nj, sizeof(*fits));
 	struct skel_solve3d *sv;

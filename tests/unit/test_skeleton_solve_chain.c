@@ -5,6 +5,7 @@
  * comes back from the rows; a knee that never bends is refused with the prior's offset kept;
  * the length search brings thigh and shin back and leaves the (right) hip alone. */
 #include "skeleton_solve/skeleton_solve.h"
+#include "skeleton_solve/body_setup.h"
 
 #include <errno.h>
 #include <math.h>
@@ -71,12 +72,7 @@ int main(void)
 	}
 	CHECK(rnd_body_create(prior, 0, NULL, &pb) == 0);
 	struct trk_capsule *caps = calloc((size_t)pb->n_segments, sizeof(*caps));
-	for (int i = 0; i < pb->n_segments; i++) {
-		caps[i].joint = pb->seg[i].joint;
-		memcpy(caps[i].a, pb->seg[i].a, sizeof(caps->a));
-		memcpy(caps[i].b, pb->seg[i].b, sizeof(caps->b));
-		caps[i].radius = pb->seg[i].radius;
-	}
+	body_capsules(pb, 1, caps, pb->n_segments);
 	struct mo_xform *world = calloc((size_t)nj, sizeof(*world));
 	struct skel_chain_fit *fits = calloc((size_t)nj, sizeof(*fits));
 	struct skel_chain_config cfg = {

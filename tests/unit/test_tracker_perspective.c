@@ -11,6 +11,7 @@
  * Part 2 (frames): the leg of tests/lib/leglib.c filmed by a perspective camera through
  * render/, tracked by trk_track from frame 0's true pose. */
 #include "tracker/tracker.h"
+#include "skeleton_solve/body_setup.h"
 
 #include <errno.h>
 #include <math.h>
@@ -245,13 +246,7 @@ static void track_clip(struct mo_motion *m, const struct rnd_body *rb, const str
 static void make_caps(const struct rnd_body *rb, struct trk_capsule *caps, int *n_caps)
 {
 	CHECK(rb->n_segments <= 8);
-	*n_caps = rb->n_segments;
-	for (int i = 0; i < *n_caps; i++) {
-		caps[i].joint = rb->seg[i].joint;
-		memcpy(caps[i].a, rb->seg[i].a, sizeof(caps[i].a));
-		memcpy(caps[i].b, rb->seg[i].b, sizeof(caps[i].b));
-		caps[i].radius = rb->seg[i].radius;
-	}
+	*n_caps = body_capsules(rb, 1, caps, rb->n_segments);
 }
 
 static void check_support(void)
