@@ -14,7 +14,8 @@
  * --3d [N ...]: the 3D image side (skel_solve3d) on the CMU walk and dance rendered at 640x480.
  * --chain [N ...]: skel_chain_solve on the same renders (CHAIN_METHOD=0 the offset rows, 1 the
  * length search (default), 2 both; CHAIN_PASSES, CHAIN_ALL, CHAIN_CONSECUTIVE, CHAIN_RESET,
- * CHAIN_SIL, CHAIN_MARGIN, CHAIN_OFFSET_PRIOR, CHAIN_SPLIT, CHAIN_NOVERIFY, CHAIN_SEARCH set the
+ * CHAIN_SIL, CHAIN_MARGIN, CHAIN_OFFSET_PRIOR, CHAIN_SPLIT, CHAIN_NOVERIFY, CHAIN_SEARCH (sweeps),
+ * CHAIN_COARSE (of them at half size), CHAIN_FULL (1: none at half size) set the
  * config's fields): bone lengths, hinge axes, and the tracker's 2D joint error over the frames
  * with the perturbed, the solved and the true skeleton (same settings). */
 #include <errno.h>
@@ -732,6 +733,8 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 		.method = getenv("CHAIN_METHOD") ? (enum skel_chain_method)atoi(getenv("CHAIN_METHOD")) : SKEL_CHAIN_SEARCH,
 		.abort_margin = getenv("CHAIN_ABORT") ? atof(getenv("CHAIN_ABORT")) : 0,
 		.search_sweeps = getenv("CHAIN_SEARCH") ? (unsigned)atoi(getenv("CHAIN_SEARCH")) : 0,
+		.search_coarse = getenv("CHAIN_COARSE") ? (unsigned)atoi(getenv("CHAIN_COARSE")) : 0,
+		.search_full_size = getenv("CHAIN_FULL") ? atoi(getenv("CHAIN_FULL")) : 0,
 		.consecutive = getenv("CHAIN_CONSECUTIVE") ? atoi(getenv("CHAIN_CONSECUTIVE")) : 0,
 		.limits = getenv("CHAIN_LIMITS") ? atoi(getenv("CHAIN_LIMITS")) : 0,
 		.offset_prior = getenv("CHAIN_OFFSET_PRIOR") ? atof(getenv("CHAIN_OFFSET_PRIOR")) : 0,

@@ -384,20 +384,108 @@ done0:
 	return rc;
 }
 
-/* How well the plain tracker (no offset channels) follows the frames on skeleton m with
+/* What one tracking run sees: the caller's frames, camera, background and tracker settings, or
+ * all of them at half resolution (the length search's coarse sweeps). */
+struct view {
+	const struct frame *const *frames;
+	struct trk_camera cam;
+	struct trk_bg *bg;
+	struct trk_track_config track;
+};
+
+struct half_view {
+	struct view v;
+	struct frame *fr;
+	const struct frame **fp;
+	uint8_t *luma;
+	struct trk_bg *bg;
+};
+
+static void half_view_destroy(struct half_view *h)
+{
+	trk_bg_destroy(h->bg);
+	free(h->fr);
+	free(h->fp);
+	free(h->luma);
+	memset(h, 0, sizeof(*h));
+}
+
+/* The frames as the tracker's own pyramid level 1 (binomial smoothing, pixel x at full-size
+ * pixel 2x), so the camera halves exactly as the tracker's level_camera does; the background
+ * likewise (trk_bg_half). One copy per solve: n_frames quarter-size images. */
+static int half_view_create(const struct view *full, int n, struct half_view *h)
+{
+	unsigned fw = full->track.width, fh = full->track.height, w = (fw + 1) / 2, hh = (fh + 1) / 2;
+	struct trk_pyramid *pyr = NULL;
+	int rc;
+
+	memset(h, 0, sizeof(*h));
+	for (int j = 0; j < n; j++)
+		if (full->frames[j]->width != fw || full->frames[j]->height != fh) {
+			log_write(LOG_LEVEL_ERROR, TAG, "chain solve: frame %d is %ux%u, the tracker's %ux%u", j,
+				  full->frames[j]->width, full->frames[j]->height, fw, fh);
+			return -EINVAL;
+		}
+	if ((rc = trk_pyramid_create(fw, fh, 2, &pyr)))
+		return rc;
+	h->fr = xcalloc((size_t)n, sizeof(*h->fr));
+	h->fp = xcalloc((size_t)n, sizeof(*h->fp));
+	h->luma = xcalloc((size_t)n * w * hh, 1);
+	for (int j = 0; j < n; j++) {
+		const struct frame *f = full->frames[j];
+		uint8_t *dst = h->luma + (size_t)j * w * hh;
+
+		trk_pyramid_build(pyr, f->luma, f->stride, 0);
+		const struct trk_image *im = trk_pyramid_level(pyr, 1);
+		for (unsigned y = 0; y < hh; y++)
+			for (unsigned x = 0; x < w; x++) {
+				long v = lrintf(im->data[y * im->stride + x]);
+				dst[(size_t)y * w + x] = (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v);
+			}
+		h->fr[j] = *f;
+		h->fr[j].luma = dst;
+		h->fr[j].cb = h->fr[j].cr = NULL;
+		h->fr[j].chroma_stride = 0;
+		h->fr[j].width = w;
+		h->fr[j].height = hh;
+		h->fr[j].stride = w;
+		h->fp[j] = &h->fr[j];
+	}
+	trk_pyramid_destroy(pyr);
+	h->v.frames = h->fp;
+	h->v.cam = full->cam;
+	h->v.cam.scale *= 0.5;
+	h->v.cam.focal *= 0.5;
+	h->v.cam.cx *= 0.5;
+	h->v.cam.cy *= 0.5;
+	h->v.track = full->track;
+	h->v.track.width = w;
+	h->v.track.height = hh;
+	h->v.track.levels = full->track.levels > 1 ? full->track.levels - 1 : 0;
+	if (full->bg) {
+		if ((rc = trk_bg_create(w, hh, &h->bg)) || (rc = trk_bg_half(full->bg, h->bg))) {
+			half_view_destroy(h);
+			return rc;
+		}
+	}
+	h->v.bg = h->bg;
+	return 0;
+}
+
+/* How well the plain tracker (no offset channels) follows view v's frames on skeleton m with
  * capsules caps: the mean intersection over union with the foreground (silhouette on), else
  * minus the mean rms residual; higher is better. */
-static int track_fit(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
-		     const struct mo_motion *m, const double *values0, const struct trk_camera *cam,
-		     const struct trk_capsule *caps, int n_caps, double *fit, double *record, const double *bound)
+static int track_fit(const struct skel_chain_config *cfg, const struct view *v, int n_frames,
+		     const struct mo_motion *m, const double *values0, const struct trk_capsule *caps, int n_caps,
+		     double *fit, double *record, const double *bound)
 {
 	int *map = xcalloc((size_t)m->n_channels + 1, sizeof(int)), n_free = 0, rc;
 	struct trk_body *body = NULL;
 	struct trk_track *tt = NULL;
 	double *rv = xcalloc((size_t)m->n_channels + 1, sizeof(double)), *lo = NULL, *hi = NULL, sum = 0;
-	struct trk_track_config tc = cfg->track;
-	struct trk_camera c = *cam;
-	int sil = cfg->bg && tc.silhouette > 0;
+	struct trk_track_config tc = v->track;
+	struct trk_camera c = v->cam;
+	int sil = v->bg && tc.silhouette > 0;
 
 	tc.dof_prior = tc.anchor = tc.lo = tc.hi = NULL;
 	rc = trk_body_create_held(m, cfg->hold, values0, &body, map, &n_free);
@@ -412,12 +500,12 @@ static int track_fit(const struct skel_chain_config *cfg, const struct frame *co
 	}
 	for (int k = 0; k < n_free; k++)
 		rv[k] = values0[map[k]];
-	if ((rc = trk_track_create(&tc, body, caps, n_caps, &tt)) || (sil && (rc = trk_track_set_background(tt, cfg->bg))) ||
-	    (rc = trk_track_start(tt, frames[0], rv, &c)))
+	if ((rc = trk_track_create(&tc, body, caps, n_caps, &tt)) || (sil && (rc = trk_track_set_background(tt, v->bg))) ||
+	    (rc = trk_track_start(tt, v->frames[0], rv, &c)))
 		goto done;
 	for (int j = 1; j < n_frames; j++) {
 		struct trk_track_result res;
-		if ((rc = trk_track_step(tt, frames[j], rv, &c, &res)))
+		if ((rc = trk_track_step(tt, v->frames[j], rv, &c, &res)))
 			goto done;
 		sum += sil ? res.iou : -res.rms_residual;
 		if (record)
@@ -441,25 +529,46 @@ done:
 }
 
 /* The lengths by search: every chosen bone scaled by 1 +- step in turn, kept where the plain
- * tracker then follows the frames better (track_fit), step halved each sweep. */
-static int search_lengths(const struct skel_chain_config *cfg, const struct frame *const *frames, int n_frames,
-			  const struct mo_motion *skel, const double *values0, const struct trk_camera *cam,
-			  const struct trk_capsule *caps, int n_caps, const int *want, struct chain_state *st,
-			  struct skel_chain_fit *fits, struct skel_chain_summary *sum)
+ * tracker then follows the frames better (track_fit), step halved each sweep; the first
+ * sweeps on the half-size view (a quarter of the pixels, a fifth of the time per try), the
+ * last at full size. On the CMU renders 4 sweeps with 3 coarse beat 3 at full size on 4 of 6
+ * clips for 35-40 % less CPU (docs/skeleton_solve.md). */
+static int search_lengths(const struct skel_chain_config *cfg, const struct view *full, int n_frames,
+			  const struct mo_motion *skel, const double *values0, const struct trk_capsule *caps,
+			  int n_caps, const int *want, struct chain_state *st, struct skel_chain_fit *fits,
+			  struct skel_chain_summary *sum)
 {
 	struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
 	double best, step = cfg->search_step > 0 ? cfg->search_step : 0.1;
-	unsigned sweeps = cfg->search_sweeps ? cfg->search_sweeps : 3;
+	unsigned sweeps = cfg->search_sweeps ? cfg->search_sweeps : 4;
+	unsigned coarse = cfg->search_full_size ? 0 : !cfg->search_coarse ? sweeps - 1 :
+			  cfg->search_coarse < sweeps ? cfg->search_coarse : sweeps;
+	struct half_view half = { 0 };
+	const struct view *v = full;
 	int rc;
 
 	memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 	skel_capsules_follow(skel, st->cur, cc, n_caps);
 	double *best_rec = xcalloc((size_t)n_frames, sizeof(double)), *rec = xcalloc((size_t)n_frames, sizeof(double));
 	const double *bound = cfg->abort_margin > 0 ? best_rec : NULL;
-	rc = track_fit(cfg, frames, n_frames, st->cur, values0, cam, cc, n_caps, &best, best_rec, NULL);
+	rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL);
 	if (!sum->verified)
 		sum->fit_prior = best;
-	for (unsigned sweep = 0; !rc && sweep < sweeps; sweep++, step *= 0.5)
+	if (!rc && coarse) {
+		rc = half_view_create(full, n_frames, &half);
+		v = &half.v;
+		if (!rc)
+			rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL);
+	}
+	for (unsigned sweep = 0; !rc && sweep < sweeps; sweep++, step *= 0.5) {
+		if (sweep == coarse && v != full) {
+			/* on to the full view: the best so far scored again there */
+			v = full;
+			memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+			skel_capsules_follow(skel, st->cur, cc, n_caps);
+			if ((rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL)))
+				break;
+		}
 		for (int k = 0; !rc && k < skel->n_joints; k++) {
 			const struct mo_joint *j = &skel->joints[k];
 			double o[3], f;
@@ -476,8 +585,9 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct fram
 						st->cur->joints[k].offset[i] = o[i] * (1 + sgn * step);
 					memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 					skel_capsules_follow(skel, st->cur, cc, n_caps);
-					rc = track_fit(cfg, frames, n_frames, st->cur, values0, cam, cc, n_caps, &f, rec, bound);
+					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound);
 					sum->evaluations++;
+					sum->evaluations_coarse += v != full;
 					if (rc || !(f > best))
 						break;
 					best = f;
@@ -488,7 +598,15 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct fram
 				}
 			memcpy(st->cur->joints[k].offset, o, sizeof(o));
 		}
+	}
+	if (!rc && v != full) {
+		/* every sweep was coarse: the answer's fit on the caller's view */
+		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+		skel_capsules_follow(skel, st->cur, cc, n_caps);
+		rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, NULL, NULL);
+	}
 	sum->fit_solved = best;
+	half_view_destroy(&half);
 	free(cc);
 	free(best_rec);
 	free(rec);
@@ -529,6 +647,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 	struct trk_body *tb = NULL;
 	int n_free = 0;
 	double size = 0;
+	const struct view full = { .frames = frames, .cam = *cam, .bg = cfg->bg, .track = cfg->track };
 
 	/* which joints turn at all under the caller's holds */
 	rc = trk_body_create_held(skel, cfg->hold, values0, &tb, map, &n_free);
@@ -650,9 +769,9 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
 		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 		skel_capsules_follow(skel, st.cur, cc, n_caps);
-		rc = track_fit(cfg, frames, n_frames, skel, values0, cam, caps, n_caps, &sum->fit_prior, NULL, NULL);
+		rc = track_fit(cfg, &full, n_frames, skel, values0, caps, n_caps, &sum->fit_prior, NULL, NULL);
 		if (!rc)
-			rc = track_fit(cfg, frames, n_frames, st.cur, values0, cam, cc, n_caps, &sum->fit_solved, NULL, NULL);
+			rc = track_fit(cfg, &full, n_frames, st.cur, values0, cc, n_caps, &sum->fit_solved, NULL, NULL);
 		free(cc);
 		if (rc)
 			goto done;
@@ -668,7 +787,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		}
 	}
 	if (cfg->method != SKEL_CHAIN_RELATION) {
-		rc = search_lengths(cfg, frames, n_frames, skel, values0, cam, caps, n_caps, want, &st, fits, sum);
+		rc = search_lengths(cfg, &full, n_frames, skel, values0, caps, n_caps, want, &st, fits, sum);
 		if (rc)
 			goto done;
 		n_solved = 0;

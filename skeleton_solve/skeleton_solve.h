@@ -375,8 +375,13 @@ struct skel_chain_config {
 	unsigned search_sweeps;  /* SEARCH, BOTH: every chosen bone's length (and the End Sites
 				  * below them) scaled by 1 +- search_step in turn, up to 3 steps
 				  * while the plain tracker's fit over the frames (summary) improves;
-				  * this many sweeps, the step halved each; 0: 3 */
+				  * this many sweeps, the step halved each; 0: 4 */
 	double search_step;      /* 0: 0.1 */
+	unsigned search_coarse;  /* SEARCH, BOTH: the first this many of the sweeps on the frames,
+				  * camera and background at half size (the tracker's own level 1:
+				  * about a fifth of the time per try), the rest at full size;
+				  * 0: all but the last (docs/skeleton_solve.md: measured) */
+	int search_full_size;    /* 1: every sweep at full size (search_coarse ignored) */
 	double abort_margin;     /* > 0: a search try whose running fit falls behind the best's by
 				  * more than this a frame (after frame 5) is stopped as lost; 0:
 				  * every try runs over all frames */
@@ -412,6 +417,7 @@ struct skel_chain_summary {
 				  * background), else minus the mean rms residual (grey levels) */
 	int reverted;            /* joints put back to the prior because fit_solved < fit_prior */
 	int evaluations;         /* tracking runs of the length search */
+	int evaluations_coarse;  /* of them, on the half-size view (search_coarse) */
 };
 
 /* Solves the OFFSETs of the chosen joints from frames[0..n_frames) (n_frames >= 3), skel the

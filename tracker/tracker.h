@@ -446,6 +446,10 @@ void trk_bg_destroy(struct trk_bg *bg); /* NULL is fine */
 int trk_bg_add(struct trk_bg *bg, const struct frame *f);
 /* A known flat background (a rendered scene, a plain wall): every pixel this level, no spread. */
 void trk_bg_set_flat(struct trk_bg *bg, double level);
+/* dst (made (w + 1) / 2 x (h + 1) / 2) := src at half size as the tracker's pyramid makes its
+ * level 1 (binomial smoothing of the mean and of the spread, pixel x at src's 2x). Returns 0,
+ * -EINVAL (wrong size) or -ENODATA (src has no frame); logged. */
+int trk_bg_half(const struct trk_bg *src, struct trk_bg *dst);
 size_t trk_bg_frames(const struct trk_bg *bg); /* frames added (1 after set_flat) */
 void trk_bg_size(const struct trk_bg *bg, unsigned *width, unsigned *height);
 /* Foreground mask of a frame (width * height bytes, 1 = foreground): |I - mean| above

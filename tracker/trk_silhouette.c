@@ -139,6 +139,50 @@ void trk_bg_set_flat(struct trk_bg *bg, double level)
 	bg->n = 1;
 }
 
+/* The pyramid's binomial weights (trk_pyr_down), clamped at the borders. */
+static float half_sample(const float *src, unsigned w, unsigned h, unsigned x, unsigned y)
+{
+	static const float k[5] = { 1, 4, 6, 4, 1 };
+	float s = 0;
+
+	for (int j = -2; j <= 2; j++) {
+		long yy = (long)y * 2 + j;
+		yy = yy < 0 ? 0 : yy >= (long)h ? (long)h - 1 : yy;
+		for (int i = -2; i <= 2; i++) {
+			long xx = (long)x * 2 + i;
+			xx = xx < 0 ? 0 : xx >= (long)w ? (long)w - 1 : xx;
+			s += k[j + 2] * k[i + 2] * src[(size_t)yy * w + (size_t)xx];
+		}
+	}
+	return s * (1.0f / 256);
+}
+
+int trk_bg_half(const struct trk_bg *src, struct trk_bg *dst)
+{
+	if (dst->w != (src->w + 1) / 2 || dst->h != (src->h + 1) / 2) {
+		log_error("background at half size: %ux%u for %ux%u", dst->w, dst->h, src->w, src->h);
+		return -EINVAL;
+	}
+	if (!src->n) {
+		log_error("background at half size: no background frame");
+		return -ENODATA;
+	}
+	for (unsigned y = 0; y < dst->h; y++)
+		for (unsigned x = 0; x < dst->w; x++) {
+			size_t k = (size_t)y * dst->w + x;
+			double m = half_sample(src->mean, src->w, src->h, x, y);
+			double sd = half_sample(src->sd, src->w, src->h, x, y);
+
+			dst->mean[k] = (float)m;
+			dst->sd[k] = (float)sd;
+			/* as if the same frames had been added, so trk_bg_add can go on */
+			dst->sum[k] = m * (double)src->n;
+			dst->sum2[k] = (sd * sd + m * m) * (double)src->n;
+		}
+	dst->n = src->n;
+	return 0;
+}
+
 size_t trk_bg_frames(const struct trk_bg *bg)
 {
 	return bg->n;

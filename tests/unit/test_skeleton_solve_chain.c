@@ -3,7 +3,8 @@
  * tracker tests' rendered leg (tests/lib/leglib) turned 40 degrees about the vertical: from a
  * skeleton whose thigh is 20 % too long and shin 20 % too short, the knee's offset (the thigh)
  * comes back from the rows; a knee that never bends is refused with the prior's offset kept;
- * the length search brings thigh and shin back and leaves the (right) hip alone. */
+ * the length search brings thigh and shin back and leaves the (right) hip alone, with its
+ * first sweeps at half size (the default) and with every sweep at full size. */
 #include "skeleton_solve/skeleton_solve.h"
 #include "skeleton_solve/body_setup.h"
 
@@ -150,19 +151,39 @@ int main(void)
 		scfg.method = SKEL_CHAIN_SEARCH;
 		CHECK(skel_chain_solve(&scfg, fp, N, prior, mo_frame(m, 0), &cam, caps, pb->n_segments, fits, &sum, &solved) == 0);
 		double thigh = norm3(solved->joints[knee].offset) / len0, shin = norm3(solved->joints[knee + 1].offset) / norm3(m->joints[knee + 1].offset);
-		fprintf(stderr, "search: thigh %.3f shin %.3f of the truth (prior 1.2, 0.8), IoU %.4f -> %.4f, %d runs\n", thigh, shin,
-			sum.fit_prior, sum.fit_solved, sum.evaluations);
-		/* measured: thigh 1.026, shin 0.991 (steps of 10, 5, 2.5 %: the last step's
-		 * resolution plus the tracker's own error), the IoU 0.79 -> 0.95; 5 % is the
-		 * issue's goal. The hip (pelvis to hip joint, right in the prior) is moved too:
-		 * measured 0.916, the search trading the short stub against the thigh for a
-		 * better IoU (a known weakness of an IoU objective, see the doc): it must at least
-		 * stay closer than the prior's other bones (20 %), within one first step (10 %). */
+		fprintf(stderr, "search: thigh %.3f shin %.3f of the truth (prior 1.2, 0.8), IoU %.4f -> %.4f, %d runs (%d coarse)\n",
+			thigh, shin, sum.fit_prior, sum.fit_solved, sum.evaluations, sum.evaluations_coarse);
+		/* defaults: 4 sweeps (steps 10, 5, 2.5, 1.25 %), the first 3 on the half-size view
+		 * (frames, camera, background halved: 160x120 here), the last at full size. Measured
+		 * thigh 1.000, shin 1.004, IoU 0.79 -> 0.97, hip 0.981. The hip (pelvis to hip joint,
+		 * right in the prior) may be moved too (0.916 with the old full-size default: the
+		 * search trading the short stub against the thigh for a better IoU, a known weakness
+		 * of an IoU objective, see the doc): it must at least stay closer than the prior's
+		 * other bones (20 %), within one first step (10 %). */
 		CHECK(fabs(thigh - 1) < 0.05 && fabs(shin - 1) < 0.05);
 		CHECK(sum.fit_solved > sum.fit_prior);
+		CHECK(sum.evaluations_coarse > 0 && sum.evaluations_coarse < sum.evaluations);
 		double hipl = norm3(solved->joints[hip].offset) / norm3(m->joints[hip].offset);
 		fprintf(stderr, "search: hip %.3f of the truth\n", hipl);
 		CHECK(fabs(hipl - 1) < 0.1);
+
+		/* the same search with every sweep at full size (the old default: 3 sweeps): the
+		 * lengths within the issue's 5 % too, no try on the half view */
+		struct skel_chain_config fcfg = scfg;
+		struct skel_chain_summary fsum;
+		struct mo_motion *full = NULL;
+		fcfg.search_full_size = 1;
+		fcfg.search_sweeps = 3;
+		CHECK(skel_chain_solve(&fcfg, fp, N, prior, mo_frame(m, 0), &cam, caps, pb->n_segments, fits, &fsum, &full) == 0);
+		double fthigh = norm3(full->joints[knee].offset) / len0,
+		       fshin = norm3(full->joints[knee + 1].offset) / norm3(m->joints[knee + 1].offset);
+		fprintf(stderr, "full-size search: thigh %.3f shin %.3f, IoU %.4f -> %.4f, %d runs (%d coarse)\n", fthigh,
+			fshin, fsum.fit_prior, fsum.fit_solved, fsum.evaluations, fsum.evaluations_coarse);
+		/* measured: thigh 1.026, shin 0.991, IoU 0.79 -> 0.95 */
+		CHECK(fabs(fthigh - 1) < 0.05 && fabs(fshin - 1) < 0.05);
+		CHECK(fsum.evaluations_coarse == 0 && fsum.evaluations > 0);
+		CHECK(fsum.fit_prior == sum.fit_prior && fsum.fit_solved > fsum.fit_prior);
+		mo_motion_destroy(full);
 
 		/* the appliance's call on the same settings: the same offsets (deterministic), the
 		 * thigh's capsule ending at the solved knee, a body the tracker can take */
