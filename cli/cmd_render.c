@@ -44,7 +44,7 @@ static const char usage_text[] =
     "      --eye X,Y,Z --look-at X,Y,Z   place the camera (orthographic also needs --scale)\n"
     "appearance:\n"
     "      --texture KIND[:C]    plain, noise, stripes, checks; contrast C in 0..1 (noise:0.5)\n"
-    "      --texture-period P    base pattern period in BVH units (default: 4%% of stature,\n"
+    "      --texture-period P    base pattern period in BVH units (default: 4% of stature,\n"
     "                            at least 7 px at the body's scale so nothing aliases)\n"
     "      --background B        flat[:LEVEL], texture[:LEVEL[:CONTRAST]] or y4m:FILE (flat:90)\n"
     "      --shape FILE          radius overrides: lines 'GLOB RADIUS' (joint or joint/child)\n"

@@ -59,6 +59,11 @@ static const char usage_text[] =
     "                             default), from the motions with free offsets (rows), or\n"
     "                             both; each search step tracks every frame again: seconds\n"
     "                             to minutes (docs/skeleton_solve.md)\n"
+    "      --sweeps N             --chain search or both: N sweeps over the bones, the step\n"
+    "                             10 % and halved each sweep (4)\n"
+    "      --coarse N             --chain search or both: the first N sweeps on the frames at\n"
+    "                             half size, a fifth of the time each (N - 1 of them: 3); 0:\n"
+    "                             every sweep at full size\n"
     "      --background flat:L    with --camera and --chain: the empty scene is level L, so\n"
     "                             the tracker follows the silhouette (--calibrate has its own)\n"
     "      --report R.json        per joint: status, solved and prior image position,\n"
@@ -68,6 +73,7 @@ static const char usage_text[] =
 struct options {
 	const char *video, *init, *camera, *out, *shape, *report;
 	long init_frame, first, last, min_pixels, calibrate, refine;
+	long sweeps, coarse;                        /* 0 / -1: the library's defaults */
 	double joint_margin, fg_threshold, bg_flat; /* bg_flat < 0: none */
 	int quiet, chain;                           /* chain: 1 + enum skel_chain_method; 0 planar */
 };
@@ -82,6 +88,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "joint-margin", required_argument, NULL, 'm' }, { "min-pixels", required_argument, NULL, 'p' },
 		{ "fg-threshold", required_argument, NULL, 'T' }, { "refine", required_argument, NULL, 'R' },
 		{ "chain", optional_argument, NULL, 'X' },	{ "background", required_argument, NULL, 'B' },
+		{ "sweeps", required_argument, NULL, 'S' },	{ "coarse", required_argument, NULL, 'K' },
 		{ "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -90,6 +97,7 @@ static int parse(int argc, char **argv, struct options *o)
 	o->last = 10;
 	o->fg_threshold = 10;
 	o->bg_flat = -1;
+	o->coarse = -1;
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "o:q", opts, NULL)) != -1) {
 		switch (c) {
@@ -133,6 +141,14 @@ static int parse(int argc, char **argv, struct options *o)
 			break;
 		case 'R':
 			if (cli_parse_long("--refine", optarg, 0, 100, &o->refine))
+				return 2;
+			break;
+		case 'S':
+			if (cli_parse_long("--sweeps", optarg, 1, 8, &o->sweeps))
+				return 2;
+			break;
+		case 'K':
+			if (cli_parse_long("--coarse", optarg, 0, 8, &o->coarse))
 				return 2;
 			break;
 		case 'X':
@@ -180,6 +196,11 @@ static int parse(int argc, char **argv, struct options *o)
 				       "learns its own)");
 	if (o->chain && o->refine)
 		return cli_usage_error("solve", "--refine refines the planar solve: not with --chain");
+	if ((o->sweeps || o->coarse >= 0) && (!o->chain || o->chain - 1 == SKEL_CHAIN_RELATION))
+		return cli_usage_error("solve", "--sweeps and --coarse set the length search: with --chain "
+				       "(search or both)");
+	if (o->sweeps && o->coarse > o->sweeps)
+		return cli_usage_error("solve", "--coarse %ld: more than the %ld sweeps", o->coarse, o->sweeps);
 	return 0;
 }
 
@@ -269,8 +290,9 @@ static void write_chain_report(FILE *fp, const struct options *o, const struct m
 	/* how well the plain tracker followed the frames on each skeleton: mean IoU with the
 	 * silhouette, or minus the mean rms residual without a background */
 	fprintf(fp, "\"fit\":{\"measure\":\"%s\",\"prior\":%.6g,\"solved\":%.6g,\"reverted\":%d,"
-		"\"tracking_runs\":%d},\n", o->calibrate || o->bg_flat >= 0 ? "mean_iou" : "minus_rms_residual",
-		sum->fit_prior, sum->fit_solved, sum->reverted, sum->evaluations);
+		"\"tracking_runs\":%d,\"tracking_runs_half_size\":%d},\n",
+		o->calibrate || o->bg_flat >= 0 ? "mean_iou" : "minus_rms_residual", sum->fit_prior, sum->fit_solved,
+		sum->reverted, sum->evaluations, sum->evaluations_coarse);
 	fputs("\"units\":{\"offset\":\"BVH file units\",\"axis\":\"world, at the first frame used\"},\n"
 	      "\"joints\":[\n", fp);
 	for (int k = 0; k < prior->n_joints; k++) {
@@ -302,6 +324,9 @@ static int run_chain(const struct options *o, const struct body_model *bm, const
 		.track = { .width = w, .height = h, .iterations = 8, .prior = 1e-3, .scale_prior = 1e6,
 			   .silhouette = bg ? 1 : 0, .coverage = bg ? 0.3 : 0, .fg_threshold = o->fg_threshold },
 		.min_pixels = o->min_pixels > 0 ? (size_t)o->min_pixels : 0,
+		.search_sweeps = (unsigned)o->sweeps,
+		.search_coarse = o->coarse > 0 ? (unsigned)o->coarse : 0,
+		.search_full_size = o->coarse == 0,
 	};
 	struct skel_chain_fit *fits = xcalloc((size_t)m->n_joints, sizeof(*fits));
 	struct skel_chain_summary sum = { 0 };
@@ -340,9 +365,9 @@ static int run_chain(const struct options *o, const struct body_model *bm, const
 			goto done;
 	}
 	if (!o->quiet)
-		fprintf(stderr, "solve: %d frames, %d joints solved (chain; fit %.4g -> %.4g, %d tracking runs), "
-			"%.1f s -> %s\n", n, sum.n_solved, sum.fit_prior, sum.fit_solved, sum.evaluations, ms * 1e-3,
-			o->out);
+		fprintf(stderr, "solve: %d frames, %d joints solved (chain; fit %.4g -> %.4g, %d tracking runs, "
+			"%d at half size), %.1f s -> %s\n", n, sum.n_solved, sum.fit_prior, sum.fit_solved,
+			sum.evaluations, sum.evaluations_coarse, ms * 1e-3, o->out);
 	rc = 0;
 done:
 	atomic_file_abort(&rep);

@@ -51,8 +51,10 @@ PY
 fi
 
 # --chain: the same prior through the kinematic chain (the bone-length search on the
-# tracker's silhouette fit, flat background 90: the renders'). Measured: 7 of 14 joints
-# solved, the tracker's mean IoU over the frames 0.587 -> 0.627, 62 tracking runs, 3.3 s;
+# tracker's silhouette fit, flat background 90: the renders'). Measured with the defaults (4
+# sweeps, 3 at half size: 160x120 here): 9 of 14 joints solved, the tracker's mean IoU over
+# the frames 0.587 -> 0.612, 84 tracking runs (62 at half size), 2.3 s; with every sweep at full
+# size (3 sweeps, the old default) 7 joints, 0.587 -> 0.627, 62 runs, 3.7 s;
 # the bones come out mixed on this small planar figure (head 20 % -> 6.5 % off, the tail 20 %
 # -> 56 %: docs/skeleton_solve.md has the CMU figures). Checked: the report's fit rose (the
 # search keeps only gains), a joint solved, the unsolved ones keep the prior's offset
@@ -68,6 +70,8 @@ r = json.load(open(sys.argv[1]))
 assert r["model"] == "chain" and r["method"] == "search", (r["model"], r["method"])
 f = r["fit"]
 assert f["measure"] == "mean_iou" and f["solved"] > f["prior"] and f["tracking_runs"] > 0, f
+# the default search: its first 3 of 4 sweeps on the half-size frames, the last at full size
+assert 0 < f["tracking_runs_half_size"] < f["tracking_runs"], f
 solved = [j for j in r["joints"] if j["status"] == "solved"]
 assert solved, "no joint solved"
 for j in r["joints"]:
@@ -75,6 +79,26 @@ for j in r["joints"]:
         assert j["offset"] == j["prior_offset"], j
 PY
 fi
+# every sweep at full size (--coarse 0), 2 sweeps: no run at half size, the fit still rises
+"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --init-frame 20 --frames 20:30 --camera "$cam" \
+	--shape "$fx/planar_hop.shape" --chain --sweeps 2 --coarse 0 --background flat:90 -o "$t/chain0.bvh" \
+	--report "$t/chain0.json" -q || fail "solve the hop through the chain at full size"
+if command -v python3 >/dev/null; then
+	python3 - "$t/chain0.json" <<'PY' || fail "full-size chain report"
+import json, sys
+f = json.load(open(sys.argv[1]))["fit"]
+assert f["tracking_runs_half_size"] == 0 and f["tracking_runs"] > 0 and f["solved"] > f["prior"], f
+PY
+fi
+for bad in "--sweeps 0" "--sweeps 2 --coarse 3" "--coarse -1"; do
+	# shellcheck disable=SC2086 # the options are split on purpose
+	"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --chain $bad -o "$t/keep.bvh" \
+		2> "$t/err"
+	[ $? = 2 ] && [ "$(wc -l < "$t/err")" = 1 ] || fail "$bad: usage error: $(cat "$t/err")"
+done
+"$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --chain=rows --sweeps 2 -o "$t/keep.bvh" \
+	2> "$t/err"
+[ $? = 2 ] && grep -q -- "--sweeps" "$t/err" || fail "--sweeps with --chain=rows: $(cat "$t/err")"
 "$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --background flat:90 -o "$t/keep.bvh" 2>/dev/null
 [ $? = 2 ] || fail "--background without --chain: usage error"
 "$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --chain=bogus -o "$t/keep.bvh" 2> "$t/err"
