@@ -14,6 +14,8 @@ struct frame {
 	uint64_t sequence;       /* frame number as the source counts it */
 	uint32_t dropped;        /* frames the source dropped just before this one */
 	uint32_t flags;          /* FRAME_* below */
+	uint64_t tag;            /* the capturing program's label, carried along with the frame
+				  * (cap_ring copies it); sources leave it 0. mocapd: which take */
 };
 
 /* The stream was interrupted before this frame (camera unplugged and back, clip looped):

@@ -246,6 +246,7 @@ static void cmd_start(struct daemon *d, struct client *c, const char *arg)
 		reply(c, "error %s", why);
 		return;
 	}
+	t->id = ++d->take_ids;
 	pthread_mutex_lock(&d->mu);
 	d->take = t;
 	pthread_mutex_unlock(&d->mu);
@@ -255,8 +256,10 @@ static void cmd_start(struct daemon *d, struct client *c, const char *arg)
 	notify_status(d);
 }
 
-/* Stops the take: both threads close their files (waited for, briefly), then the process
- * step runs on the worker. Returns the take's name in name. */
+/* Stops the take: the capture thread tags no more frames as its, both threads write the
+ * take's frames still in their rings and close their files (waited for: about a frame, plus
+ * the tracking ring's backlog), then the process step runs on the worker. Returns the take's
+ * name in name. */
 static int stop_take(struct daemon *d, char *name, size_t len)
 {
 	struct take *t = d->take;
@@ -327,9 +330,10 @@ static void status_json(struct daemon *d, char *buf, size_t len)
 		n += snprintf(buf + n, len - (size_t)n, "null");
 	if (t)
 		n += snprintf(buf + n, len - (size_t)n, ",\"take\":\"%s\",\"take_frames\":%" PRIu64
-			      ",\"take_recorded\":%" PRIu64 ",\"take_lost\":%" PRIu64 ",\"take_recovered\":%" PRIu64
-			      ",\"take_error\":%s%s%s", t->name,
+			      ",\"take_recorded\":%" PRIu64 ",\"take_captured\":%" PRIu64 ",\"take_lost\":%" PRIu64
+			      ",\"take_recovered\":%" PRIu64 ",\"take_error\":%s%s%s", t->name,
 			      (uint64_t)atomic_load(&t->frames_tracked), (uint64_t)atomic_load(&t->frames_written),
+			      (uint64_t)atomic_load(&t->frames_captured),
 			      (uint64_t)atomic_load(&t->lost), (uint64_t)atomic_load(&t->recovered),
 			      atomic_load(&t->error) ? "\"" : "", atomic_load(&t->error)
 			      ? strerror(-atomic_load(&t->error)) : "null", atomic_load(&t->error) ? "\"" : "");

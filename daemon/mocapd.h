@@ -60,11 +60,20 @@ int config_load(struct mocapd_config *c, const char *path);
  * Returns 0 or -EINVAL. */
 int body_background_parse(const char *v, double *level);
 
-/* A take being recorded. Created by the main thread on `start`; the track and write threads
- * each open their file on their first frame and close it when `stopping` is set, then set
- * their *_done flag. The main thread frees it after both are done. */
+/* A take being recorded. Created by the main thread on `start`. Which frames belong to it
+ * is decided once, by the capture thread, as each frame is handed on: it tags the frame
+ * (struct frame's tag, take_tag_in()) while the take is open and not `stopping`, and sets
+ * `captured_all` when it first sees `stopping`. The track and write threads obey the tag:
+ * each writes exactly the tagged frames it pops, opens its file on the first, and closes
+ * it once no tagged frame can still come (a later-tagged frame popped, or the ring empty
+ * after captured_all), then sets its *_done flag. So track.jsonl and frames.y4m hold the
+ * same frames, less only what a ring dropped or a disk refused (frames_captured counts
+ * the tagged ones). The main thread frees the take after both are done. */
 struct take {
 	char name[MOCAPD_NAME_MAX + 1];
+	uint64_t id;               /* 1, 2, ... in this run; set before the take is published */
+	atomic_bool captured_all;  /* capture thread: no frame after this is the take's */
+	atomic_uint_fast64_t frames_captured;  /* frames the capture thread tagged as the take's */
 	char dir[2048];            /* <takes>/.<name>.partial until processed, then <takes>/<name> */
 	char final_dir[2048];
 	int64_t start_ns;          /* CLOCK_MONOTONIC */
@@ -116,6 +125,7 @@ struct daemon {
 	char last_take[MOCAPD_NAME_MAX + 1];
 	char state_note[256];      /* why the last take ended as it did (disk full, ...) */
 	unsigned take_counter;
+	uint64_t take_ids;         /* main thread: the last take's id */
 	atomic_int quality_milli;  /* last frame's stage quality x 1000, -1 none */
 	const struct tracking_stage *stage;
 	struct body_model model;   /* loaded at start when the body tracker is configured */
@@ -151,6 +161,13 @@ struct daemon {
 };
 
 int64_t now_ns(void);
+
+/* The tag of frames in take t; a frame captured before it has a smaller tag, one captured
+ * after it a larger one (the capture thread's tags never decrease). */
+static inline uint64_t take_tag_in(const struct take *t)
+{
+	return 2 * t->id - 1;
+}
 
 /* pipeline.c: the capture, track and write threads. */
 int pipeline_start(struct daemon *d);

@@ -6,7 +6,11 @@
  * The capture thread never waits: each ring drops its oldest frame when full, and the
  * drop is counted in the next frame's `dropped`, which track.jsonl records. The two
  * consumers are independent, so a slow disk never stalls tracking and a slow stage never
- * loses recorded frames. Each thread stamps a heartbeat the watchdog checks. */
+ * loses recorded frames. Which take a frame belongs to is decided once, by the capture
+ * thread, and rides with the frame as its tag (capture_tag): the consumers never decide it
+ * from the time they happen to pop the frame, so both write the same frames of a take,
+ * however `start` and `stop` fall between them. Each thread stamps a heartbeat the
+ * watchdog checks. */
 #define LOG_TAG "mocapd"
 #include "daemon/mocapd.h"
 
@@ -216,6 +220,32 @@ static void update_fps(struct daemon *d, int64_t ts_ns, int64_t *last_ts, double
 	*last_ts = ts_ns;
 }
 
+/* The one decision of which take a frame belongs to, made as the capture thread hands the
+ * frame on (and on every idle turn, so that a `stop` with no frames coming is seen): the
+ * open take's tag until the thread first sees it stopping; from then on the tag after it
+ * (*after), which no consumer takes for that take. frame: a frame is handed on (counted in
+ * the take's frames_captured), else an idle turn. Under mu: the main thread frees a take
+ * only after both consumers are done with it, and they are not before captured_all. */
+static uint64_t capture_tag(struct daemon *d, uint64_t *after, bool frame)
+{
+	uint64_t tag = *after;
+
+	pthread_mutex_lock(&d->mu);
+	struct take *t = d->take;
+	if (t && !atomic_load(&t->captured_all)) {
+		if (atomic_load(&t->stopping)) {
+			*after = tag = take_tag_in(t) + 1;
+			atomic_store(&t->captured_all, true);
+		} else {
+			tag = take_tag_in(t);
+			if (frame)
+				atomic_fetch_add(&t->frames_captured, 1);
+		}
+	}
+	pthread_mutex_unlock(&d->mu);
+	return tag;
+}
+
 static void *capture_main(void *arg)
 {
 	struct daemon *d = arg;
@@ -224,6 +254,7 @@ static void *capture_main(void *arg)
 	int64_t last_ts = 0, next_try = 0;
 	double avg_dt = 0;
 	bool gap = false;
+	uint64_t after = 0;   /* the tag of frames after the last take */
 
 	pthread_setname_np(pthread_self(), "mocap-capture");
 	block_signals();
@@ -232,6 +263,8 @@ static void *capture_main(void *arg)
 		int err;
 
 		atomic_store(&d->capture_beat_ns, now_ns());
+		/* A `stop` seen even while no frame comes (camera lost, no source). */
+		capture_tag(d, &after, false);
 		if (!src) {
 			if (!strcmp(d->source_uri, "none") || now_ns() < next_try) {
 				usleep(50 * 1000);
@@ -281,6 +314,7 @@ static void *capture_main(void *arg)
 		if (atomic_exchange(&d->camera_lost, false))
 			log_info("camera back");
 		struct frame copy = *f;
+		copy.tag = capture_tag(d, &after, true);
 		if (gap)
 			copy.flags |= FRAME_GAP;
 		gap = false;
@@ -308,30 +342,46 @@ static void *capture_main(void *arg)
 	return NULL;
 }
 
-/* Which take this thread should write (*mine), looked at under the lock: the main thread
- * frees a take only after both threads acknowledged its stop, so a take seen here is alive.
- * A take that is already stopping when the thread first sees it is acknowledged at once.
- * Returns true if *mine must be closed now. */
-static bool follow_take(struct daemon *d, struct take *mine, struct take **pick, size_t done_off)
+/* The take a consumer (track or write thread) follows: the current one, unless this
+ * thread is already done with it (done_off: its *_done flag). A take seen here is alive:
+ * the main thread frees it only after both threads are done. */
+static struct take *current_take(struct daemon *d, size_t done_off)
 {
-	bool close_now;
-
 	pthread_mutex_lock(&d->mu);
 	struct take *t = d->take;
-	close_now = mine && (mine != t || atomic_load(&mine->stopping));
-	*pick = NULL;
-	if (!mine && t) {
-		atomic_bool *done = (atomic_bool *)((char *)t + done_off);
-
-		if (atomic_load(&t->stopping) && !atomic_load(done)) {
-			atomic_store(done, true);
-			pthread_cond_broadcast(&d->cond);
-		} else if (!atomic_load(&t->stopping) && !atomic_load(done)) {
-			*pick = t;
-		}
-	}
+	if (t && atomic_load((atomic_bool *)((char *)t + done_off)))
+		t = NULL;
 	pthread_mutex_unlock(&d->mu);
-	return close_now;
+	return t;
+}
+
+/* Pops the next frame for a consumer following *take (NULL: none yet) and says where that
+ * frame stands: returns 0 with *f set, or -EAGAIN / -EPIPE as cap_ring_pop. *close_take is
+ * set when the consumer must close *take before anything else: no frame of it can still
+ * come, because a frame tagged after it was popped, or the ring was empty although the
+ * capture thread had already tagged the take's last frame (read before the pop, so every
+ * tagged frame was queued before the ring was looked at). *in_take says the popped frame is
+ * the take's (after *take is picked up, if it started while the thread waited). */
+static int pop_for_take(struct daemon *d, struct cap_ring *ring, size_t done_off, struct take **take,
+			const struct frame **f, bool *close_take, bool *in_take)
+{
+	if (!*take)
+		*take = current_take(d, done_off);
+	bool all = *take && atomic_load(&(*take)->captured_all);
+	int err = cap_ring_pop(ring, 20, f);
+
+	*close_take = *in_take = false;
+	if (err) {
+		*close_take = *take && all && err == -EAGAIN;
+		return err;
+	}
+	if (!*take)
+		*take = current_take(d, done_off);
+	if (*take) {
+		*close_take = (*f)->tag > take_tag_in(*take);
+		*in_take = (*f)->tag == take_tag_in(*take);
+	}
+	return 0;
 }
 
 static void ack(struct daemon *d, atomic_bool *flag)
@@ -521,20 +571,23 @@ static void *track_main(void *arg)
 	block_signals();
 	for (;;) {
 		const struct frame *f = NULL;
-		struct take *pick;
+		struct take *was = tf.take;
+		bool close_take, in_take;
 		int err;
 
 		atomic_store(&d->track_beat_ns, now_ns());
-		if (follow_take(d, tf.take, &pick, offsetof(struct take, track_done)))
+		err = pop_for_take(d, d->track_ring, offsetof(struct take, track_done), &tf.take, &f,
+				   &close_take, &in_take);
+		/* The frame that closed a take is never the next one's: that one starts only
+		 * after this thread acknowledged this one. */
+		if (close_take)
 			track_close(d, &tf);
-		if (pick) {
+		if (tf.take && tf.take != was) {
 			/* A new take gets a new stage: the background may have changed (a
-			 * calibration since the last take). Made here, once per take. */
-			tf.take = pick;
+			 * calibration since the last take). Made on its first frame. */
 			d->stage->destroy(state);
 			state = NULL;
 		}
-		err = cap_ring_pop(d->track_ring, 20, &f);
 		if (err == -EPIPE)
 			break;
 		if (err)
@@ -547,8 +600,8 @@ static void *track_main(void *arg)
 		int64_t g = atomic_load(&d->last_gap_ts);
 		bool gap = (f->flags & FRAME_GAP) || (g > prev_ts && g <= f->timestamp_ns);
 		prev_ts = f->timestamp_ns;
-		/* Tracking runs while a take records (the stage is per take, and idle costs nothing). */
-		if (tf.take) {
+		/* Tracking runs on the take's frames (the stage is per take, and idle costs nothing). */
+		if (in_take) {
 			if (!state || f->width != sw || f->height != sh) {
 				struct stage_config sc = { .width = f->width, .height = f->height,
 							   .model = d->have_model ? &d->model : NULL };
@@ -674,20 +727,19 @@ static void *write_main(void *arg)
 	block_signals();
 	for (;;) {
 		const struct frame *f = NULL;
-		struct take *pick;
+		bool close_take, in_take;
 		int err;
 
 		atomic_store(&d->write_beat_ns, now_ns());
-		if (follow_take(d, wf.take, &pick, offsetof(struct take, write_done)))
+		err = pop_for_take(d, d->write_ring, offsetof(struct take, write_done), &wf.take, &f,
+				   &close_take, &in_take);
+		if (close_take)   /* as in track_main: the frame is not the next take's */
 			write_close(d, &wf);
-		if (pick)
-			wf.take = pick;
-		err = cap_ring_pop(d->write_ring, 20, &f);
 		if (err == -EPIPE)
 			break;
 		if (err)
 			continue;
-		if (wf.take && d->cfg.record_frames && !atomic_load(&wf.take->frames_failed)) {
+		if (in_take && d->cfg.record_frames && !atomic_load(&wf.take->frames_failed)) {
 			if (!wf.w) {
 				char path[2100];
 				unsigned fps = atomic_load(&d->fps_milli);

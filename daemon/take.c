@@ -92,6 +92,8 @@ struct meta {
 	unsigned width, height;
 	double fps, duration_s, record_ms, process_ms;
 	uint64_t frames_tracked, frames_written, dropped, gaps;
+	uint64_t frames_captured;   /* tagged as the take's by the capture thread */
+	bool have_captured;         /* false: not known (a recovered take) */
 	bool body, take_bvh;
 };
 
@@ -100,18 +102,23 @@ struct meta {
 static int write_meta(const char *dir, const struct meta *m)
 {
 	struct atomic_file af;
-	char path[2100], when[32], src[2200], err_text[300];
+	char path[2100], when[32], src[2200], err_text[300], captured[24];
 	int err;
 
 	snprintf(path, sizeof(path), "%s/meta.json", dir);
 	if ((err = atomic_file_open(&af, path)))
 		return err;
+	if (m->have_captured)
+		snprintf(captured, sizeof(captured), "%" PRIu64, m->frames_captured);
+	else
+		snprintf(captured, sizeof(captured), "null");
 	iso_time(m->start_wall_s, when, sizeof(when));
 	json_escape(m->source ? m->source : "", src, sizeof(src));
 	json_escape(m->error ? m->error : "", err_text, sizeof(err_text));
 	fprintf(af.fp, "{\n  \"name\": \"%s\",\n  \"status\": \"%s\",\n  \"source\": \"%s\",\n"
 		"  \"started\": \"%s\",\n  \"width\": %u,\n  \"height\": %u,\n  \"fps\": %.3f,\n"
 		"  \"duration_s\": %.3f,\n  \"frames\": %" PRIu64 ",\n  \"frames_recorded\": %" PRIu64 ",\n"
+		"  \"frames_captured\": %s,\n"
 		"  \"dropped\": %" PRIu64 ",\n  \"gaps\": %" PRIu64 ",\n  \"error\": %s%s%s,\n"
 		"  \"tracking_stage\": \"%s\",\n  \"body_tracker\": %s,\n  \"take_bvh\": %s,\n"
 		"  \"note\": \"%s\",\n  \"background\": %s,\n  \"live_track\": %s,\n"
@@ -120,7 +127,7 @@ static int write_meta(const char *dir, const struct meta *m)
 		"\"solve\": %s, \"retrack\": %s}, \"preview\": %s},\n"
 		"  \"texture\": null\n}\n",
 		m->name, m->status, src, when, m->width, m->height, m->fps, m->duration_s,
-		m->frames_tracked, m->frames_written, m->dropped, m->gaps, m->error ? "\"" : "",
+		m->frames_tracked, m->frames_written, captured, m->dropped, m->gaps, m->error ? "\"" : "",
 		m->error ? err_text : "null", m->error ? "\"" : "", m->stage ? m->stage : "none",
 		m->body ? "true" : "false", m->take_bvh ? "true" : "false", m->note ? m->note : "",
 		m->background_json ? m->background_json : "null", m->live_json ? m->live_json : "null",
@@ -375,6 +382,7 @@ void take_finish(struct daemon *d, struct take *t)
 		.duration_s = (double)(t->stop_ns - t->start_ns) * 1e-9,
 		.frames_tracked = atomic_load(&t->frames_tracked),
 		.frames_written = atomic_load(&t->frames_written),
+		.frames_captured = atomic_load(&t->frames_captured), .have_captured = true,
 		.dropped = atomic_load(&t->dropped), .gaps = atomic_load(&t->gaps),
 		.record_ms = (double)(t->stop_ns - t->start_ns) * 1e-6,
 		.stage = d->stage->name, .body = d->stage->body,
