@@ -106,6 +106,9 @@ n = data.count(b"FRAME Xts=")
 assert data.startswith(b"YUV4MPEG2 W320 H240"), data[:40]
 assert meta["frames_recorded"] == n and n > 20, (meta["frames_recorded"], n)
 EOF
+# The live track and the recording hold the same frames (one decision per frame, taken by
+# the capture thread): timestamps one for one, or the drops meta.json reports.
+same_frames "$TAKES/take1" || fail "take1: track.jsonl against frames.y4m"
 ctl list | grep -q '^ok take1$' || fail "list: $(ctl list)"
 ctl start 'bad/name' | grep -q '^error bad take name' || fail "a bad name was accepted"
 ctl start take1 | grep -q '^error take take1 exists' || fail "an existing name was accepted"
@@ -168,6 +171,7 @@ wait "$PID"; rc=$?
 PID=
 [ $rc -eq 0 ] || fail "mocapd exited $rc on SIGTERM"
 [ -s "$TAKES/take2/track.jsonl" ] && [ -s "$TAKES/take2/frames.y4m" ] || fail "take2 not saved at SIGTERM"
+same_frames "$TAKES/take2" || fail "take2 (stopped by SIGTERM): track.jsonl against frames.y4m"
 # Recorded after the calibration: the take has its background model and record.
 cmp -s "$TAKES/take2/background.pgm" "$TAKES/.calibration/background.pgm" || fail "take2 has no background.pgm"
 grep -q '"calibrate": {"background": {"frames": 30' "$TAKES/take2/meta.json" || fail "take2 meta calibrate step"

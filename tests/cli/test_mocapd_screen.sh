@@ -61,6 +61,7 @@ assert len(ts) == m["frames_recorded"] >= 45, (len(ts), m["frames_recorded"])
 span = round((ts[-1] - ts[0]) * 30 / 1e9) + 1
 assert len(ts) >= span - 1, (len(ts), span)
 PY
+same_frames "$TAKES/shown" || fail "shown: track.jsonl against frames.y4m"
 # A take starts: the live view comes back at once.
 ctl start again | grep -q '^ok' || fail "start again"
 wait_for '[ "$(num mode)" = "\"live\"" ]' 100 || fail "not back to live: $(ctl status)"

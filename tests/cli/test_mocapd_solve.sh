@@ -21,11 +21,14 @@ walk=$fx/walk_cmu07_320x240.y4m.xz
 
 # take NAME SOURCE FLAGS...: one take of the clip played once from its first frame (2.4 s),
 # published, then the daemon stopped.
-# (TAKE_S, SRC_OPTS: a longer take of the clip looped.)
+# (TAKE_S, SRC_OPTS: a longer take of the clip looped.) The tracking ring is deep enough
+# that a slow (sanitized) tracker drops no frame, so the live track holds every recorded
+# frame and same_frames (below) finds them identical.
 take() {
 	local name=$1 src=$2
 	shift 2
-	daemon_start --source "file:$src?realtime=1${SRC_OPTS:-}" --preview-images=no "$@"
+	daemon_start --source "file:$src?realtime=1${SRC_OPTS:-}" --preview-images=no --ring-frames=64 \
+		--max-size=320x240 "$@"
 	ctl start "$name" | grep -q "^ok started $name" || fail "start $name"
 	sleep "${TAKE_S:-2.4}"
 	ctl stop | grep -q "^ok stopped $name" || fail "stop $name"
@@ -139,8 +142,12 @@ n_re = same_poses(f"{d}/take.bvh", f"{d}/skeleton-solved.bvh", f"{d}/retrack.jso
 n_live = same_poses(f"{d}/take-live.bvh", f"{d}/skeleton.bvh", f"{d}/track.jsonl")
 re, live = lines(f"{d}/retrack.jsonl"), lines(f"{d}/track.jsonl")
 assert re[0]["header"]["background"] == live[0]["header"]["background"] == "flat:90", (re[0], live[0])
-# Every recorded frame the live track also saw (or that came after it) is tracked again.
-assert rt["poses"] == n_re == len(re) - 1 and rt["frames"] == n_re and n_re >= n_live - 1, (rt, n_re, n_live)
+# Every recorded frame is tracked again: the live track's frames are frames.y4m's
+# (same_frames below), so the re-track's lines are the live track's frames, one for one.
+assert rt["poses"] == n_re == len(re) - 1 and rt["frames"] == n_re == meta["frames_recorded"], (rt, n_re, meta)
+assert [l["ts_ns"] for l in re[1:]] == [l["ts_ns"] for l in live[1:]] or meta["frames_captured"] > meta["frames"], \
+    "re-track and live track frames differ"
+assert n_live == len(live) - 1 or meta["frames_captured"] > meta["frames"], (n_live, len(live))
 rp = [l["pose"] for l in re[1:]]
 ious = [p["iou"] for p in rp if "iou" in p]
 assert abs(rt["mean_iou"] - sum(ious) / len(ious)) < 1e-3, rt
@@ -179,14 +186,17 @@ else:
     assert rt2["segments"] == 2 and rt2["poses"] == len(re2) - 1 == rt2["frames"], rt2
     ts = [l["ts_ns"] for l in re2[1:]]
     # The clip's timestamps start again after its gap: in recording order, not sorted.
-    live_ts = [l["ts_ns"] for l in lines(f"{d2}/track.jsonl")[1:] if "pose" in l]
-    # The live track may have seen one frame more than frames.y4m holds (the last one, when
-    # `stop` comes between the two; meta.json's frames against frames_recorded): only that
-    # one may be missing, and the rest must come in the live track's order.
-    missing = [t for t in live_ts if t not in set(ts)]
-    assert missing in ([], live_ts[-1:]), ("live frames not re-tracked", missing, len(live_ts))
-    assert [t for t in ts if t in set(live_ts)] == [t for t in live_ts if t not in missing] and \
-        len(set(ts)) == len(ts), "re-track lines out of order"
+    live_ts = [l["ts_ns"] for l in lines(f"{d2}/track.jsonl")[1:]]
+    # The live track holds exactly frames.y4m's frames (same_frames below), and the re-track
+    # tracks every one of them again, in recording order (the clip's timestamps start again
+    # after its gap: not sorted), across the segments' join.
+    m2 = json.load(open(f"{d2}/meta.json"))
+    if m2["frames_captured"] == m2["frames"]:
+        assert ts == live_ts, ("re-track and live track frames differ", len(ts), len(live_ts),
+                               sorted(set(ts) ^ set(live_ts)))
+    else:   # the live tracking ring dropped frames (reported): they are re-tracked too
+        assert len(ts) == m2["frames_recorded"] and [t for t in ts if t in set(live_ts)] == live_ts, \
+            "re-track lines out of order"
     gaps = [i for i, l in enumerate(re2[1:]) if l.get("gap")]
     assert gaps and all(re2[1 + i]["pose"]["status"] == "start" for i in gaps), gaps
     e_live2 = truth2d.track_errors(tr, f"{d2}/track.jsonl", truth2d.bvh_offsets(f"{d2}/skeleton.bvh"))
@@ -260,4 +270,6 @@ EOF
 for n in hop hop2 hopexact rest noframes off; do
 	"$MOCAP" bvh info "$TAKES/$n/take.bvh" >/dev/null || fail "$n/take.bvh does not parse"
 done
+# The live track and frames.y4m hold the same frames in every take.
+same_frames "$TAKES"/{hop,hop2,hopexact,hopchain,rest,noframes,off} || fail "live track against frames.y4m"
 exit 0

@@ -52,6 +52,7 @@ after = [f for f in track[i:] if "pose" in f]
 assert after and after[0]["pose"]["status"] == "start", after[:1]
 assert meta["take_bvh"], meta["steps"]
 EOF
+same_frames "$TAKES/plug" || fail "plug: track.jsonl against frames.y4m"
 wait_for "[ -e $TAKES/plug/textured-3.bvh ]" 300 || fail "the take with a gap was not textured"
 for f in take.bvh textured-1.bvh textured-3.bvh; do
 	"$MOCAP" bvh info "$TAKES/plug/$f" >/dev/null || fail "plug/$f does not parse"
@@ -78,6 +79,8 @@ grep -q '"status": "complete"' "$TAKES/gone/meta.json" || fail "gone meta"
 n=$(sed -n 's/.*"frames_recorded": \([0-9]*\).*/\1/p' "$TAKES/gone/meta.json")
 [ "$n" -ge 10 ] || fail "only $n frames recorded before the unplug"
 [ "$(grep -c '"t":' "$TAKES/gone/track.jsonl")" -ge 1 ] || fail "nothing tracked before the unplug"
+# Stopped while no frame comes: the capture thread still closes the take's frames.
+same_frames "$TAKES/gone" || fail "gone: track.jsonl against frames.y4m"
 kill -TERM "$PID"; wait "$PID" || fail "exit status with the camera gone"
 PID=
 echo PASS
