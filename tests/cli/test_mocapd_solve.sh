@@ -49,6 +49,10 @@ take() {
 # machine (or under ASan) that can be half a second later, and a hop that starts mid-jump
 # from the clip's first pose finds no joint ("no joint could be solved"). That is the start
 # pose, not the solver, so the take is made again (at most 3 times) until it starts in time.
+# It is not the take-boundary race (both files now start on the same frame, and the solve
+# starts on the first of them with that frame's truth pose either way): measured on 14 Dec,
+# takes started at clip frames 3-63 solved 3-5 joints, except one starting at frame 49
+# under ASan, which solved none (47 and 48-51 solved 3-5); where `start` lands is timing.
 for attempt in 1 2 3; do
 	take hop "$hop" --body-init="$fx/planar_hop.bvh" --body-background=flat:90 --retrack-always=yes \
 		--retrack-threads=1
