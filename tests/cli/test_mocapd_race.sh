@@ -6,9 +6,10 @@
 # tracking thread is mid-frame when a command comes), then for every take: track.jsonl's
 # frame lines and frames.y4m's frames are the same frames (timestamps, in order), every one
 # with a pose, and meta.json's frames == frames_recorded == frames_captured. The rings are
-# made large enough that nothing is dropped for speed; if a ring did drop, the take must
-# account for it exactly (meta.json and the `dropped` counts) and the tracked frames must
-# still be recorded ones. Before the capture thread tagged frames with their take, the
+# made large enough that nothing is dropped for speed; if a ring did drop, meta.json must
+# say so (frames_captured above frames or frames_recorded), the tracked frames must still
+# be recorded ones (same_frames, daemon/testlib.sh), and at least half the takes must be
+# drop-free and identical. Before the capture thread tagged frames with their take, the
 # tracking and writing threads each decided when they next looked, and takes here ended
 # with one frame more in one file than in the other.
 set -u
