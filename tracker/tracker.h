@@ -446,6 +446,10 @@ void trk_bg_destroy(struct trk_bg *bg); /* NULL is fine */
 int trk_bg_add(struct trk_bg *bg, const struct frame *f);
 /* A known flat background (a rendered scene, a plain wall): every pixel this level, no spread. */
 void trk_bg_set_flat(struct trk_bg *bg, double level);
+/* A model from outside (trk_bgtake_estimate): per-pixel mean and spread (width * height each,
+ * row after row, spread >= 0 in grey levels), standing for `frames` frames. Returns 0 or
+ * -EINVAL (frames 0; logged). */
+int trk_bg_set_model(struct trk_bg *bg, const float *mean, const float *sd, size_t frames);
 size_t trk_bg_frames(const struct trk_bg *bg); /* frames added (1 after set_flat) */
 void trk_bg_size(const struct trk_bg *bg, unsigned *width, unsigned *height);
 /* Foreground mask of a frame (width * height bytes, 1 = foreground): |I - mean| above
@@ -465,6 +469,43 @@ int trk_nearest_site(struct trk_bg *bg, const uint8_t *sites, int32_t *nearest);
 /* trk_nearest_site at the pixels with where[] != 0 only (where NULL: every pixel; the same
  * sites as trk_nearest_site gives there); nearest is left as it was elsewhere. */
 int trk_nearest_site_in(struct trk_bg *bg, const uint8_t *sites, const uint8_t *where, int32_t *nearest);
+
+/* The static background of a take estimated from the take's own frames (trk_bgtake.c), for
+ * video without empty frames: the camera is fixed and the person moves, so each pixel shows
+ * its scene in more of the frames, or for longer, than anything else. Frames are offered one
+ * by one (every frame of the take, in order); a bounded sample evenly spread over the whole
+ * take is kept (max_frames planes, allocated at create; add does not allocate). Per pixel a
+ * cluster of kept values within `tolerance` grey levels is chosen (by `method`); its mean is
+ * the background, its share of the kept frames the pixel's support (confidence), its standard
+ * deviation the spread, raised towards 85 grey levels (never foreground) as the support falls
+ * from full_support to min_support, so that pixels the person hardly ever uncovered get a weak
+ * foreground test rather than a wrong one. */
+enum trk_bgtake_method {
+	TRK_BGTAKE_MODE = 0, /* the cluster with the most values */
+	TRK_BGTAKE_RUN,      /* the cluster around the longest run of consecutive still values */
+	TRK_BGTAKE_MEDIAN,   /* the cluster around the per-pixel median */
+};
+const char *trk_bgtake_method_name(enum trk_bgtake_method m);
+struct trk_bgtake_config {
+	unsigned width, height;
+	unsigned max_frames;   /* frames kept, even, 2..1024; 0: 64 */
+	enum trk_bgtake_method method;
+	double tolerance;      /* grey levels either side of a cluster's centre; 0: 6 */
+	double min_support;    /* support at and below which a pixel's spread is 85; 0: 0.2 */
+	double full_support;   /* support from which the cluster's own spread is kept; 0: 0.5 */
+};
+struct trk_bgtake; /* opaque: the kept frames */
+/* Returns 0 and sets *out, or -EINVAL (logged). */
+int trk_bgtake_create(const struct trk_bgtake_config *cfg, struct trk_bgtake **out);
+void trk_bgtake_destroy(struct trk_bgtake *bt); /* NULL is fine */
+/* Offers the take's next frame. Returns 0 or -EINVAL (wrong size; logged). */
+int trk_bgtake_add(struct trk_bgtake *bt, const struct frame *f);
+size_t trk_bgtake_frames(const struct trk_bgtake *bt); /* frames kept */
+/* Estimates the background from the kept frames into bg (trk_bg_set_model; NULL: none) and,
+ * where given (each width * height floats, or NULL), the mean, the spread given to bg, and the
+ * support (0..1). Returns 0, -EINVAL (bg of another size) or -ENODATA (no frame); logged. */
+int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
+			float *support);
 
 /* The background the silhouette rows use (borrowed; its size must be the frames'). NULL: none.
  * Returns 0 or -EINVAL (logged). */

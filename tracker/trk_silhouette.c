@@ -139,6 +139,26 @@ void trk_bg_set_flat(struct trk_bg *bg, double level)
 	bg->n = 1;
 }
 
+int trk_bg_set_model(struct trk_bg *bg, const float *mean, const float *sd, size_t frames)
+{
+	if (!frames) {
+		log_error("background model from no frame");
+		return -EINVAL;
+	}
+	for (size_t k = 0; k < (size_t)bg->w * bg->h; k++) {
+		double m = mean[k], s = sd[k] > 0 ? sd[k] : 0;
+
+		bg->mean[k] = (float)m;
+		bg->sd[k] = (float)s;
+		/* The sums the model would have after `frames` frames of it, so that a later
+		 * trk_bg_add extends it instead of starting over. */
+		bg->sum[k] = m * (double)frames;
+		bg->sum2[k] = (s * s + m * m) * (double)frames;
+	}
+	bg->n = frames;
+	return 0;
+}
+
 size_t trk_bg_frames(const struct trk_bg *bg)
 {
 	return bg->n;
