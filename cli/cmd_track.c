@@ -40,7 +40,16 @@ static const char usage_text[] =
     "      --init-box X0,Y0,X1,Y1  a hand-given start without a camera or background: the\n"
     "                            dancer's box in the first frame (pixels), fitted as with\n"
     "                            --calibrate, in the pose of --init-frame of SKEL.bvh\n"
-    "      --background B        flat:LEVEL or E.y4m (frames of the empty scene)\n"
+    "      --background B        flat:LEVEL, E.y4m (frames of the empty scene), or\n"
+    "                            take[:N[:METHOD]]: estimated from F.y4m itself, for video\n"
+    "                            without empty frames (a fixed camera, a person who moves):\n"
+    "                            N frames (64) spread over the take, per pixel the value of\n"
+    "                            its longest still run (METHOD run, the default), the value it\n"
+    "                            shows most often (mode) or the median (median); pixels seldom\n"
+    "                            uncovered take the value nearest the scene around them filled\n"
+    "                            in, with a weaker test (METHOD-nofill: per pixel only)\n"
+    "      --save-background OUT.y4m  with take: the estimate as 3 frames: the background,\n"
+    "                            the support (255: every kept frame agrees), 3 x the spread\n"
     "      --silhouette W        weight of the silhouette rows (1 with a background)\n"
     "      --coverage W          weight of the rows that pull the model over foreground it\n"
     "                            misses, relative to the silhouette's (0.3)\n"
@@ -49,6 +58,7 @@ static const char usage_text[] =
     "                            comma-separated; default: *HipJoint,*Shoulder if the\n"
     "                            skeleton has them, the CMU bones that never move; \"\" none)\n"
     "      --overlay OUT.y4m     the frames with the model's outline, bones and joints drawn\n"
+    "                            (with a background also the foreground's outline, dotted)\n"
     "  -o, --output TAKE.bvh     the take (written atomically)\n"
     "      --init SKEL.bvh       skeleton and body shapes (capsules as mocap render makes them)\n"
     "      --skeleton S.bvh      bone lengths from S.bvh (mocap solve's output): every joint's\n"
@@ -86,6 +96,11 @@ static const char usage_text[] =
 
 struct options {
 	const char *video, *out, *init, *skeleton, *truth, *camera, *shape, *log, *background, *hold, *overlay;
+	const char *save_bg;
+	int take;                  /* --background take[...] */
+	long take_frames;
+	enum trk_bgtake_method take_method;
+	int take_no_fill;
 	long init_frame, iterations, calibrate;
 	double box[4];
 	int have_box;
@@ -97,11 +112,53 @@ struct options {
 };
 
 
+/* --background take[:N[:METHOD]]. Returns 0, or 2 after a one-line usage error. */
+static int parse_take(const char *spec, struct options *o)
+{
+	static const enum trk_bgtake_method methods[] = { TRK_BGTAKE_MODE, TRK_BGTAKE_RUN, TRK_BGTAKE_MEDIAN };
+	const char *p = spec + 4;
+
+	o->take = 1;
+	o->take_frames = 64;
+	o->take_method = TRK_BGTAKE_RUN;
+	if (!*p)
+		return 0;
+	p++;
+	if (*p != ':') {
+		char *end;
+
+		errno = 0;
+		o->take_frames = strtol(p, &end, 10);
+		if (end == p || errno || (*end && *end != ':') || o->take_frames < 2 || o->take_frames > 1024 ||
+		    o->take_frames % 2)
+			return cli_usage_error("track", "--background %s: expected take[:N[:METHOD]], N even in 2..1024",
+					       spec);
+		p = end;
+		if (!*p)
+			return 0;
+		p++;
+	} else {
+		p++;
+	}
+	for (size_t i = 0; i < sizeof(methods) / sizeof(methods[0]); i++) {
+		const char *name = trk_bgtake_method_name(methods[i]);
+		size_t len = strlen(name);
+
+		if (!strncmp(p, name, len) && (!p[len] || !strcmp(p + len, "-nofill"))) {
+			o->take_method = methods[i];
+			o->take_no_fill = p[len] != 0;
+			return 0;
+		}
+	}
+	return cli_usage_error("track", "--background %s: METHOD is run, mode or median, optionally with -nofill",
+			       spec);
+}
+
 static int parse(int argc, char **argv, struct options *o)
 {
 	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE,
 	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX, O_SKELETON,
-	       O_ANCHOR, O_NOLIM, O_REF, O_BANK, O_LIMB };
+	       O_ANCHOR, O_NOLIM, O_REF, O_BANK, O_LIMB, O_SAVEBG };
 	static const struct option opts[] = {
 		{ "output", required_argument, NULL, 'o' },     { "init", required_argument, NULL, O_INIT },
 		{ "init-frame", required_argument, NULL, O_INIT_FRAME },
@@ -120,6 +177,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "reference", required_argument, NULL, O_REF },
 		{ "reference-bank", required_argument, NULL, O_BANK },
 		{ "limb-search", no_argument, NULL, O_LIMB },
+		{ "save-background", required_argument, NULL, O_SAVEBG },
 		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -199,7 +257,13 @@ static int parse(int argc, char **argv, struct options *o)
 			if (cli_parse_long("--calibrate", optarg, 1, 100000, &o->calibrate))
 				return 2;
 			break;
-		case O_BG: o->background = optarg; break;
+		case O_BG:
+			o->background = optarg;
+			if (!strncmp(optarg, "take", 4) && (!optarg[4] || optarg[4] == ':') &&
+			    parse_take(optarg, o))
+				return 2;
+			break;
+		case O_SAVEBG: o->save_bg = optarg; break;
 		case O_HOLD: o->hold = optarg; break;
 		case O_OVERLAY: o->overlay = optarg; break;
 		case O_BOX:
@@ -241,6 +305,8 @@ static int parse(int argc, char **argv, struct options *o)
 	/* options that would do nothing are refused rather than ignored */
 	if (o->reference_bank > 1 && !(o->reference > 0))
 		return cli_usage_error("track", "--reference-bank keeps references: give --reference W too");
+	if (o->save_bg && !o->take)
+		return cli_usage_error("track", "--save-background writes the take's estimate: give --background take");
 	if (o->limb_search && !o->background && !o->calibrate)
 		return cli_usage_error("track", "--limb-search searches the silhouette: give --background or "
 				       "--calibrate too");
@@ -331,6 +397,92 @@ done:
 	return rc;
 }
 
+/* --background take: a first pass over the take itself (trk_bgtake), and with
+ * --save-background the estimate as a 3-frame mono Y4M to look at. */
+static int load_take_background(const struct options *o, unsigned w, unsigned h, struct trk_bg *bg)
+{
+	struct trk_bgtake_config cfg = { .width = w, .height = h, .max_frames = (unsigned)o->take_frames,
+					 .method = o->take_method, .no_fill = o->take_no_fill };
+	struct trk_bgtake *bt = NULL;
+	struct cap_source *src = NULL;
+	struct atomic_file af = { 0 };
+	const struct frame *f;
+	size_t plane = (size_t)w * h, seen = 0;
+	float *mean = NULL, *spread = NULL, *support = NULL;
+	uint8_t *img = NULL;
+	char *uri = NULL;
+	int rc = -1, r;
+
+	if (trk_bgtake_create(&cfg, &bt))
+		goto done;
+	uri = xmalloc(strlen(o->video) + 8);
+	sprintf(uri, "file:%s", o->video);
+	if (cap_open(&(struct cap_config){ .uri = uri }, &src))
+		goto done;
+	while ((r = cap_next(src, -1, &f)) == 0) {
+		r = trk_bgtake_add(bt, f);
+		cap_release(src, f);
+		if (r) {
+			fprintf(stderr, "mocap track: %s: frame %zu: frame size changed\n", o->video, seen);
+			goto done;
+		}
+		seen++;
+	}
+	if (r != -ENODATA) {
+		fprintf(stderr, "mocap track: %s: cannot read frame %zu for the take's background\n", o->video, seen);
+		goto done;
+	}
+	if (seen < 2) {
+		fprintf(stderr, "mocap track: %s: --background take needs at least 2 frames, the take has %zu\n",
+			o->video, seen);
+		goto done;
+	}
+	mean = xcalloc(plane, sizeof(float));
+	spread = xcalloc(plane, sizeof(float));
+	support = xcalloc(plane, sizeof(float));
+	if (trk_bgtake_estimate(bt, bg, mean, spread, support))
+		goto done;
+	if (!o->quiet) {
+		size_t low = 0;
+
+		for (size_t k = 0; k < plane; k++)
+			low += support[k] < 0.5f;
+		fprintf(stderr, "track: background from %zu of the take's %zu frames (%s%s), %.1f %% of the pixels "
+			"under half support\n", trk_bgtake_frames(bt), seen, trk_bgtake_method_name(o->take_method),
+			o->take_no_fill ? ", no fill" : "", 100.0 * (double)low / (double)plane);
+	}
+	if (o->save_bg) {
+		if (atomic_file_open(&af, o->save_bg))
+			goto done;
+		img = xmalloc(plane);
+		fprintf(af.fp, "YUV4MPEG2 W%u H%u F1:1 Ip A1:1 Cmono\n", w, h);
+		for (int which = 0; which < 3; which++) {
+			for (size_t k = 0; k < plane; k++) {
+				double v = which == 0 ? mean[k] : which == 1 ? 255.0 * support[k] : 3.0 * spread[k];
+
+				img[k] = (uint8_t)lround(v < 0 ? 0 : v > 255 ? 255 : v);
+			}
+			fprintf(af.fp, "FRAME\n");
+			fwrite(img, 1, plane, af.fp);
+		}
+		if (atomic_file_commit(&af)) {
+			fprintf(stderr, "mocap track: %s: cannot write the background\n", o->save_bg);
+			goto done;
+		}
+	}
+	rc = 0;
+done:
+	atomic_file_abort(&af);
+	cap_close(src);
+	trk_bgtake_destroy(bt);
+	free(uri);
+	free(mean);
+	free(spread);
+	free(support);
+	free(img);
+	return rc;
+}
+
 static void put(uint8_t *img, unsigned w, unsigned h, long x, long y, uint8_t v)
 {
 	if (x >= 0 && y >= 0 && x < (long)w && y < (long)h)
@@ -339,13 +491,22 @@ static void put(uint8_t *img, unsigned w, unsigned h, long x, long y, uint8_t v)
 
 /* The overlay: the model's outline (white, from the support map at the estimate), bones
  * (black lines) and joints (white squares with a black dot) over the frame. */
-static void draw_overlay(uint8_t *img, const struct frame *f, const uint8_t *labels, const struct mo_motion *m,
-			 const struct mo_xform *world, const struct trk_camera *cam)
+static void draw_overlay(uint8_t *img, const struct frame *f, const uint8_t *labels, const uint8_t *fg,
+			 const struct mo_motion *m, const struct mo_xform *world, const struct trk_camera *cam)
 {
 	unsigned w = f->width, h = f->height;
 
 	for (unsigned y = 0; y < h; y++)
 		memcpy(img + (size_t)y * w, f->luma + (size_t)y * f->stride, w);
+	/* The foreground's outline dotted black and white (visible on any scene), under the
+	 * model's: where the two part is where the silhouette pulls. */
+	for (unsigned y = 1; fg && y + 1 < h; y++)
+		for (unsigned x = 1; x + 1 < w; x++) {
+			size_t k = (size_t)y * w + x;
+
+			if (fg[k] && (!fg[k - 1] || !fg[k + 1] || !fg[k - w] || !fg[k + w]))
+				img[k] = (x + y) % 2 ? 0 : 255;
+		}
 	for (unsigned y = 1; y + 1 < h; y++)
 		for (unsigned x = 1; x + 1 < w; x++) {
 			size_t k = (size_t)y * w + x;
@@ -466,7 +627,8 @@ static int run(const struct options *o)
 		}
 		if (!bg && (o->calibrate || o->background)) {
 			if (trk_bg_create(f->width, f->height, &bg) ||
-			    (o->background && load_background(o->background, f->width, f->height, bg))) {
+			    (o->take && load_take_background(o, f->width, f->height, bg)) ||
+			    (o->background && !o->take && load_background(o->background, f->width, f->height, bg))) {
 				cap_release(src, f);
 				goto done;
 			}
@@ -564,7 +726,12 @@ static int run(const struct options *o)
 		}
 		if (ovf.fp) {
 			trk_support_render(caps, n_caps, world, &cam, f->width, f->height, labels, depth);
-			draw_overlay(ovimg, f, labels, m, world, &cam);
+			/* The mask the step used is inside the tracker; the same test again here. */
+			if (sil && trk_bg_foreground(bg, f, o->fg_threshold > 0 ? o->fg_threshold : 10, fg) < 0) {
+				cap_release(src, f);
+				goto done;
+			}
+			draw_overlay(ovimg, f, labels, sil ? fg : NULL, m, world, &cam);
 			fprintf(ovf.fp, "FRAME\n");
 			fwrite(ovimg, 1, (size_t)f->width * f->height, ovf.fp);
 		}

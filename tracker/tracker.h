@@ -481,8 +481,8 @@ int trk_nearest_site_in(struct trk_bg *bg, const uint8_t *sites, const uint8_t *
  * from full_support to min_support, so that pixels the person hardly ever uncovered get a weak
  * foreground test rather than a wrong one. */
 enum trk_bgtake_method {
-	TRK_BGTAKE_MODE = 0, /* the cluster with the most values */
-	TRK_BGTAKE_RUN,      /* the cluster around the longest run of consecutive still values */
+	TRK_BGTAKE_RUN = 0,  /* the cluster around the longest run of consecutive still values */
+	TRK_BGTAKE_MODE,     /* the cluster with the most values */
 	TRK_BGTAKE_MEDIAN,   /* the cluster around the per-pixel median */
 };
 const char *trk_bgtake_method_name(enum trk_bgtake_method m);
@@ -493,6 +493,11 @@ struct trk_bgtake_config {
 	double tolerance;      /* grey levels either side of a cluster's centre; 0: 6 */
 	double min_support;    /* support at and below which a pixel's spread is 85; 0: 0.2 */
 	double full_support;   /* support from which the cluster's own spread is kept; 0: 0.5 */
+	int no_fill;           /* 0: pixels under `confident` support choose, among their clusters,
+				* the one nearest the confident pixels' background filled in across
+				* them, or that fill itself (spread 10) if none is near it
+				* (trk_bgtake.c, refill); 1: per pixel only */
+	double confident;      /* fill: the support from which a pixel is taken as it is; 0: 0.8 */
 };
 struct trk_bgtake; /* opaque: the kept frames */
 /* Returns 0 and sets *out, or -EINVAL (logged). */

@@ -12,16 +12,22 @@
  * - MODE picks the cluster with the most values (the scene is what the pixel shows most
  *   often), RUN the one around the longest run of consecutive kept frames that stay within the
  *   tolerance of their running mean (the scene is what stays still longest; a person who stands
- *   still for a while is also still, but never as long as the wall behind her), MEDIAN the
+ *   still for a while is also still, but seldom as long as the wall behind her), MEDIAN the
  *   median with a cluster around it;
  * - the pixel's mean is the cluster's mean, its support the share of kept frames in the
  *   cluster (its confidence), its spread the cluster's standard deviation.
  *
- * A pixel the person covers in most frames has no cluster of its scene, only of her clothes
- * (often several): its support is low. The spread handed to trk_bg then grows as the support
- * falls (see spread_of), so that trk_bg_foreground's test there (|I - mean| > threshold +
- * 3 sigma) becomes weak instead of wrong: such a pixel is foreground only if it departs from
- * what it showed by a lot. */
+ * A pixel the person covers in most frames has a small cluster of its scene, or none, beside
+ * those of her clothes, and the per-pixel choice may take her clothes: its support is low.
+ * Per pixel only (no_fill), the spread handed to trk_bg grows as the support falls (see
+ * spread_of), so that trk_bg_foreground's test there (|I - mean| > threshold + 3 sigma)
+ * becomes weak instead of wrong. With the fill (the default), such a pixel is decided by its
+ * neighbourhood instead: the confident pixels' background, filled in across the rest, says
+ * roughly what the scene shows there (a studio wall, a floor), and of the pixel's own clusters
+ * the one nearest that is taken (see refill). On the squats clip that was the difference
+ * between a mask that matched the body in no frame (IoU 0.2-0.4) and one that does in all
+ * (docs/tracker.md, ninth part). A body part that never moves (feet planted for the whole
+ * take) stays part of the background either way: nothing in the frames tells it apart. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -66,6 +72,8 @@ int trk_bgtake_create(const struct trk_bgtake_config *cfg, struct trk_bgtake **o
 		c.min_support = 0.2;
 	if (!(c.full_support > 0))
 		c.full_support = 0.5;
+	if (!(c.confident > 0))
+		c.confident = 0.8;
 	if (!c.width || !c.height || c.width > 16384 || c.height > 16384 || c.max_frames < 2 ||
 	    c.max_frames > MAX_KEPT || c.max_frames % 2 || c.tolerance > 128 || c.min_support >= 1 ||
 	    c.full_support > 1 || c.min_support > c.full_support ||
@@ -193,6 +201,96 @@ static double run_centre(const uint8_t *v, unsigned n, double tol)
 	return best_m;
 }
 
+/* Push-pull fill (Gortler et al. 1996): out = val where w = 1, elsewhere the weighted means of
+ * coarser and coarser 2x2 blocks, blended in as each level's weight falls short of 1. val and
+ * w are w x h; scratch holds fill_scratch_floats(w, h) floats. */
+static size_t fill_scratch_floats(unsigned w, unsigned h)
+{
+	size_t total = 0;
+
+	while (w > 1 || h > 1) {
+		w = (w + 1) / 2;
+		h = (h + 1) / 2;
+		total += 2 * (size_t)w * h;
+	}
+	return total + 2;
+}
+
+static void push_pull(const float *val, const float *wt, unsigned w, unsigned h, float *scratch, float *out)
+{
+	/* Level l's weighted sum and weight (as means over its block), finest first. */
+	const float *s_prev = NULL, *w_prev = NULL;
+	float *lev_s[32], *lev_w[32];
+	unsigned lw[32], lh[32], nl = 0, cw = w, ch = h;
+	float *p = scratch;
+
+	for (size_t k = 0; k < (size_t)w * h; k++)
+		out[k] = val[k] * wt[k]; /* level 0's weighted sum, in out until the pull */
+	s_prev = out;
+	w_prev = wt;
+	while ((cw > 1 || ch > 1) && nl < 32) {
+		unsigned nw = (cw + 1) / 2, nh = (ch + 1) / 2;
+		float *ns = p, *nwt = p + (size_t)nw * nh;
+
+		p += 2 * (size_t)nw * nh;
+		for (unsigned y = 0; y < nh; y++)
+			for (unsigned x = 0; x < nw; x++) {
+				double ss = 0, ww = 0;
+				unsigned cnt = 0;
+
+				for (unsigned dy = 0; dy < 2; dy++)
+					for (unsigned dx = 0; dx < 2; dx++) {
+						unsigned sx = 2 * x + dx, sy = 2 * y + dy;
+
+						if (sx >= cw || sy >= ch)
+							continue;
+						ss += s_prev[(size_t)sy * cw + sx];
+						ww += w_prev[(size_t)sy * cw + sx];
+						cnt++;
+					}
+				ns[(size_t)y * nw + x] = (float)(ss / cnt);
+				nwt[(size_t)y * nw + x] = (float)(ww / cnt);
+			}
+		lev_s[nl] = ns;
+		lev_w[nl] = nwt;
+		lw[nl] = nw;
+		lh[nl] = nh;
+		nl++;
+		s_prev = ns;
+		w_prev = nwt;
+		cw = nw;
+		ch = nh;
+	}
+	/* Pull, coarsest first: a level's value is its own mean where its weight is 1, the coarser
+	 * level's (nearest) where it is 0, the blend in between; in place of the sums. */
+	for (unsigned l = nl; l-- > 0;) {
+		float *ls = lev_s[l], *lwt = lev_w[l];
+
+		for (unsigned y = 0; y < lh[l]; y++)
+			for (unsigned x = 0; x < lw[l]; x++) {
+				size_t k = (size_t)y * lw[l] + x;
+				double wk = lwt[k] > 1 ? 1 : lwt[k];
+
+				if (l + 1 == nl) {
+					/* The coarsest: the mean itself (mid-grey if nothing is known). */
+					ls[k] = wk > 0 ? (float)(ls[k] / wk) : 128.0f;
+					continue;
+				}
+				double c = lev_s[l + 1][(size_t)(y / 2) * lw[l + 1] + x / 2];
+
+				/* ls holds W mean: the blend W mean + (1 - W) coarse. */
+				ls[k] = (float)(ls[k] + (1 - wk) * c);
+			}
+	}
+	for (unsigned y = 0; y < h; y++)
+		for (unsigned x = 0; x < w; x++) {
+			size_t k = (size_t)y * w + x;
+			double c = nl ? lev_s[0][(size_t)(y / 2) * lw[0] + x / 2] : 0;
+
+			out[k] = (float)(out[k] + (1 - wt[k]) * c);
+		}
+}
+
 static double median_centre(const unsigned *hist, unsigned n)
 {
 	unsigned acc = 0;
@@ -221,6 +319,72 @@ static float spread_of(double sd, double support, const struct trk_bgtake_config
 	return (float)(sd + t * (85.0 - sd));
 }
 
+/* The fill step (unless cfg.no_fill): the confident pixels' background (wt = 1) filled across the rest by
+ * push-pull is what the scene probably shows there (a studio wall, a floor: smooth where the
+ * person stood); each other pixel takes, of its clusters with at least FILL_MIN_SHARE of the
+ * frames, the one nearest that fill, and keeps it with its own spread if it is within
+ * 2 tolerance of it (the scene was seen there, if only briefly); a pixel with no such cluster
+ * (never uncovered) gets the fill itself with spread FILL_SPREAD, a test weak enough for a
+ * smooth guess and still strong against a dark body on a light wall. */
+#define FILL_MIN_SHARE 0.05
+#define FILL_SPREAD 10.0f
+static void refill(const struct trk_bgtake *bt, float *mean, float *spread, const float *wt, float *support)
+{
+	const struct trk_bgtake_config *c = &bt->cfg;
+	unsigned w = c->width, h = c->height, n = (unsigned)bt->kept;
+	size_t plane = (size_t)w * h;
+	float *scratch = xcalloc(fill_scratch_floats(w, h), sizeof(float));
+	float *ref = xcalloc(plane, sizeof(float));
+	unsigned hist[256], min_count = (unsigned)ceil(FILL_MIN_SHARE * n);
+	uint8_t v[MAX_KEPT];
+	int r = (int)floor(c->tolerance);
+
+	if (min_count < 2)
+		min_count = 2;
+	push_pull(mean, wt, w, h, scratch, ref);
+	for (size_t k = 0; k < plane; k++) {
+		double best_d = HUGE_VAL, mu, sd;
+		int best_c = -1;
+		unsigned cnt = 0;
+
+		if (wt[k] > 0)
+			continue;
+		for (unsigned i = 0; i < n; i++)
+			v[i] = bt->planes[i * plane + k];
+		memset(hist, 0, sizeof(hist));
+		for (unsigned i = 0; i < n; i++)
+			hist[v[i]]++;
+		/* Windows of 2 tol + 1 levels with enough values: the nearest to the fill. */
+		for (int i = 0; i <= r && i < 256; i++)
+			cnt += hist[i];
+		for (int cc = 0; cc < 256; cc++) {
+			if (cnt >= min_count && fabs(cc - ref[k]) < best_d) {
+				best_d = fabs(cc - ref[k]);
+				best_c = cc;
+			}
+			if (cc + r + 1 < 256)
+				cnt += hist[cc + r + 1];
+			if (cc - r >= 0)
+				cnt -= hist[cc - r];
+		}
+		unsigned got = best_c >= 0 ? cluster(v, n, best_c, c->tolerance, &mu, &sd) : 0;
+
+		if (got && fabs(mu - ref[k]) <= 2 * c->tolerance) {
+			mean[k] = (float)mu;
+			spread[k] = (float)sd;
+			if (support)
+				support[k] = (float)got / n;
+		} else {
+			mean[k] = ref[k];
+			spread[k] = FILL_SPREAD;
+			if (support)
+				support[k] = 0;
+		}
+	}
+	free(scratch);
+	free(ref);
+}
+
 int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
 			float *support)
 {
@@ -229,7 +393,7 @@ int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *m
 	size_t plane = (size_t)w * h;
 	uint8_t v[MAX_KEPT];
 	unsigned hist[256];
-	float *m_out = mean, *s_out = spread, *p_out = support;
+	float *m_out = mean, *s_out = spread, *p_out = support, *wt = NULL;
 	int rc;
 
 	if (bg) {
@@ -251,6 +415,8 @@ int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *m
 		m_out = xcalloc(plane, sizeof(float));
 	if (!s_out)
 		s_out = xcalloc(plane, sizeof(float));
+	if (!c->no_fill)
+		wt = xcalloc(plane, sizeof(float));
 	for (size_t k = 0; k < plane; k++) {
 		double centre, mu, sd;
 		unsigned cnt;
@@ -274,7 +440,12 @@ int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *m
 		s_out[k] = spread_of(sd, share, c);
 		if (p_out)
 			p_out[k] = (float)share;
+		if (wt)
+			wt[k] = share >= c->confident;
 	}
+	if (wt)
+		refill(bt, m_out, s_out, wt, p_out);
+	free(wt);
 	rc = bg ? trk_bg_set_model(bg, m_out, s_out, bt->kept) : 0;
 	if (m_out != mean)
 		free(m_out);
