@@ -47,7 +47,8 @@ static const char usage_text[] =
     "                            its longest still run (METHOD run, the default), the value it\n"
     "                            shows most often (mode) or the median (median); pixels seldom\n"
     "                            uncovered take the value nearest the scene around them filled\n"
-    "                            in, with a weaker test (METHOD-nofill: per pixel only)\n"
+    "                            in, with a weaker test (METHOD-nofill: per pixel only); each\n"
+    "                            frame's exposure (automatic gain) is divided out (-nogain: not)\n"
     "      --save-background OUT.y4m  with take: the estimate as 3 frames: the background,\n"
     "                            the support (255: every kept frame agrees), 3 x the spread\n"
     "      --silhouette W        weight of the silhouette rows (1 with a background)\n"
@@ -100,7 +101,7 @@ struct options {
 	int take;                  /* --background take[...] */
 	long take_frames;
 	enum trk_bgtake_method take_method;
-	int take_no_fill;
+	int take_no_fill, take_no_gain;
 	long init_frame, iterations, calibrate;
 	double box[4];
 	int have_box;
@@ -144,14 +145,23 @@ static int parse_take(const char *spec, struct options *o)
 		const char *name = trk_bgtake_method_name(methods[i]);
 		size_t len = strlen(name);
 
-		if (!strncmp(p, name, len) && (!p[len] || !strcmp(p + len, "-nofill"))) {
-			o->take_method = methods[i];
-			o->take_no_fill = p[len] != 0;
-			return 0;
+		if (strncmp(p, name, len))
+			continue;
+		o->take_method = methods[i];
+		for (p += len; *p;) {
+			if (!strncmp(p, "-nofill", 7) && !o->take_no_fill)
+				o->take_no_fill = 1, p += 7;
+			else if (!strncmp(p, "-nogain", 7) && !o->take_no_gain)
+				o->take_no_gain = 1, p += 7;
+			else
+				break;
 		}
+		if (!*p)
+			return 0;
+		break;
 	}
-	return cli_usage_error("track", "--background %s: METHOD is run, mode or median, optionally with -nofill",
-			       spec);
+	return cli_usage_error("track", "--background %s: METHOD is run, mode or median, then optionally "
+			       "-nofill, -nogain", spec);
 }
 
 static int parse(int argc, char **argv, struct options *o)
@@ -402,7 +412,8 @@ done:
 static int load_take_background(const struct options *o, unsigned w, unsigned h, struct trk_bg *bg)
 {
 	struct trk_bgtake_config cfg = { .width = w, .height = h, .max_frames = (unsigned)o->take_frames,
-					 .method = o->take_method, .no_fill = o->take_no_fill };
+					 .method = o->take_method, .no_fill = o->take_no_fill,
+					 .no_gain = o->take_no_gain };
 	struct trk_bgtake *bt = NULL;
 	struct cap_source *src = NULL;
 	struct atomic_file af = { 0 };
@@ -412,7 +423,9 @@ static int load_take_background(const struct options *o, unsigned w, unsigned h,
 	uint8_t *img = NULL;
 	char *uri = NULL;
 	int rc = -1, r;
+	struct timespec t0, t1;
 
+	clock_gettime(CLOCK_MONOTONIC, &t0);
 	if (trk_bgtake_create(&cfg, &bt))
 		goto done;
 	uri = xmalloc(strlen(o->video) + 8);
@@ -442,14 +455,18 @@ static int load_take_background(const struct options *o, unsigned w, unsigned h,
 	support = xcalloc(plane, sizeof(float));
 	if (trk_bgtake_estimate(bt, bg, mean, spread, support))
 		goto done;
+	clock_gettime(CLOCK_MONOTONIC, &t1);
 	if (!o->quiet) {
 		size_t low = 0;
 
 		for (size_t k = 0; k < plane; k++)
 			low += support[k] < 0.5f;
-		fprintf(stderr, "track: background from %zu of the take's %zu frames (%s%s), %.1f %% of the pixels "
-			"under half support\n", trk_bgtake_frames(bt), seen, trk_bgtake_method_name(o->take_method),
-			o->take_no_fill ? ", no fill" : "", 100.0 * (double)low / (double)plane);
+		fprintf(stderr, "track: background from %zu of the take's %zu frames (%s%s%s), %.1f %% of the pixels "
+			"under half support, %.0f ms\n", trk_bgtake_frames(bt), seen,
+			trk_bgtake_method_name(o->take_method), o->take_no_fill ? ", no fill" : "",
+			o->take_no_gain ? ", no gain" : "",
+			100.0 * (double)low / (double)plane,
+			1e3 * (double)(t1.tv_sec - t0.tv_sec) + 1e-6 * (double)(t1.tv_nsec - t0.tv_nsec));
 	}
 	if (o->save_bg) {
 		if (atomic_file_open(&af, o->save_bg))

@@ -450,6 +450,12 @@ void trk_bg_set_flat(struct trk_bg *bg, double level);
  * row after row, spread >= 0 in grey levels), standing for `frames` frames. Returns 0 or
  * -EINVAL (frames 0; logged). */
 int trk_bg_set_model(struct trk_bg *bg, const float *mean, const float *sd, size_t frames);
+/* on != 0: trk_bg_foreground divides each frame's exposure out first (a camera's automatic
+ * gain): the frame's gain g against the model is the median of I / mean over a grid of the
+ * model's pixels, and the test becomes |I - g mean| > threshold + 3 g sigma. Off by default
+ * (a calibrated kiosk scene or a flat render need none); trk_bgtake turns it on. */
+void trk_bg_set_gain(struct trk_bg *bg, int on);
+double trk_bg_last_gain(const struct trk_bg *bg); /* the last foreground's g; 1 when off */
 size_t trk_bg_frames(const struct trk_bg *bg); /* frames added (1 after set_flat) */
 void trk_bg_size(const struct trk_bg *bg, unsigned *width, unsigned *height);
 /* Foreground mask of a frame (width * height bytes, 1 = foreground): |I - mean| above
@@ -498,6 +504,8 @@ struct trk_bgtake_config {
 				* them, or that fill itself (spread 10) if none is near it
 				* (trk_bgtake.c, refill); 1: per pixel only */
 	double confident;      /* fill: the support from which a pixel is taken as it is; 0: 0.8 */
+	int no_gain;           /* 0: each kept frame's exposure (automatic gain) is divided out
+				* before the estimate, and bg gets trk_bg_set_gain; 1: none */
 };
 struct trk_bgtake; /* opaque: the kept frames */
 /* Returns 0 and sets *out, or -EINVAL (logged). */
@@ -506,10 +514,11 @@ void trk_bgtake_destroy(struct trk_bgtake *bt); /* NULL is fine */
 /* Offers the take's next frame. Returns 0 or -EINVAL (wrong size; logged). */
 int trk_bgtake_add(struct trk_bgtake *bt, const struct frame *f);
 size_t trk_bgtake_frames(const struct trk_bgtake *bt); /* frames kept */
-/* Estimates the background from the kept frames into bg (trk_bg_set_model; NULL: none) and,
+/* Estimates the background from the kept frames (first dividing out their exposure, which
+ * changes them: unless no_gain) into bg (trk_bg_set_model, trk_bg_set_gain; NULL: none) and,
  * where given (each width * height floats, or NULL), the mean, the spread given to bg, and the
  * support (0..1). Returns 0, -EINVAL (bg of another size) or -ENODATA (no frame); logged. */
-int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
+int trk_bgtake_estimate(struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
 			float *support);
 
 /* The background the silhouette rows use (borrowed; its size must be the frames'). NULL: none.

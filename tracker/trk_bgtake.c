@@ -47,6 +47,7 @@ struct trk_bgtake {
 	size_t kept;      /* planes holding a frame */
 	size_t seen;      /* frames offered to add */
 	size_t stride;    /* a frame is kept when seen % stride == 0 */
+	int normalised;   /* the kept frames' exposure was divided out (normalise_gain) */
 };
 
 const char *trk_bgtake_method_name(enum trk_bgtake_method m)
@@ -128,6 +129,7 @@ int trk_bgtake_add(struct trk_bgtake *bt, const struct frame *f)
 	for (unsigned y = 0; y < h; y++)
 		memcpy(bt->planes + bt->kept * plane + (size_t)y * w, f->luma + (size_t)y * f->stride, w);
 	bt->kept++;
+	bt->normalised = 0;
 	return 0;
 }
 
@@ -323,10 +325,11 @@ static float spread_of(double sd, double support, const struct trk_bgtake_config
  * push-pull is what the scene probably shows there (a studio wall, a floor: smooth where the
  * person stood); each other pixel takes, of its clusters with at least FILL_MIN_SHARE of the
  * frames, the one nearest that fill, and keeps it with its own spread if it is within
- * 2 tolerance of it (the scene was seen there, if only briefly); a pixel with no such cluster
- * (never uncovered) gets the fill itself with spread FILL_SPREAD, a test weak enough for a
- * smooth guess and still strong against a dark body on a light wall. */
-#define FILL_MIN_SHARE 0.05
+ * 2 tolerance of it (the scene was seen there, if only briefly) or holds at least full_support
+ * of the frames (the fill is a guess; a textured scene departs from it); a pixel with no such
+ * cluster (never uncovered) gets the fill itself with spread FILL_SPREAD, a test weak enough
+ * for a smooth guess and still strong against a dark body on a light wall. */
+#define FILL_MIN_SHARE 0.15
 #define FILL_SPREAD 10.0f
 static void refill(const struct trk_bgtake *bt, float *mean, float *spread, const float *wt, float *support)
 {
@@ -367,9 +370,23 @@ static void refill(const struct trk_bgtake *bt, float *mean, float *spread, cons
 			if (cc - r >= 0)
 				cnt -= hist[cc - r];
 		}
-		unsigned got = best_c >= 0 ? cluster(v, n, best_c, c->tolerance, &mu, &sd) : 0;
+		unsigned got = 0;
 
-		if (got && fabs(mu - ref[k]) <= 2 * c->tolerance) {
+		if (best_c >= 0) {
+			/* The window nearest the fill may hold only the edge of a cluster: shift it
+			 * to the cluster's mean (mean shift), a few steps are enough at this width. */
+			double centre = best_c;
+
+			for (int it = 0; it < 5; it++) {
+				got = cluster(v, n, centre, c->tolerance, &mu, &sd);
+				if (!got || fabs(mu - centre) < 0.05)
+					break;
+				centre = mu;
+			}
+		}
+		/* Taken if it is near the fill, or if the pixel showed it in most frames (then no
+		 * cluster is nearer the fill: the scene, which the fill only guessed). */
+		if (got && (fabs(mu - ref[k]) <= 2 * c->tolerance || (double)got / n >= c->full_support)) {
 			mean[k] = (float)mu;
 			spread[k] = (float)sd;
 			if (support)
@@ -385,7 +402,67 @@ static void refill(const struct trk_bgtake *bt, float *mean, float *spread, cons
 	free(ref);
 }
 
-int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
+/* Exposure (unless cfg.no_gain): a camera's automatic gain moves the whole scene by several grey
+ * levels between frames (the taiji clip: a wall from 86 to 101), which splits every pixel's
+ * clusters. Each kept frame's gain against the per-pixel median of the kept frames is the
+ * median ratio over a grid of pixels (the person covers under half of them), and the frame is
+ * divided by it in place. GAIN_BINS steps of 1/512 over [0.25, 2.25), as trk_bg_foreground's. */
+#define GAIN_BINS 1024
+static void normalise_gain(struct trk_bgtake *bt)
+{
+	unsigned w = bt->cfg.width, h = bt->cfg.height, n = (unsigned)bt->kept;
+	size_t plane = (size_t)w * h;
+	unsigned gw = (w + 3) / 4, gh = (h + 3) / 4;
+	float *ref = xcalloc((size_t)gw * gh, sizeof(float));
+	unsigned hist[GAIN_BINS];
+
+	for (unsigned gy = 0; gy < gh; gy++)
+		for (unsigned gx = 0; gx < gw; gx++) {
+			size_t k = (size_t)(4 * gy) * w + 4 * gx;
+			unsigned vh[256] = { 0 };
+
+			for (unsigned i = 0; i < n; i++)
+				vh[bt->planes[i * plane + k]]++;
+			ref[(size_t)gy * gw + gx] = (float)median_centre(vh, n);
+		}
+	for (unsigned i = 0; i < n; i++) {
+		uint8_t *p = bt->planes + i * plane;
+		unsigned total = 0, acc = 0;
+		double g = 1;
+
+		memset(hist, 0, sizeof(hist));
+		for (unsigned gy = 0; gy < gh; gy++)
+			for (unsigned gx = 0; gx < gw; gx++) {
+				float m = ref[(size_t)gy * gw + gx];
+
+				if (m <= 16)
+					continue;
+				double r = (p[(size_t)(4 * gy) * w + 4 * gx] / m - 0.25) * 512;
+
+				if (r >= 0 && r < GAIN_BINS) {
+					hist[(int)r]++;
+					total++;
+				}
+			}
+		for (int b = 0; total >= 16 && b < GAIN_BINS; b++) {
+			acc += hist[b];
+			if (2 * acc >= total) {
+				g = 0.25 + (b + 0.5) / 512;
+				break;
+			}
+		}
+		if (fabs(g - 1) < 1e-3)
+			continue;
+		for (size_t k = 0; k < plane; k++) {
+			double v = p[k] / g;
+
+			p[k] = (uint8_t)(v > 255 ? 255 : lround(v));
+		}
+	}
+	free(ref);
+}
+
+int trk_bgtake_estimate(struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
 			float *support)
 {
 	const struct trk_bgtake_config *c = &bt->cfg;
@@ -417,6 +494,10 @@ int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *m
 		s_out = xcalloc(plane, sizeof(float));
 	if (!c->no_fill)
 		wt = xcalloc(plane, sizeof(float));
+	if (!c->no_gain && !bt->normalised) {
+		normalise_gain(bt);
+		bt->normalised = 1;
+	}
 	for (size_t k = 0; k < plane; k++) {
 		double centre, mu, sd;
 		unsigned cnt;
@@ -447,6 +528,8 @@ int trk_bgtake_estimate(const struct trk_bgtake *bt, struct trk_bg *bg, float *m
 		refill(bt, m_out, s_out, wt, p_out);
 	free(wt);
 	rc = bg ? trk_bg_set_model(bg, m_out, s_out, bt->kept) : 0;
+	if (bg && !rc)
+		trk_bg_set_gain(bg, !c->no_gain);
 	if (m_out != mean)
 		free(m_out);
 	if (s_out != spread)

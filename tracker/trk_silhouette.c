@@ -24,6 +24,8 @@
 struct trk_bg {
 	unsigned w, h;
 	size_t n;          /* frames added */
+	int gain;          /* trk_bg_set_gain: each frame's exposure against the model is divided out */
+	double last_gain;  /* of the last trk_bg_foreground */
 	double *sum, *sum2;
 	float *mean, *sd;
 	uint8_t *tmp;      /* morphology scratch */
@@ -137,6 +139,49 @@ void trk_bg_set_flat(struct trk_bg *bg, double level)
 		bg->sd[k] = 0;
 	}
 	bg->n = 1;
+}
+
+void trk_bg_set_gain(struct trk_bg *bg, int on)
+{
+	bg->gain = on;
+	bg->last_gain = 1;
+}
+
+double trk_bg_last_gain(const struct trk_bg *bg)
+{
+	return bg->gain ? bg->last_gain : 1;
+}
+
+/* The frame's exposure against the model: the median of I / mean over every 4th pixel of every
+ * 4th row whose mean is above 16 (dark pixels give noisy ratios), from a histogram of 1/512
+ * steps over [0.25, 2.25) on the stack: no allocation. The person covers less than half the
+ * frame, so the median is the scene's. 1 if too few pixels qualify. */
+#define GAIN_BINS 1024
+static double frame_gain(const struct trk_bg *bg, const struct frame *f)
+{
+	unsigned hist[GAIN_BINS] = { 0 }, total = 0, acc = 0;
+
+	for (unsigned y = 0; y < bg->h; y += 4)
+		for (unsigned x = 0; x < bg->w; x += 4) {
+			float m = bg->mean[(size_t)y * bg->w + x];
+
+			if (m <= 16)
+				continue;
+			double r = (f->luma[(size_t)y * f->stride + x] / m - 0.25) * 512;
+
+			if (r >= 0 && r < GAIN_BINS) {
+				hist[(int)r]++;
+				total++;
+			}
+		}
+	if (total < 16)
+		return 1;
+	for (int b = 0; b < GAIN_BINS; b++) {
+		acc += hist[b];
+		if (2 * acc >= total)
+			return 0.25 + (b + 0.5) / 512;
+	}
+	return 1;
 }
 
 int trk_bg_set_model(struct trk_bg *bg, const float *mean, const float *sd, size_t frames)
@@ -365,16 +410,22 @@ int trk_bg_foreground(struct trk_bg *bg, const struct frame *f, double threshold
 		log_error("the background model has no frame");
 		return -ENODATA;
 	}
+	float g = 1;
+
+	if (bg->gain) {
+		bg->last_gain = frame_gain(bg, f);
+		g = (float)bg->last_gain;
+	}
 	for (unsigned y = 0; y < h; y++) {
 		const uint8_t *restrict l = f->luma + (size_t)y * f->stride;
 		const float *restrict mean = bg->mean + (size_t)y * w, *restrict sd = bg->sd + (size_t)y * w;
 		uint8_t *restrict t = bg->tmp + (size_t)y * w;
 
 		for (unsigned x = 0; x < w; x++) {
-			float d = fabsf((float)l[x] - mean[x]);
+			float d = fabsf((float)l[x] - g * mean[x]);
 
 			/* 3 sigma of the pixel's own spread on top: sensor noise and flicker. */
-			t[x] = d > (float)threshold + 3 * sd[x];
+			t[x] = d > (float)threshold + 3 * g * sd[x];
 		}
 	}
 	memset(mask, 0, (size_t)w * h);

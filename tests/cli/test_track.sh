@@ -100,6 +100,47 @@ fi
 "$MOCAP" track "$t/walk.y4m" --init "$walk" --truth "$truth" -o "$t/keep.bvh" --limb-search 2> "$t/err"
 [ $? = 2 ] && grep -q -- "--background" "$t/err" || fail "--limb-search without a background: $(cat "$t/err")"
 
+# Real video without empty frames: the background estimated from the take itself
+# (--background take) makes the silhouette, the bank and the limb search usable. The first 12
+# frames of the treadmill clip, from a hand-given box: measured IoU of the model with the
+# foreground 0.46-0.64 over frames 1-11 (checked: every frame has one, the lowest over 0.3: a
+# mask that kept the man in the background, or a model off his body, is under it).
+clip12=$MOCAP_DATA/video/treadmill_teenage-hooligan_320x240_gray_first12.y4m
+skel131=$MOCAP_DATA/bvh/cmu_131_01_mj_start-walk-stop.bvh
+if [ -f "$clip12" ] && [ -f "$skel131" ]; then
+	"$MOCAP" track "$clip12" --init "$skel131" --init-box 107,10,232,239 -o "$t/tm.bvh" --log "$t/tm.jsonl" \
+		--background take --save-background "$t/tmbg.y4m" --reference 3 --reference-bank 8 --limb-search \
+		2> "$t/tm.err" || fail "track the treadmill excerpt with --background take: $(cat "$t/tm.err")"
+	grep -q "background from 12 of the take's 12 frames" "$t/tm.err" || fail "take background line: $(cat "$t/tm.err")"
+	hdr=$(head -n1 "$t/tmbg.y4m" | wc -c)
+	[ "$(stat -c %s "$t/tmbg.y4m")" = $((hdr + 3 * (6 + 320 * 240))) ] || fail "saved background size"
+	if command -v python3 >/dev/null; then
+		python3 - "$t/tm.jsonl" <<'PY' || fail "take background: IoU"
+import json, sys
+log = [json.loads(l) for l in open(sys.argv[1])]
+iou = min(d["iou"] for d in log[1:])
+print(f"take background: lowest IoU {iou:.2f} over {len(log) - 1} frames")
+assert len(log) == 12 and iou > 0.3, (len(log), iou)
+PY
+	fi
+	for bad in take:3 take:8:foo take:8:run-nofill-nofill take: takes; do
+		out=$("$MOCAP" track "$clip12" --init "$skel131" --init-box 107,10,232,239 -o "$t/keep.bvh" \
+			--background "$bad" 2>&1)
+		rc=$?
+		[ $rc != 0 ] && [ "$(echo "$out" | wc -l)" = 1 ] && echo "$out" | grep -q -- "$bad" \
+			|| fail "--background $bad: rc $rc, $out"
+	done
+	"$MOCAP" track "$clip12" --init "$skel131" --init-box 107,10,232,239 -o "$t/keep.bvh" --save-background \
+		"$t/x.y4m" 2> "$t/err"
+	[ $? = 2 ] && grep -q -- "--background take" "$t/err" || fail "--save-background without take: $(cat "$t/err")"
+	head -c $(( $(head -n1 "$clip12" | wc -c) + 6 + 320 * 240 )) "$clip12" > "$t/one.y4m"
+	out=$("$MOCAP" track "$t/one.y4m" --init "$skel131" --init-box 107,10,232,239 -o "$t/keep.bvh" \
+		--background take 2>&1) && fail "take background from one frame accepted"
+	echo "$out" | grep -q "at least 2 frames" || fail "one-frame take background message: $out"
+else
+	echo "no $clip12 or $skel131: --background take not run"
+fi
+
 # Kiosk start: 4 frames of the empty scene (rendered with every bone hidden but a speck),
 # then the planar hopper; the camera is fitted from the silhouette alone.
 hop=$fx/planar_hop.bvh
