@@ -1,12 +1,15 @@
 #!/bin/bash
 # SPDX-License-Identifier: MIT
 # The tracker on real video: `mocap track` over the squats clip of shared/data/video (a woman
-# facing the camera, 50 frames at 5 fps, no empty frames, so no background model) from CMU
-# 131's standing frame and a hand-given box, at 320x240 and 640x480; the 2D error of the
-# tracked joints against the clip's BlazePose landmarks (bench/lib/keypoints.py), next to a
-# model that never moves, and the tracker's own summary line (time per frame).
+# facing the camera, 50 frames at 5 fps, no empty frames) from CMU 131's standing frame and a
+# hand-given box, at 320x240 and 640x480; the 2D error of the tracked joints against the clip's
+# BlazePose landmarks (bench/lib/keypoints.py), next to a model that never moves, and the
+# tracker's own summary line (time per frame).
 # Usage: bench/video_track.sh [BUILD_DIR [OUT_DIR [-- TRACK_OPTIONS...]]]
-#   OUT_DIR keeps the logs and overlays (default: a temporary directory, removed).
+#   OUT_DIR keeps the logs, overlays and estimated backgrounds (default: a temporary
+#   directory, removed). With TRACK_OPTIONS, one run per size with them; without, every
+#   setting below (no background, and the background estimated from the take itself,
+#   `--background take`, alone and with the drift options it makes usable), then a table.
 set -eu
 build=${1:-build}
 out=${2:-}
@@ -20,17 +23,42 @@ if [ -z "$out" ]; then
 	trap 'rm -rf "$out"' EXIT
 fi
 mkdir -p "$out"
+if [ $# -gt 0 ]; then
+	settings=("$*")
+else
+	settings=("" "--reference 3" "--background take" "--background take --reference 3"
+		  "--background take --reference 3 --reference-bank 8" "--background take --limb-search"
+		  "--background take --reference 3 --reference-bank 8 --limb-search")
+fi
 echo "load: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores; $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)"
 skel=$data/bvh/cmu_131_01_mj_start-walk-stop.bvh
 kp=$data/video/reference_keypoints/pose_squats.full.json
+table=$out/table.txt
+: >"$table"
 for size in 320x240:127,31,190,190 640x480:254,62,380,380; do
 	dims=${size%%:*}
 	box=${size#*:}
 	w=${dims%x*}
 	clip=$out/squats_$dims.y4m
 	[ -s "$clip" ] || xz -dc "$data/video/squats_5fps_${dims}_gray.y4m.xz" >"$clip"
-	echo "== squats $dims, --init-box $box $*"
-	"$build/mocap" track "$clip" --init "$skel" --init-frame 0 --init-box "$box" \
-		-o "$out/take_$dims.bvh" --log "$out/track_$dims.jsonl" --overlay "$out/overlay_$dims.y4m" "$@"
-	python3 "$root/bench/lib/keypoints.py" "$out/track_$dims.jsonl" "$out/take_$dims.bvh" "$kp" "$w"
+	i=0
+	for s in "${settings[@]}"; do
+		tag=${dims}_$i
+		i=$((i + 1))
+		extra=()
+		case " $s " in *" --background take "*) extra=(--save-background "$out/background_$tag.y4m") ;; esac
+		echo "== squats $dims, --init-box $box $s"
+		# shellcheck disable=SC2086 # the setting is a list of options
+		"$build/mocap" track "$clip" --init "$skel" --init-frame 0 --init-box "$box" \
+			-o "$out/take_$tag.bvh" --log "$out/track_$tag.jsonl" --overlay "$out/overlay_$tag.y4m" \
+			"${extra[@]}" $s 2>&1 | tee "$out/stderr_$tag.txt"
+		python3 "$root/bench/lib/keypoints.py" "$out/track_$tag.jsonl" "$out/take_$tag.bvh" "$kp" "$w" |
+			tee "$out/score_$tag.txt"
+		ms=$(grep -o '[0-9.]* ms/frame' "$out/stderr_$tag.txt" | cut -d' ' -f1)
+		printf '%s\t%s\t%s\t%s\n' "$dims" "${s:-defaults}" \
+			"$(awk '/all joints/ {print $3 " (still " $5 ")"}' "$out/score_$tag.txt")" \
+			"$(head -1 "$out/score_$tag.txt" | grep -o '[0-9]* lost'), ${ms:-?} ms/frame" >>"$table"
+	done
 done
+echo "== summary: size, setting, mean px (still model), lost frames, time"
+column -t -s "$(printf '\t')" "$table" 2>/dev/null || cat "$table"

@@ -204,7 +204,8 @@ static double run_centre(const uint8_t *v, unsigned n, double tol)
 }
 
 /* Push-pull fill (Gortler et al. 1996): out = val where w = 1, elsewhere the weighted means of
- * coarser and coarser 2x2 blocks, blended in as each level's weight falls short of 1. val and
+ * coarser and coarser 2x2 blocks (bilinearly upsampled), blended in as each level's weight
+ * falls short of 1. val and
  * w are w x h; scratch holds fill_scratch_floats(w, h) floats. */
 static size_t fill_scratch_floats(unsigned w, unsigned h)
 {
@@ -216,6 +217,24 @@ static size_t fill_scratch_floats(unsigned w, unsigned h)
 		total += 2 * (size_t)w * h;
 	}
 	return total + 2;
+}
+
+/* Level c (cw x ch) sampled bilinearly where pixel (x, y) of the level below (twice the size)
+ * lies: at ((x + 0.5) / 2 - 0.5, (y + 0.5) / 2 - 0.5), clamped to the outer pixel centres.
+ * Nearest sampling left the fill in 8-32 px blocks whose steps showed as foreground. */
+static double upsample(const float *c, unsigned cw, unsigned ch, unsigned x, unsigned y)
+{
+	double fx = (x + 0.5) / 2 - 0.5, fy = (y + 0.5) / 2 - 0.5;
+
+	fx = fx < 0 ? 0 : fx > cw - 1 ? cw - 1 : fx;
+	fy = fy < 0 ? 0 : fy > ch - 1 ? ch - 1 : fy;
+	unsigned x0 = (unsigned)fx, y0 = (unsigned)fy;
+	unsigned x1 = x0 + 1 < cw ? x0 + 1 : x0, y1 = y0 + 1 < ch ? y0 + 1 : y0;
+	double ax = fx - x0, ay = fy - y0;
+	double top = c[(size_t)y0 * cw + x0] * (1 - ax) + c[(size_t)y0 * cw + x1] * ax;
+	double bot = c[(size_t)y1 * cw + x0] * (1 - ax) + c[(size_t)y1 * cw + x1] * ax;
+
+	return top * (1 - ay) + bot * ay;
 }
 
 static void push_pull(const float *val, const float *wt, unsigned w, unsigned h, float *scratch, float *out)
@@ -278,7 +297,7 @@ static void push_pull(const float *val, const float *wt, unsigned w, unsigned h,
 					ls[k] = wk > 0 ? (float)(ls[k] / wk) : 128.0f;
 					continue;
 				}
-				double c = lev_s[l + 1][(size_t)(y / 2) * lw[l + 1] + x / 2];
+				double c = upsample(lev_s[l + 1], lw[l + 1], lh[l + 1], x, y);
 
 				/* ls holds W mean: the blend W mean + (1 - W) coarse. */
 				ls[k] = (float)(ls[k] + (1 - wk) * c);
@@ -287,7 +306,7 @@ static void push_pull(const float *val, const float *wt, unsigned w, unsigned h,
 	for (unsigned y = 0; y < h; y++)
 		for (unsigned x = 0; x < w; x++) {
 			size_t k = (size_t)y * w + x;
-			double c = nl ? lev_s[0][(size_t)(y / 2) * lw[0] + x / 2] : 0;
+			double c = nl ? upsample(lev_s[0], lw[0], lh[0], x, y) : 0;
 
 			out[k] = (float)(out[k] + (1 - wt[k]) * c);
 		}
