@@ -120,6 +120,7 @@ static int parse_take(const char *spec, struct options *o)
 	const char *p = spec + 4;
 
 	o->take = 1;
+	o->take_no_fill = o->take_no_gain = 0;
 	o->take_frames = 64;
 	o->take_method = TRK_BGTAKE_RUN;
 	if (!*p)
@@ -269,6 +270,7 @@ static int parse(int argc, char **argv, struct options *o)
 			break;
 		case O_BG:
 			o->background = optarg;
+			o->take = 0; /* the last --background counts */
 			if (!strncmp(optarg, "take", 4) && (!optarg[4] || optarg[4] == ':') &&
 			    parse_take(optarg, o))
 				return 2;
