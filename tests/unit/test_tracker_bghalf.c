@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /* trk_bg_half: a background model at half size matches the tracker's own level 1 of the
  * scene (exact on a ramp, which binomial smoothing keeps), keeps the spread, lets frames be
- * added after it, and refuses a wrong size or an empty model. */
+ * added after it, divides exposure out when its source does, and refuses a wrong size or an
+ * empty model. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -75,6 +76,17 @@ int main(void)
 	CHECK(trk_bg_add(half, &fh) == 0);
 	CHECK(trk_bg_frames(half) == 5);
 	CHECK(trk_bg_foreground(half, &fh, 0.5, mask) == 0);
+
+	/* a model that divides each frame's exposure out (trk_bg_set_gain, a take's background)
+	 * keeps doing so at half size: the half scene 20 % brighter is still all background, at
+	 * gain 1.2 (the median of 1/512 steps) */
+	trk_bg_set_gain(bg, 1);
+	CHECK(trk_bg_half(bg, half) == 0);
+	for (size_t k = 0; k < sizeof(half_luma); k++)
+		half_luma[k] = (uint8_t)lrint(1.2 * half_luma[k]);
+	CHECK(trk_bg_foreground(half, &fh, 0.5, mask) == 0);
+	CHECK_NEAR(trk_bg_last_gain(half), 1.2, 2.0 / 512); /* the histogram's step, and rounding */
+	trk_bg_set_gain(bg, 0);
 
 	/* a flat model halves to the same level */
 	trk_bg_set_flat(bg, 90);
