@@ -9,7 +9,9 @@
 #   OUT_DIR keeps the logs, overlays and estimated backgrounds (default: a temporary
 #   directory, removed). With TRACK_OPTIONS, one run per size with them; without, every
 #   setting below (no background, and the background estimated from the take itself,
-#   `--background take`, alone and with the drift options it makes usable), then a table.
+#   `--background take`, alone and with the drift options it makes usable, and tracked with
+#   this dancer's skeleton solved first on frames 0:15 or 0:50, `--solve A:B`: mocap solve
+#   --chain with the same box and background), then a table.
 set -eu
 build=${1:-build}
 out=${2:-}
@@ -28,7 +30,8 @@ if [ $# -gt 0 ]; then
 else
 	settings=("" "--reference 3" "--background take" "--background take --reference 3"
 		  "--background take --reference 3 --reference-bank 8" "--background take --limb-search"
-		  "--background take --reference 3 --reference-bank 8 --limb-search")
+		  "--background take --reference 3 --reference-bank 8 --limb-search"
+		  "--background take --solve 0:15" "--background take --solve 0:50")
 fi
 echo "load: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores; $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)"
 skel=$data/bvh/cmu_131_01_mj_start-walk-stop.bvh
@@ -48,10 +51,25 @@ for size in 320x240:127,31,190,190 640x480:254,62,380,380; do
 		extra=()
 		case " $s " in *" --background take "*) extra=(--save-background "$out/background_$tag.y4m") ;; esac
 		echo "== squats $dims, --init-box $box $s"
+		opts=$s
+		case " $s " in
+		*" --solve "*)
+			# bench-only: "--solve A:B" first solves this dancer's skeleton on frames A:B
+			# (mocap solve --chain with the same background and box), then tracks with it
+			range=${s##*--solve }
+			range=${range%% *}
+			opts=${s/--solve $range/}
+			# shellcheck disable=SC2086 # the setting is a list of options
+			"$build/mocap" solve "$clip" --init-bvh "$skel" --init-frame 0 --init-box "$box" --frames "$range" \
+				--chain $opts -o "$out/solved_$tag.bvh" --report "$out/solved_$tag.json" 2>&1 |
+				tee "$out/solve_$tag.txt"
+			opts="$opts --skeleton $out/solved_$tag.bvh"
+			;;
+		esac
 		# shellcheck disable=SC2086 # the setting is a list of options
 		"$build/mocap" track "$clip" --init "$skel" --init-frame 0 --init-box "$box" \
 			-o "$out/take_$tag.bvh" --log "$out/track_$tag.jsonl" --overlay "$out/overlay_$tag.y4m" \
-			"${extra[@]}" $s 2>&1 | tee "$out/stderr_$tag.txt"
+			"${extra[@]}" $opts 2>&1 | tee "$out/stderr_$tag.txt"
 		python3 "$root/bench/lib/keypoints.py" "$out/track_$tag.jsonl" "$out/take_$tag.bvh" "$kp" "$w" |
 			tee "$out/score_$tag.txt"
 		ms=$(grep -o '[0-9.]* ms/frame' "$out/stderr_$tag.txt" | cut -d' ' -f1)

@@ -3,6 +3,7 @@
  * written as the BVH skeleton the tracker then uses. */
 #define LOG_TAG "solve"
 #include "cli/cli.h"
+#include "cli/real_video.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -26,7 +27,7 @@
 #include "tracker/tracker.h"
 
 static const char usage_text[] =
-    "usage: mocap solve F.y4m --init-bvh B.bvh (--camera C.json | --calibrate N) [options]\n"
+    "usage: mocap solve F.y4m --init-bvh B.bvh (--camera C.json | --calibrate N | --init-box BOX) [options]\n"
     "                   -o SKELETON.bvh\n"
     "Solves the joint locations of the filmed body from frame pairs of the video by the\n"
     "multi-frame factorization of thesis 2.3 (planar case: motion in the image plane), starting\n"
@@ -41,6 +42,9 @@ static const char usage_text[] =
     "                             to the dancer's silhouette at the first frame used, in the\n"
     "                             pose of --init-frame (facing the camera); --frames then\n"
     "                             counts from frame N\n"
+    "      --init-box X0,Y0,X1,Y1 real video (no camera file, no empty frames): the camera put\n"
+    "                             the body of --init-frame on the dancer's box at the first\n"
+    "                             frame used (pixels), as mocap track --init-box\n"
     "      --fg-threshold T       --calibrate: a pixel is the dancer's if it differs from the\n"
     "                             background by T grey levels + 3 sigma (10, as mocap track)\n"
     "      --frames A:B           video frames A (inclusive) to B (exclusive) are used (0:10);\n"
@@ -64,8 +68,10 @@ static const char usage_text[] =
     "      --coarse N             --chain search or both: the first N sweeps on the frames at\n"
     "                             half size, a fifth of the time each (N - 1 of them: 3); 0:\n"
     "                             every sweep at full size\n"
-    "      --background flat:L    with --camera and --chain: the empty scene is level L, so\n"
-    "                             the tracker follows the silhouette (--calibrate has its own)\n"
+    "      --background flat:L    with --chain (not --calibrate, which has its own): the empty\n"
+    "                             scene is level L, so the tracker follows the silhouette;\n"
+    "      --background take[:N[:METHOD]]  or estimated from F.y4m itself, as mocap track's\n"
+    "                             (real video without empty frames)\n"
     "      --report R.json        per joint: status, solved and prior image position,\n"
     "                             confidence (1 - s2/s1), axis, pixels, offsets\n"
     "  -q, --quiet                no summary line\n";
@@ -75,6 +81,9 @@ struct options {
 	long init_frame, first, last, min_pixels, calibrate, refine;
 	long sweeps, coarse;                        /* 0 / -1: the library's defaults */
 	double joint_margin, fg_threshold, bg_flat; /* bg_flat < 0: none */
+	double box[4];                              /* --init-box */
+	int have_box;
+	struct take_background take;                /* --background take[...] */
 	int quiet, chain;                           /* chain: 1 + enum skel_chain_method; 0 planar */
 };
 
@@ -89,6 +98,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "fg-threshold", required_argument, NULL, 'T' }, { "refine", required_argument, NULL, 'R' },
 		{ "chain", optional_argument, NULL, 'X' },	{ "background", required_argument, NULL, 'B' },
 		{ "sweeps", required_argument, NULL, 'S' },	{ "coarse", required_argument, NULL, 'K' },
+		{ "init-box", required_argument, NULL, 'I' },
 		{ "quiet", no_argument, NULL, 'q' },		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -161,10 +171,23 @@ static int parse(int argc, char **argv, struct options *o)
 			else
 				return cli_usage_error("solve", "--chain=%s: expected search, rows or both", optarg);
 			break;
+		case 'I':
+			if (init_box_parse("solve", optarg, o->box))
+				return 2;
+			o->have_box = 1;
+			break;
 		case 'B': {
 			char *end;
+			o->take.on = 0; /* the last --background counts */
+			o->bg_flat = -1;
+			if (!strncmp(optarg, "take", 4) && (!optarg[4] || optarg[4] == ':')) {
+				if (take_background_parse("solve", optarg, &o->take))
+					return 2;
+				break;
+			}
 			if (strncmp(optarg, "flat:", 5))
-				return cli_usage_error("solve", "--background %s: expected flat:LEVEL", optarg);
+				return cli_usage_error("solve", "--background %s: expected flat:LEVEL or take[:N[:METHOD]]",
+						       optarg);
 			o->bg_flat = strtod(optarg + 5, &end);
 			if (end == optarg + 5 || *end || !(o->bg_flat >= 0 && o->bg_flat <= 255))
 				return cli_usage_error("solve", "--background %s: a level in 0..255", optarg);
@@ -187,12 +210,12 @@ static int parse(int argc, char **argv, struct options *o)
 		return cli_usage_error("solve", "no output: give -o SKELETON.bvh");
 	if (!o->init)
 		return cli_usage_error("solve", "no prior skeleton: give --init-bvh B.bvh");
-	if (!o->camera && !o->calibrate)
-		return cli_usage_error("solve", "no camera: give --camera C.json or --calibrate N");
-	if (o->camera && o->calibrate)
-		return cli_usage_error("solve", "--calibrate fits the camera: not with --camera");
-	if (o->bg_flat >= 0 && (!o->chain || o->calibrate))
-		return cli_usage_error("solve", "--background goes with --chain and --camera (--calibrate "
+	if (!o->camera && !o->calibrate && !o->have_box)
+		return cli_usage_error("solve", "no camera: give --camera C.json, --calibrate N or --init-box BOX");
+	if (!!o->camera + !!o->calibrate + o->have_box > 1)
+		return cli_usage_error("solve", "--camera, --calibrate and --init-box each give the camera: one of them");
+	if ((o->bg_flat >= 0 || o->take.on) && (!o->chain || o->calibrate))
+		return cli_usage_error("solve", "--background goes with --chain, and not with --calibrate (it "
 				       "learns its own)");
 	if (o->chain && o->refine)
 		return cli_usage_error("solve", "--refine refines the planar solve: not with --chain");
@@ -291,8 +314,8 @@ static void write_chain_report(FILE *fp, const struct options *o, const struct m
 	 * silhouette, or minus the mean rms residual without a background */
 	fprintf(fp, "\"fit\":{\"measure\":\"%s\",\"prior\":%.6g,\"solved\":%.6g,\"reverted\":%d,"
 		"\"tracking_runs\":%d,\"tracking_runs_half_size\":%d},\n",
-		o->calibrate || o->bg_flat >= 0 ? "mean_iou" : "minus_rms_residual", sum->fit_prior, sum->fit_solved,
-		sum->reverted, sum->evaluations, sum->evaluations_coarse);
+		o->calibrate || o->bg_flat >= 0 || o->take.on ? "mean_iou" : "minus_rms_residual", sum->fit_prior,
+		sum->fit_solved, sum->reverted, sum->evaluations, sum->evaluations_coarse);
 	fputs("\"units\":{\"offset\":\"BVH file units\",\"axis\":\"world, at the first frame used\"},\n"
 	      "\"joints\":[\n", fp);
 	for (int k = 0; k < prior->n_joints; k++) {
@@ -393,7 +416,7 @@ static int run(const struct options *o)
 	/* The prior skeleton, its camera and capsules: the setup mocap track and mocapd use. */
 	struct body_options bo = { .skeleton = o->init, .camera = o->camera, .shape = o->shape,
 				   .init_frame = (size_t)o->init_frame, .no_chain = true,
-				   .camera_later = o->calibrate > 0 };
+				   .camera_later = o->calibrate > 0 || o->have_box };
 	struct trk_bg *bg = NULL;
 	uint8_t *fg = NULL;
 	unsigned fw = 0, fh = 0;
@@ -431,8 +454,10 @@ static int run(const struct options *o)
 			fprintf(stderr, "mocap solve: %s: cannot read frame %ld\n", o->video, vidx);
 			goto done;
 		}
-		if ((o->calibrate || o->bg_flat >= 0) && !bg) {
-			if (trk_bg_create(f->width, f->height, &bg)) {
+		if ((o->calibrate || o->bg_flat >= 0 || o->take.on) && !bg) {
+			if (trk_bg_create(f->width, f->height, &bg) ||
+			    (o->take.on && take_background_load("solve", o->video, &o->take, f->width, f->height, bg,
+								NULL, o->quiet))) {
 				cap_release(src, f);
 				goto done;
 			}
@@ -449,6 +474,11 @@ static int run(const struct options *o)
 				goto done;
 			}
 			continue;
+		}
+		if (o->have_box && idx == o->first &&
+		    init_box_camera("solve", o->box, bm.caps, bm.n_caps, world, f->width, f->height, &cam)) {
+			cap_release(src, f);
+			goto done;
 		}
 		if (o->calibrate && idx == o->first) {
 			/* the dancer in the pose of --init-frame: the camera from the silhouette */

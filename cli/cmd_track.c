@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "capture/capture.h"
+#include "cli/real_video.h"
 #include "common/atomic_file.h"
 #include "common/log.h"
 #include "common/xalloc.h"
@@ -98,10 +99,7 @@ static const char usage_text[] =
 struct options {
 	const char *video, *out, *init, *skeleton, *truth, *camera, *shape, *log, *background, *hold, *overlay;
 	const char *save_bg;
-	int take;                  /* --background take[...] */
-	long take_frames;
-	enum trk_bgtake_method take_method;
-	int take_no_fill, take_no_gain;
+	struct take_background take; /* --background take[...] */
 	long init_frame, iterations, calibrate;
 	double box[4];
 	int have_box;
@@ -112,58 +110,6 @@ struct options {
 	int predict, quiet, free_scale;
 };
 
-
-/* --background take[:N[:METHOD]]. Returns 0, or 2 after a one-line usage error. */
-static int parse_take(const char *spec, struct options *o)
-{
-	static const enum trk_bgtake_method methods[] = { TRK_BGTAKE_MODE, TRK_BGTAKE_RUN, TRK_BGTAKE_MEDIAN };
-	const char *p = spec + 4;
-
-	o->take = 1;
-	o->take_no_fill = o->take_no_gain = 0;
-	o->take_frames = 64;
-	o->take_method = TRK_BGTAKE_RUN;
-	if (!*p)
-		return 0;
-	p++;
-	if (*p != ':') {
-		char *end;
-
-		errno = 0;
-		o->take_frames = strtol(p, &end, 10);
-		if (end == p || errno || (*end && *end != ':') || o->take_frames < 2 || o->take_frames > 1024 ||
-		    o->take_frames % 2)
-			return cli_usage_error("track", "--background %s: expected take[:N[:METHOD]], N even in 2..1024",
-					       spec);
-		p = end;
-		if (!*p)
-			return 0;
-		p++;
-	} else {
-		p++;
-	}
-	for (size_t i = 0; i < sizeof(methods) / sizeof(methods[0]); i++) {
-		const char *name = trk_bgtake_method_name(methods[i]);
-		size_t len = strlen(name);
-
-		if (strncmp(p, name, len))
-			continue;
-		o->take_method = methods[i];
-		for (p += len; *p;) {
-			if (!strncmp(p, "-nofill", 7) && !o->take_no_fill)
-				o->take_no_fill = 1, p += 7;
-			else if (!strncmp(p, "-nogain", 7) && !o->take_no_gain)
-				o->take_no_gain = 1, p += 7;
-			else
-				break;
-		}
-		if (!*p)
-			return 0;
-		break;
-	}
-	return cli_usage_error("track", "--background %s: METHOD is run, mode or median, then optionally "
-			       "-nofill, -nogain", spec);
-}
 
 static int parse(int argc, char **argv, struct options *o)
 {
@@ -270,19 +216,17 @@ static int parse(int argc, char **argv, struct options *o)
 			break;
 		case O_BG:
 			o->background = optarg;
-			o->take = 0; /* the last --background counts */
+			o->take.on = 0; /* the last --background counts */
 			if (!strncmp(optarg, "take", 4) && (!optarg[4] || optarg[4] == ':') &&
-			    parse_take(optarg, o))
+			    take_background_parse("track", optarg, &o->take))
 				return 2;
 			break;
 		case O_SAVEBG: o->save_bg = optarg; break;
 		case O_HOLD: o->hold = optarg; break;
 		case O_OVERLAY: o->overlay = optarg; break;
 		case O_BOX:
-			if (sscanf(optarg, "%lf,%lf,%lf,%lf", &o->box[0], &o->box[1], &o->box[2], &o->box[3]) != 4 ||
-			    !(o->box[2] - o->box[0] >= 8 && o->box[3] - o->box[1] >= 8 && o->box[0] >= 0 && o->box[1] >= 0))
-				return cli_usage_error("track", "--init-box %s: expected X0,Y0,X1,Y1 pixels, at least 8 apart",
-						       optarg);
+			if (init_box_parse("track", optarg, o->box))
+				return 2;
 			o->have_box = 1;
 			break;
 		case O_SIL:
@@ -317,7 +261,7 @@ static int parse(int argc, char **argv, struct options *o)
 	/* options that would do nothing are refused rather than ignored */
 	if (o->reference_bank > 1 && !(o->reference > 0))
 		return cli_usage_error("track", "--reference-bank keeps references: give --reference W too");
-	if (o->save_bg && !o->take)
+	if (o->save_bg && !o->take.on)
 		return cli_usage_error("track", "--save-background writes the take's estimate: give --background take");
 	if (o->limb_search && !o->background && !o->calibrate)
 		return cli_usage_error("track", "--limb-search searches the silhouette: give --background or "
@@ -406,99 +350,6 @@ static int load_background(const char *spec, unsigned w, unsigned h, struct trk_
 done:
 	cap_close(src);
 	free(uri);
-	return rc;
-}
-
-/* --background take: a first pass over the take itself (trk_bgtake), and with
- * --save-background the estimate as a 3-frame mono Y4M to look at. */
-static int load_take_background(const struct options *o, unsigned w, unsigned h, struct trk_bg *bg)
-{
-	struct trk_bgtake_config cfg = { .width = w, .height = h, .max_frames = (unsigned)o->take_frames,
-					 .method = o->take_method, .no_fill = o->take_no_fill,
-					 .no_gain = o->take_no_gain };
-	struct trk_bgtake *bt = NULL;
-	struct cap_source *src = NULL;
-	struct atomic_file af = { 0 };
-	const struct frame *f;
-	size_t plane = (size_t)w * h, seen = 0;
-	float *mean = NULL, *spread = NULL, *support = NULL;
-	uint8_t *img = NULL;
-	char *uri = NULL;
-	int rc = -1, r;
-	struct timespec t0, t1;
-
-	clock_gettime(CLOCK_MONOTONIC, &t0);
-	if (trk_bgtake_create(&cfg, &bt))
-		goto done;
-	uri = xmalloc(strlen(o->video) + 8);
-	sprintf(uri, "file:%s", o->video);
-	if (cap_open(&(struct cap_config){ .uri = uri }, &src))
-		goto done;
-	while ((r = cap_next(src, -1, &f)) == 0) {
-		r = trk_bgtake_add(bt, f);
-		cap_release(src, f);
-		if (r) {
-			fprintf(stderr, "mocap track: %s: frame %zu: frame size changed\n", o->video, seen);
-			goto done;
-		}
-		seen++;
-	}
-	if (r != -ENODATA) {
-		fprintf(stderr, "mocap track: %s: cannot read frame %zu for the take's background\n", o->video, seen);
-		goto done;
-	}
-	if (seen < 2) {
-		fprintf(stderr, "mocap track: %s: --background take needs at least 2 frames, the take has %zu\n",
-			o->video, seen);
-		goto done;
-	}
-	mean = xcalloc(plane, sizeof(float));
-	spread = xcalloc(plane, sizeof(float));
-	support = xcalloc(plane, sizeof(float));
-	if (trk_bgtake_estimate(bt, bg, mean, spread, support))
-		goto done;
-	clock_gettime(CLOCK_MONOTONIC, &t1);
-	if (!o->quiet) {
-		size_t low = 0;
-
-		for (size_t k = 0; k < plane; k++)
-			low += support[k] < 0.5f;
-		fprintf(stderr, "track: background from %zu of the take's %zu frames (%s%s%s), %.1f %% of the pixels "
-			"under half support, %.0f ms\n", trk_bgtake_frames(bt), seen,
-			trk_bgtake_method_name(o->take_method), o->take_no_fill ? ", no fill" : "",
-			o->take_no_gain ? ", no gain" : "",
-			100.0 * (double)low / (double)plane,
-			1e3 * (double)(t1.tv_sec - t0.tv_sec) + 1e-6 * (double)(t1.tv_nsec - t0.tv_nsec));
-	}
-	if (o->save_bg) {
-		if (atomic_file_open(&af, o->save_bg))
-			goto done;
-		img = xmalloc(plane);
-		fprintf(af.fp, "YUV4MPEG2 W%u H%u F1:1 Ip A1:1 Cmono\n", w, h);
-		for (int which = 0; which < 3; which++) {
-			for (size_t k = 0; k < plane; k++) {
-				double v = which == 0 ? mean[k] : which == 1 ? 255.0 * support[k] : 3.0 * spread[k];
-
-				img[k] = (uint8_t)lround(v < 0 ? 0 : v > 255 ? 255 : v);
-			}
-			fprintf(af.fp, "FRAME\n");
-			fwrite(img, 1, plane, af.fp);
-		}
-		if (atomic_file_commit(&af)) {
-			fprintf(stderr, "mocap track: %s: cannot write the background\n", o->save_bg);
-			goto done;
-		}
-	}
-	rc = 0;
-done:
-	atomic_file_abort(&af);
-	cap_close(src);
-	trk_bgtake_destroy(bt);
-	free(uri);
-	free(mean);
-	free(spread);
-	free(support);
-	free(img);
 	return rc;
 }
 
@@ -646,8 +497,9 @@ static int run(const struct options *o)
 		}
 		if (!bg && (o->calibrate || o->background)) {
 			if (trk_bg_create(f->width, f->height, &bg) ||
-			    (o->take && load_take_background(o, f->width, f->height, bg)) ||
-			    (o->background && !o->take && load_background(o->background, f->width, f->height, bg))) {
+			    (o->take.on && take_background_load("track", o->video, &o->take, f->width, f->height, bg,
+								o->save_bg, o->quiet)) ||
+			    (o->background && !o->take.on && load_background(o->background, f->width, f->height, bg))) {
 				cap_release(src, f);
 				goto done;
 			}
@@ -685,21 +537,10 @@ static int run(const struct options *o)
 				cap_release(src, f);
 				goto done;
 			}
-			if (o->have_box) {
-				uint8_t *boxm = xcalloc((size_t)f->width * f->height, 1);
-
-				for (unsigned y = 0; y < f->height; y++)
-					for (unsigned x = 0; x < f->width; x++)
-						boxm[(size_t)y * f->width + x] = x >= o->box[0] && x <= o->box[2] &&
-										y >= o->box[1] && y <= o->box[3];
-				r = body_fit_camera(caps, n_caps, world, boxm, f->width, f->height, &cam);
-				free(boxm);
-				if (r) {
-					fprintf(stderr, "mocap track: --init-box outside the %ux%u frame\n", f->width,
-						f->height);
-					cap_release(src, f);
-					goto done;
-				}
+			if (o->have_box &&
+			    init_box_camera("track", o->box, caps, n_caps, world, f->width, f->height, &cam)) {
+				cap_release(src, f);
+				goto done;
 			}
 			if (o->calibrate) {
 				int nfg = trk_bg_foreground(bg, f, o->fg_threshold, fg);

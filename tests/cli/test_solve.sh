@@ -107,6 +107,38 @@ done
 	2>/dev/null
 [ $? = 2 ] || fail "--background flat:300: usage error"
 
+# Real video (no camera file, no empty frames): the camera from a hand-given box and the
+# background estimated from the take itself, the first 12 frames of the treadmill clip.
+# Measured: 5 joints solved, the tracker's mean IoU 0.528 -> 0.553, 100 tracking runs (73 at
+# half size), 4.2 s. Checked: the fit is an IoU and rose, and mocap track takes the skeleton.
+clip12=$MOCAP_DATA/video/treadmill_teenage-hooligan_320x240_gray_first12.y4m
+skel131=$MOCAP_DATA/bvh/cmu_131_01_mj_start-walk-stop.bvh
+if [ -f "$clip12" ] && [ -f "$skel131" ]; then
+	"$MOCAP" solve "$clip12" --init-bvh "$skel131" --init-box 107,10,232,239 --frames 0:12 --chain \
+		--background take -o "$t/tm.bvh" --report "$t/tm.json" 2> "$t/tm.err" \
+		|| fail "solve the treadmill excerpt: $(cat "$t/tm.err")"
+	grep -q "background from 12 of the take's 12 frames" "$t/tm.err" || fail "take background line: $(cat "$t/tm.err")"
+	if command -v python3 >/dev/null; then
+		python3 - "$t/tm.json" <<'PY' || fail "real-video chain report"
+import json, sys
+f = json.load(open(sys.argv[1]))["fit"]
+assert f["measure"] == "mean_iou" and f["solved"] > f["prior"] and f["tracking_runs_half_size"] > 0, f
+PY
+	fi
+	"$MOCAP" track "$clip12" --init "$skel131" --init-box 107,10,232,239 --background take --skeleton "$t/tm.bvh" \
+		-o "$t/tm-track.bvh" -q 2> "$t/tm.err" || fail "track with the skeleton solved on real video: $(cat "$t/tm.err")"
+	"$MOCAP" solve "$clip12" --init-bvh "$skel131" --init-box 107,10,232,239 --camera "$cam" --chain -o "$t/keep.bvh" \
+		2> "$t/err"
+	[ $? = 2 ] && grep -q -- "--init-box" "$t/err" || fail "--init-box with --camera: $(cat "$t/err")"
+	"$MOCAP" solve "$clip12" --init-bvh "$skel131" --init-box 107,10,232,239 --background take -o "$t/keep.bvh" \
+		2> "$t/err"
+	[ $? = 2 ] && grep -q -- "--chain" "$t/err" || fail "--background take without --chain: $(cat "$t/err")"
+	"$MOCAP" solve "$clip12" --init-bvh "$skel131" --init-box 107,10,2,3 --chain -o "$t/keep.bvh" 2> "$t/err"
+	[ $? = 2 ] && grep -q -- "--init-box 107,10,2,3" "$t/err" || fail "bad --init-box: $(cat "$t/err")"
+else
+	echo "skip: real video (no shared data)"
+fi
+
 # errors: exit non-zero, say what is wrong, keep an existing output
 echo keep > "$t/keep.bvh"
 "$MOCAP" solve "$t/hop.y4m" --init-bvh "$t/prior.bvh" --camera "$cam" --frames 5:6 -o "$t/keep.bvh" 2> "$t/err" \
