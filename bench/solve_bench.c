@@ -780,15 +780,23 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 	printf("| %-5s | %3d | %2d | %d of %d | %d | %5.1f (%4.1f) | %5.1f |", label, n, solved, within, measured, better,
 	       measured ? sum_abs / measured : 0, measured ? sum_prior / measured : 0, worst);
 	for (int i = 0; i < N_HINGES3D; i++) {
+		/* rank-1 axis (the rows) / bend axis (every method), degrees from the truth's */
 		int k = mo_find_joint(s->m, hinges3d[i]);
 		double ax[3], conf;
-		if (k < 0 || fits[k].status != SKEL_SOLVED || fits[k].axis_confidence < 0.5 ||
-		    true_axis(s->m, k, first, step, n, ax, &conf)) {
+		if (k < 0 || true_axis(s->m, k, first, step, n, ax, &conf)) {
 			printf("   -   |");
 			continue;
 		}
 		double c = fabs(ax[0] * fits[k].axis[0] + ax[1] * fits[k].axis[1] + ax[2] * fits[k].axis[2]);
-		printf(" %4.1f (%.2f) |", acos(fmin(1, c)) * 180 / M_PI, conf);
+		double cb = fabs(ax[0] * fits[k].bend_axis[0] + ax[1] * fits[k].bend_axis[1] + ax[2] * fits[k].bend_axis[2]);
+		if (fits[k].status == SKEL_SOLVED && fits[k].axis_confidence >= 0.5)
+			printf(" %.1f /", acos(fmin(1, c)) * 180 / M_PI);
+		else
+			printf(" - /");
+		/* the bend axis with its planarity and the bend it saw (not judged here: the
+		 * doc's table says where it means something) */
+		printf(" %.1f (%.2f, %.0f deg) |", acos(fmin(1, cb)) * 180 / M_PI, fits[k].bend_confidence,
+		       fits[k].bend_deg);
 	}
 	/* the tracker's 2D error with the perturbed skeleton and the solved one (same settings) */
 	struct trk_capsule *cs = calloc((size_t)s->n_caps, sizeof(*cs));

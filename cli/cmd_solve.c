@@ -316,7 +316,8 @@ static void write_chain_report(FILE *fp, const struct options *o, const struct m
 		"\"tracking_runs\":%d,\"tracking_runs_half_size\":%d},\n",
 		o->calibrate || o->bg_flat >= 0 || o->take.on ? "mean_iou" : "minus_rms_residual", sum->fit_prior,
 		sum->fit_solved, sum->reverted, sum->evaluations, sum->evaluations_coarse);
-	fputs("\"units\":{\"offset\":\"BVH file units\",\"axis\":\"world, at the first frame used\"},\n"
+	fputs("\"units\":{\"offset\":\"BVH file units\",\"axis\":\"world, at the first frame used\","
+	      "\"bend_axis\":\"world, at the first frame used\"},\n"
 	      "\"joints\":[\n", fp);
 	for (int k = 0; k < prior->n_joints; k++) {
 		const struct skel_chain_fit *f = &fits[k];
@@ -326,7 +327,10 @@ static void write_chain_report(FILE *fp, const struct options *o, const struct m
 			"\"q_free\":%d,\"conditioning\":%.4g,\"axis\":", skel_status_name(f->status), f->pixels,
 			f->pairs, f->rotation_deg, f->q_free, f->conditioning);
 		write_vec(fp, f->axis, 3);
-		fprintf(fp, ",\"axis_confidence\":%.4g,\"prior_offset\":", f->axis_confidence);
+		fprintf(fp, ",\"axis_confidence\":%.4g,\"bend_axis\":", f->axis_confidence);
+		write_vec(fp, f->bend_axis, 3);
+		fprintf(fp, ",\"bend_confidence\":%.4g,\"bend_deg\":%.4g,\"prior_offset\":", f->bend_confidence,
+			f->bend_deg);
 		write_vec(fp, prior->joints[k].offset, 3);
 		fputs(",\"offset\":", fp);
 		write_vec(fp, f->offset, 3);

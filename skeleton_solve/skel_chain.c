@@ -474,10 +474,11 @@ static int half_view_create(const struct view *full, int n, struct half_view *h)
 
 /* How well the plain tracker (no offset channels) follows view v's frames on skeleton m with
  * capsules caps: the mean intersection over union with the foreground (silhouette on), else
- * minus the mean rms residual; higher is better. */
+ * minus the mean rms residual; higher is better. vals (may be NULL) gets every frame's channel
+ * values, n_frames rows of m->n_channels. */
 static int track_fit(const struct skel_chain_config *cfg, const struct view *v, int n_frames,
 		     const struct mo_motion *m, const double *values0, const struct trk_capsule *caps, int n_caps,
-		     double *fit, double *record, const double *bound)
+		     double *fit, double *record, const double *bound, double *vals)
 {
 	int *map = xcalloc((size_t)m->n_channels + 1, sizeof(int)), n_free = 0, rc;
 	struct trk_body *body = NULL;
@@ -500,6 +501,9 @@ static int track_fit(const struct skel_chain_config *cfg, const struct view *v, 
 	}
 	for (int k = 0; k < n_free; k++)
 		rv[k] = values0[map[k]];
+	if (vals)
+		for (int j = 0; j < n_frames; j++)
+			memcpy(vals + (size_t)j * (size_t)m->n_channels, values0, (size_t)m->n_channels * sizeof(double));
 	if ((rc = trk_track_create(&tc, body, caps, n_caps, &tt)) || (sil && (rc = trk_track_set_background(tt, v->bg))) ||
 	    (rc = trk_track_start(tt, v->frames[0], rv, &c)))
 		goto done;
@@ -507,6 +511,8 @@ static int track_fit(const struct skel_chain_config *cfg, const struct view *v, 
 		struct trk_track_result res;
 		if ((rc = trk_track_step(tt, v->frames[j], rv, &c, &res)))
 			goto done;
+		for (int k = 0; vals && k < n_free; k++)
+			vals[(size_t)j * (size_t)m->n_channels + (size_t)map[k]] = rv[k];
 		sum += sil ? res.iou : -res.rms_residual;
 		if (record)
 			record[j] = sum;
@@ -551,14 +557,14 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 	skel_capsules_follow(skel, st->cur, cc, n_caps);
 	double *best_rec = xcalloc((size_t)n_frames, sizeof(double)), *rec = xcalloc((size_t)n_frames, sizeof(double));
 	const double *bound = cfg->abort_margin > 0 ? best_rec : NULL;
-	rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL);
+	rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL);
 	if (!sum->verified)
 		sum->fit_prior = best;
 	if (!rc && coarse) {
 		rc = half_view_create(full, n_frames, &half);
 		v = &half.v;
 		if (!rc)
-			rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL);
+			rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL);
 	}
 	for (unsigned sweep = 0; !rc && sweep < sweeps; sweep++, step *= 0.5) {
 		if (sweep == coarse && v != full) {
@@ -566,7 +572,7 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 			v = full;
 			memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 			skel_capsules_follow(skel, st->cur, cc, n_caps);
-			if ((rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL)))
+			if ((rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL)))
 				break;
 		}
 		for (int k = 0; !rc && k < skel->n_joints; k++) {
@@ -585,7 +591,7 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 						st->cur->joints[k].offset[i] = o[i] * (1 + sgn * step);
 					memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 					skel_capsules_follow(skel, st->cur, cc, n_caps);
-					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound);
+					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound, NULL);
 					sum->evaluations++;
 					sum->evaluations_coarse += v != full;
 					if (rc || !(f > best))
@@ -603,13 +609,100 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 		/* every sweep was coarse: the answer's fit on the caller's view */
 		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 		skel_capsules_follow(skel, st->cur, cc, n_caps);
-		rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, NULL, NULL);
+		rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, NULL, NULL, NULL);
 	}
 	sum->fit_solved = best;
 	half_view_destroy(&half);
 	free(cc);
 	free(best_rec);
 	free(rec);
+	return rc;
+}
+
+/* The bend axis of every joint with one child bone, from one tracking run on the answer
+ * (skeleton m, capsules caps): the child bone's direction relative to the parent, in world at
+ * frame 0, e_j = R_p0 R_pj^T R_kj o_c, sweeps a circle about a hinge's axis, so the axis is the
+ * normal of the plane the e_j span (the least eigenvector of their scatter). Unlike the rank-1
+ * fit of the relative rotations it is blind to the limb's twist about itself, which the image
+ * barely sees and which dominates the tracked rotations (docs/skeleton_solve.md). */
+static int bend_axes(const struct skel_chain_config *cfg, const struct view *v, int n_frames,
+		     const struct mo_motion *m, const double *values0, const struct trk_capsule *caps, int n_caps,
+		     struct skel_chain_fit *fits)
+{
+	int nj = m->n_joints, nc = m->n_channels, rc;
+	double *vals = xcalloc((size_t)n_frames * (size_t)nc + 1, sizeof(double)), fit;
+	struct mo_xform *w0 = xcalloc((size_t)nj, sizeof(*w0)), *wj = xcalloc((size_t)nj, sizeof(*wj));
+	int *child = xcalloc((size_t)nj, sizeof(int));
+	double *e = xcalloc((size_t)nj * (size_t)n_frames * 3 + 1, sizeof(double));
+
+	rc = track_fit(cfg, v, n_frames, m, values0, caps, n_caps, &fit, NULL, NULL, vals);
+	if (rc)
+		goto done;
+	/* the one child whose bone the joint turns; none for a joint with two (a pelvis) */
+	for (int k = 0; k < nj; k++)
+		child[k] = -1;
+	for (int c = 0; c < nj; c++) {
+		int p = m->joints[c].parent;
+		if (p >= 0 && norm3(m->joints[c].offset) > 0)
+			child[p] = child[p] == -1 ? c : -2;
+	}
+	mo_fk(m, vals, w0);
+	for (int j = 0; j < n_frames; j++) {
+		mo_fk(m, vals + (size_t)j * (size_t)nc, wj);
+		for (int k = 0; k < nj; k++) {
+			int p = m->joints[k].parent, c = child[k];
+			double rel[9], tmp[9], d[3];
+			if (p < 0 || c < 0)
+				continue;
+			mo_mat_transpose(wj[p].r, tmp);
+			mo_mat_mul(w0[p].r, tmp, rel);
+			mo_mat_mul(rel, wj[k].r, tmp);
+			mo_mat_vec(tmp, m->joints[c].offset, d);
+			double len = norm3(d);
+			for (int i = 0; i < 3; i++)
+				e[((size_t)k * (size_t)n_frames + (size_t)j) * 3 + (size_t)i] = d[i] / len;
+		}
+	}
+	for (int k = 0; k < nj; k++) {
+		const double *ek = e + (size_t)k * (size_t)n_frames * 3;
+		double mean[3] = { 0 }, sc[9] = { 0 }, lam[3], vec[9];
+		if (m->joints[k].parent < 0 || child[k] < 0)
+			continue;
+		for (int j = 0; j < n_frames; j++)
+			for (int i = 0; i < 3; i++)
+				mean[i] += ek[3 * j + i] / n_frames;
+		for (int j = 0; j < n_frames; j++)
+			for (int a = 0; a < 3; a++)
+				for (int b = 0; b < 3; b++)
+					sc[3 * a + b] += (ek[3 * j + a] - mean[a]) * (ek[3 * j + b] - mean[b]) / n_frames;
+		skel_eigen3(sc, lam, vec); /* vec's columns are the vectors (skel_private.h) */
+		int lo = 0, mid = 1, hi = 2;
+		for (int i = 0; i < 3; i++) {
+			if (lam[i] < lam[lo])
+				lo = i;
+			if (lam[i] > lam[hi])
+				hi = i;
+		}
+		mid = 3 - lo - hi;
+		if (lo == hi)
+			continue;
+		/* how far the child bone turned from its frame-0 direction at most */
+		double far = 0;
+		for (int j = 1; j < n_frames; j++) {
+			double c = ek[3 * j] * ek[0] + ek[3 * j + 1] * ek[1] + ek[3 * j + 2] * ek[2];
+			far = fmax(far, acos(fmax(-1, fmin(1, c))));
+		}
+		fits[k].bend_deg = far * 180 / M_PI;
+		fits[k].bend_confidence = lam[mid] > 0 ? 1 - fmax(lam[lo], 0) / lam[mid] : 0;
+		for (int i = 0; i < 3; i++)
+			fits[k].bend_axis[i] = vec[3 * i + lo];
+	}
+done:
+	free(vals);
+	free(w0);
+	free(wj);
+	free(child);
+	free(e);
 	return rc;
 }
 
@@ -769,9 +862,9 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
 		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
 		skel_capsules_follow(skel, st.cur, cc, n_caps);
-		rc = track_fit(cfg, &full, n_frames, skel, values0, caps, n_caps, &sum->fit_prior, NULL, NULL);
+		rc = track_fit(cfg, &full, n_frames, skel, values0, caps, n_caps, &sum->fit_prior, NULL, NULL, NULL);
 		if (!rc)
-			rc = track_fit(cfg, &full, n_frames, st.cur, values0, cc, n_caps, &sum->fit_solved, NULL, NULL);
+			rc = track_fit(cfg, &full, n_frames, st.cur, values0, cc, n_caps, &sum->fit_solved, NULL, NULL, NULL);
 		free(cc);
 		if (rc)
 			goto done;
@@ -793,6 +886,16 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		n_solved = 0;
 		for (int k = 0; k < nj; k++)
 			n_solved += fits[k].status == SKEL_SOLVED;
+	}
+	{
+		/* the bend axes from one more run on the answer (what the tracker will use) */
+		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
+		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+		skel_capsules_follow(skel, st.cur, cc, n_caps);
+		rc = bend_axes(cfg, &full, n_frames, st.cur, values0, cc, n_caps, fits);
+		free(cc);
+		if (rc)
+			goto done;
 	}
 	for (int k = 0; k < nj; k++)
 		memcpy(fits[k].offset, st.cur->joints[k].offset, sizeof(fits[k].offset));

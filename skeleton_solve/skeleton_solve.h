@@ -403,6 +403,13 @@ struct skel_chain_fit {
 	double axis[3];          /* rank-1 fit (skel_factor_hinge) of the relative rotations: the
 				  * hinge axis in world coordinates at frame 0 */
 	double axis_confidence;  /* its 1 - s2/s1 (1: a pure hinge) */
+	double bend_axis[3];     /* every joint with one child bone, whatever its status: the
+				  * normal of the plane the child bone's direction (relative to the
+				  * parent, world at frame 0) sweeps over a tracking run on the
+				  * answer; blind to the limb's twist about itself, which the rank-1
+				  * axis is not (docs/skeleton_solve.md) */
+	double bend_confidence;  /* 1 - lambda_min / lambda_mid of that scatter (1: planar) */
+	double bend_deg;         /* the child bone's largest turn from frame 0 in that run */
 	size_t pixels;           /* the joint's own support pixels at frame 0 */
 	double last_e;           /* |e| of the last pass (world units): how far it still moved */
 	double split;            /* |e(first half) - e(second half)|, last pass (INFINITY: a half

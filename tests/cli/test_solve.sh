@@ -74,6 +74,9 @@ assert f["measure"] == "mean_iou" and f["solved"] > f["prior"] and f["tracking_r
 assert 0 < f["tracking_runs_half_size"] < f["tracking_runs"], f
 solved = [j for j in r["joints"] if j["status"] == "solved"]
 assert solved, "no joint solved"
+# every joint with one child bone has a bend axis (a unit vector) and the bend it saw
+bends = [j for j in r["joints"] if j["bend_deg"] > 0]
+assert bends and all(abs(sum(x * x for x in j["bend_axis"]) - 1) < 1e-6 for j in bends), bends
 for j in r["joints"]:
     if j["status"] != "solved":
         assert j["offset"] == j["prior_offset"], j

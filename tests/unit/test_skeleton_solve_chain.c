@@ -139,6 +139,15 @@ int main(void)
 		mo_mat_vec(world[hip].r, x, ax);
 		double c = fabs(ax[0] * fits[knee].axis[0] + ax[1] * fits[knee].axis[1] + ax[2] * fits[knee].axis[2]);
 		fprintf(stderr, "knee axis error %.2f deg\n", acos(fmin(1, c)) * 180 / M_PI);
+		/* the bend axis (the plane the shin sweeps relative to the thigh): with one rotation
+		 * channel the knee can only bend about that axis, so whatever the tracking error
+		 * the plane is exact; this checks the computation (frames, parent, world at frame
+		 * 0), not the tracker. Measured 0.000 deg, planarity 1.0000, the shin turning by 49 deg. */
+		double cb = fabs(ax[0] * fits[knee].bend_axis[0] + ax[1] * fits[knee].bend_axis[1] +
+				 ax[2] * fits[knee].bend_axis[2]);
+		fprintf(stderr, "knee bend axis error %.3f deg, planarity %.4f, bend %.1f deg\n", acos(fmin(1, cb)) * 180 / M_PI,
+			fits[knee].bend_confidence, fits[knee].bend_deg);
+		CHECK(acos(fmin(1, cb)) * 180 / M_PI < 0.1 && fits[knee].bend_confidence > 0.99 && fits[knee].bend_deg > 30);
 		/* the thigh within 5 % (the issue's goal; the prior is 20 % off): measured 1.0 %
 		 * (8.08 against 8.00) */
 		CHECK(fabs(len / len0 - 1) < 0.05);
