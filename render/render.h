@@ -92,6 +92,25 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 		    struct rnd_body **out);
 void rnd_body_destroy(struct rnd_body *body); /* NULL is fine */
 
+/* A parsed shape file (see rnd_body_create): its rules in file order. */
+struct rnd_shape_rule {
+	char *glob;    /* fnmatch pattern on "Owner" or, if it holds a '/', "Owner/Child" */
+	double radius; /* world units, >= 0 (0 hides the bone) */
+	int line;      /* 1-based line of the file */
+};
+struct rnd_shape {
+	int n_rules;
+	struct rnd_shape_rule *rule;
+};
+/* Parses a shape file held in data[0..len) (need not be NUL-terminated). Returns 0 and
+ * sets *out, or -EINVAL logged as "path:LINE: reason". Thread: any. */
+int rnd_shape_parse(const uint8_t *data, size_t len, const char *path, struct rnd_shape **out);
+void rnd_shape_destroy(struct rnd_shape *shape); /* NULL is fine */
+/* The first rule matching the bone owner -> child ("cap" for a head cap), or NULL
+ * (also for a NULL shape). */
+const struct rnd_shape_rule *rnd_shape_match(const struct rnd_shape *shape, const char *owner,
+					     const char *child);
+
 /* World end points of a segment for a pose (world has one entry per joint). */
 void rnd_segment_world(const struct rnd_segment *s, const struct mo_xform *world, double a[3],
 		       double b[3]);

@@ -185,64 +185,19 @@ static double stature_of(const struct mo_motion *m, const double *bone_len, cons
 	return best / 1.45;
 }
 
-struct shape_rule {
-	char *glob;
-	double radius;
-	int line;
-};
-
-static int read_shape_file(const char *path, struct shape_rule **rules, int *n_rules)
+/* Reads and parses a shape file. */
+static int read_shape_file(const char *path, struct rnd_shape **shape)
 {
 	uint8_t *data;
 	size_t len;
 	int err = file_read_all(path, &data, &len);
-	char *p, *end;
-	int lineno = 0;
 
-	*rules = NULL;
-	*n_rules = 0;
+	*shape = NULL;
 	if (err < 0)
 		return err;
-	for (p = (char *)data; p < (char *)data + len; p = end + 1) {
-		char glob[256], extra[8];
-		double radius;
-		char *hash;
-		int got;
-
-		end = memchr(p, '\n', (size_t)((char *)data + len - p));
-		if (!end)
-			end = (char *)data + len;
-		*end = 0;
-		lineno++;
-		hash = strchr(p, '#');
-		if (hash)
-			*hash = 0;
-		got = sscanf(p, "%255s %lf %7s", glob, &radius, extra);
-		if (got <= 0)
-			continue;
-		if (got != 2 || !isfinite(radius) || radius < 0) {
-			log_error("%s:%d: expected 'GLOB RADIUS' with RADIUS >= 0", path, lineno);
-			err = -EINVAL;
-			break;
-		}
-		*rules = xreallocarray(*rules, (size_t)*n_rules + 1, sizeof(**rules));
-		(*rules)[*n_rules] = (struct shape_rule){xstrdup(glob), radius, lineno};
-		(*n_rules)++;
-	}
+	err = rnd_shape_parse(data, len, path, shape);
 	free(data);
 	return err;
-}
-
-static const struct shape_rule *match_rule(const struct shape_rule *rules, int n, const char *owner,
-					   const char *child)
-{
-	char both[512];
-
-	snprintf(both, sizeof(both), "%s/%s", owner, child);
-	for (int i = 0; i < n; i++)
-		if (fnmatch(rules[i].glob, strchr(rules[i].glob, '/') ? both : owner, 0) == 0)
-			return &rules[i];
-	return NULL;
 }
 
 static void add_segment(struct rnd_body *body, int owner, int child, const double a[3],
@@ -283,8 +238,8 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 		    struct rnd_body **out)
 {
 	struct rnd_body *body;
-	struct shape_rule *rules = NULL;
-	int n_rules = 0, n = m->n_joints, err = 0;
+	struct rnd_shape *shape = NULL;
+	int n = m->n_joints, err = 0;
 	struct mo_xform *world;
 	double *len;
 	bool *bone;
@@ -297,7 +252,7 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 		return -EINVAL;
 	}
 	if (shape_path) {
-		err = read_shape_file(shape_path, &rules, &n_rules);
+		err = read_shape_file(shape_path, &shape);
 		if (err < 0)
 			goto done;
 	}
@@ -333,13 +288,13 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 	for (int c = 0; c < n; c++) {
 		int p = m->joints[c].parent;
 		double v[3], radius;
-		const struct shape_rule *rule;
+		const struct rnd_shape_rule *rule;
 
 		if (len[c] < 1e-6 * body->stature)
 			continue;
 		radius = parts[part[c]].stature_frac * body->stature +
 			 parts[part[c]].length_frac * len[c];
-		rule = match_rule(rules, n_rules, m->joints[p].name, m->joints[c].name);
+		rule = rnd_shape_match(shape, m->joints[p].name, m->joints[c].name);
 		if (rule)
 			radius = rule->radius;
 		if (!(radius > 0))
@@ -355,7 +310,7 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 		int p = m->joints[j].parent;
 		double d[3] = {0, 1, 0}, a[3], b[3], h = body->stature, radius = 0.063 * h;
 		bool capped = false;
-		const struct shape_rule *rule;
+		const struct rnd_shape_rule *rule;
 
 		if (!is_head_joint(&m->joints[j]))
 			continue;
@@ -375,7 +330,7 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 				to_local(&world[j], w, d);
 			}
 		}
-		rule = match_rule(rules, n_rules, m->joints[j].name, "cap");
+		rule = rnd_shape_match(shape, m->joints[j].name, "cap");
 		if (rule)
 			radius = rule->radius;
 		if (!(radius > 0))
@@ -398,9 +353,7 @@ int rnd_body_create(const struct mo_motion *m, size_t frame0, const char *shape_
 	}
 	*out = body;
 done:
-	for (int i = 0; i < n_rules; i++)
-		free(rules[i].glob);
-	free(rules);
+	rnd_shape_destroy(shape);
 	return err;
 }
 

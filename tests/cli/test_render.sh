@@ -224,6 +224,22 @@ if "$MOCAP" render broken.bvh -o out.y4m --truth out.json 2>err.txt; then fail "
 grep -q 'broken.bvh:4' err.txt || fail "BVH error does not name file:line: $(cat err.txt)"
 [ "$(cat out.y4m)" = keep ] || fail "a failed render touched the existing output"
 [ ! -e out.json ] || fail "a failed render left a truth file"
+# Bad shape files (seen while moving the parser out for the fuzzer): a glob was cut at
+# 255 characters and the rest of the word read as the radius (255 a's then "5" was the
+# rule "a...a 5"), a NUL hid the rest of its line.
+long=$(head -c 255 /dev/zero | tr '\0' a)
+printf '# radii\n%s5\n' "$long" > long.shape
+printf 'Hips 3\nLeftUpLeg\0 junk 4\n' > nul.shape
+printf '\n\nHips 3 4\n' > extra.shape
+for sh in long.shape:2:GLOB nul.shape:2:NUL extra.shape:3:GLOB; do
+	f=${sh%%:*} want=${sh#*:}
+	if "$MOCAP" render "$bvh" -o out.y4m --shape "$f" -q --frames 1:2 2>err.txt; then
+		fail "$f accepted"
+	fi
+	[ "$(wc -l <err.txt)" -eq 1 ] && grep -q "$f:${want%%:*}: .*${want#*:}" err.txt ||
+		fail "$f: want one line naming $f:${want%%:*}: $(cat err.txt)"
+	[ "$(cat out.y4m)" = keep ] || fail "a bad shape file touched the existing output"
+done
 set +e
 "$MOCAP" render "$bvh" -o x.y4m --camera fisheye 2>err.txt; rc=$?
 set -e
