@@ -3,7 +3,6 @@
  * animation package interpolates keys (Catmull-Rom splines through the keys). */
 #include "cli/cli.h"
 
-#include <ctype.h>
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -31,23 +30,6 @@ static const char usage_text[] =
 	"--skeleton, --fps and --duration override the file. The output is written to a\n"
 	"temporary file and renamed: a failure never leaves a half-written SKETCH.bvh.\n";
 
-#define MAX_KEYS 1024
-
-struct curve {
-	int channel;
-	int line;
-	int n;
-	double t[MAX_KEYS], v[MAX_KEYS];
-};
-
-struct keys {
-	char skeleton[4096];
-	double fps, duration;
-	int n_curves;
-	struct curve *curves;   /* n_curves, grown as lines come */
-	char **lines;           /* channel text of each curve, resolved once the skeleton is known */
-};
-
 /* Catmull-Rom value at time x of the keys (t, v) (n >= 1, t increasing). */
 static double spline_at(const double *t, const double *v, int n, double x)
 {
@@ -71,124 +53,25 @@ static double spline_at(const double *t, const double *v, int n, double x)
 	       (s3 - s2) * h * m1;
 }
 
-static char *trim(char *s)
-{
-	char *e;
-
-	while (isspace((unsigned char)*s))
-		s++;
-	e = s + strlen(s);
-	while (e > s && isspace((unsigned char)e[-1]))
-		*--e = 0;
-	return s;
-}
-
-/* Parses "T:V T:V ..." into c; 0 or -EINVAL with a message in err. */
-static int parse_keys(char *s, struct curve *c, char *err, size_t err_len)
-{
-	char *tok, *save = NULL;
-
-	c->n = 0;
-	for (tok = strtok_r(s, " \t", &save); tok; tok = strtok_r(NULL, " \t", &save)) {
-		char *end;
-		double t, v;
-
-		t = strtod(tok, &end);
-		if (end == tok || *end != ':') {
-			snprintf(err, err_len, "key '%s' is not TIME:VALUE", tok);
-			return -EINVAL;
-		}
-		char *vs = end + 1;
-		v = strtod(vs, &end);
-		if (end == vs || *end || !isfinite(t) || !isfinite(v) || t < 0) {
-			snprintf(err, err_len, "key '%s' is not TIME:VALUE (time >= 0)", tok);
-			return -EINVAL;
-		}
-		if (c->n && t <= c->t[c->n - 1]) {
-			snprintf(err, err_len, "key times must increase ('%s' after %g)", tok, c->t[c->n - 1]);
-			return -EINVAL;
-		}
-		if (c->n == MAX_KEYS) {
-			snprintf(err, err_len, "more than %d keys", MAX_KEYS);
-			return -EINVAL;
-		}
-		c->t[c->n] = t;
-		c->v[c->n++] = v;
-	}
-	if (!c->n) {
-		snprintf(err, err_len, "no keys");
-		return -EINVAL;
-	}
-	return 0;
-}
-
-/* Reads the keys file; channel names stay text until the skeleton is read. Returns 0 or 1
- * (reported as "KEYS:LINE: reason"). */
-static int read_keys(const char *path, struct keys *k)
+/* Reads and parses the keys file; channel names stay text until the skeleton is read.
+ * Returns 0 or 1 (reported as "KEYS:LINE: reason"). */
+static int read_keys(const char *path, struct mo_keys **k)
 {
 	uint8_t *data;
 	size_t len;
-	char *line, *save = NULL;
-	int lineno = 0, rc = 1;
+	struct mo_error err;
+	int rc;
 
+	*k = NULL;
 	if (file_read_all(path, &data, &len))
 		return 1;
-	for (line = (char *)data; line; line = save) {
-		char err[256] = "";
-		char *hash, *sp, *p;
-
-		lineno++;
-		save = strchr(line, '\n');
-		if (save)
-			*save++ = 0;
-		if ((hash = strchr(line, '#')))
-			*hash = 0;
-		p = trim(line);
-		if (!*p)
-			continue;
-		sp = p + strcspn(p, " \t");
-		if (*sp)
-			*sp++ = 0;
-		sp = trim(sp);
-		if (!strcmp(p, "skeleton")) {
-			if (!*sp)
-				snprintf(err, sizeof(err), "skeleton needs a file");
-			else if (*sp == '/' || !strchr(path, '/'))
-				snprintf(k->skeleton, sizeof(k->skeleton), "%s", sp);
-			else
-				snprintf(k->skeleton, sizeof(k->skeleton), "%.*s/%s",
-					 (int)(strrchr(path, '/') - path), path, sp);
-		} else if (!strcmp(p, "fps") || !strcmp(p, "duration")) {
-			char *end;
-			double x = strtod(sp, &end);
-
-			if (end == sp || *end || !isfinite(x) || x <= 0 || x > 1e6)
-				snprintf(err, sizeof(err), "%s needs a positive number", p);
-			else if (*p == 'f')
-				k->fps = x;
-			else
-				k->duration = x;
-		} else if (strchr(p, '.')) {
-			k->curves = xreallocarray(k->curves, (size_t)k->n_curves + 1, sizeof(*k->curves));
-			k->lines = xreallocarray(k->lines, (size_t)k->n_curves + 1, sizeof(*k->lines));
-			struct curve *c = &k->curves[k->n_curves];
-
-			c->line = lineno;
-			k->lines[k->n_curves++] = xstrdup(p);
-			parse_keys(sp, c, err, sizeof(err));
-		} else {
-			snprintf(err, sizeof(err), "unknown setting '%s' (want skeleton, fps, duration "
-				 "or JOINT.CHANNEL keys)", p);
-		}
-		if (*err) {
-			fprintf(stderr, "mocap sketch: %s:%d: %s\n", path, lineno, err);
-			goto done;
-		}
-	}
-	rc = 0;
-done:
+	rc = mo_keys_parse(data, len, path, k, &err);
 	free(data);
-	return rc;
+	if (rc) {
+		fprintf(stderr, "mocap sketch: %s:%d: %s\n", path, err.line, err.msg);
+		return 1;
+	}
+	return 0;
 }
 
 /* Channel index of "JOINT.Xrotation" in m, or -1. */
@@ -221,10 +104,11 @@ int cmd_sketch(int argc, char **argv)
 		{ "help", no_argument, NULL, 'h' },
 		{ 0 },
 	};
-	struct keys k = { .fps = 0 };
-	const char *out = NULL, *skel_opt = NULL, *in;
-	double fps_opt = 0, dur_opt = 0, last = 0;
+	struct mo_keys *k = NULL;
+	const char *out = NULL, *skel_opt = NULL, *in, *skeleton;
+	double fps_opt = 0, dur_opt = 0, last = 0, fps, duration;
 	struct mo_motion *skel = NULL, *m = NULL;
+	int *channel = NULL;
 	int c, rc = 1;
 
 	if (cli_wants_help(argc, argv)) {
@@ -252,69 +136,65 @@ int cmd_sketch(int argc, char **argv)
 	in = argv[optind];
 	if (read_keys(in, &k))
 		goto done;
-	if (skel_opt)
-		snprintf(k.skeleton, sizeof(k.skeleton), "%s", skel_opt);
-	if (fps_opt)
-		k.fps = fps_opt;
-	if (dur_opt)
-		k.duration = dur_opt;
-	if (!k.fps)
-		k.fps = 30;
-	if (!*k.skeleton) {
+	skeleton = skel_opt ? skel_opt : k->skeleton;
+	fps = fps_opt ? fps_opt : k->fps ? k->fps : 30;
+	duration = dur_opt ? dur_opt : k->duration;
+	if (!skeleton || !*skeleton) {
 		fprintf(stderr, "mocap sketch: %s: no skeleton (a 'skeleton FILE.bvh' line or --skeleton)\n", in);
 		goto done;
 	}
-	if (!k.n_curves) {
+	if (!k->n_curves) {
 		fprintf(stderr, "mocap sketch: %s: no keys\n", in);
 		goto done;
 	}
-	if (mo_bvh_read(k.skeleton, NULL, &skel))
+	if (mo_bvh_read(skeleton, NULL, &skel))
 		goto done;
-	for (int i = 0; i < k.n_curves; i++) {
-		k.curves[i].channel = find_channel(skel, k.lines[i]);
-		if (k.curves[i].channel < 0) {
+	channel = xcalloc((size_t)k->n_curves, sizeof(*channel));
+	for (int i = 0; i < k->n_curves; i++) {
+		const struct mo_key_curve *ci = &k->curve[i];
+
+		channel[i] = find_channel(skel, ci->channel);
+		if (channel[i] < 0) {
 			fprintf(stderr, "mocap sketch: %s:%d: the skeleton %s has no channel %s\n", in,
-				k.curves[i].line, k.skeleton, k.lines[i]);
+				ci->line, skeleton, ci->channel);
 			goto done;
 		}
 		for (int j = 0; j < i; j++)
-			if (k.curves[j].channel == k.curves[i].channel) {
+			if (channel[j] == channel[i]) {
 				fprintf(stderr, "mocap sketch: %s:%d: %s already has keys (line %d)\n", in,
-					k.curves[i].line, k.lines[i], k.curves[j].line);
+					ci->line, ci->channel, k->curve[j].line);
 				goto done;
 			}
-		last = fmax(last, k.curves[i].t[k.curves[i].n - 1]);
+		last = fmax(last, ci->t[ci->n - 1]);
 	}
-	if (!k.duration)
-		k.duration = last;
-	size_t n = (size_t)floor(k.duration * k.fps + 1e-9) + 1;
+	if (!duration)
+		duration = last;
+	size_t n = (size_t)floor(duration * fps + 1e-9) + 1;
 	if (n > 10u * 1000 * 1000) {
-		fprintf(stderr, "mocap sketch: %s: %g s at %g fps is too long\n", in, k.duration, k.fps);
+		fprintf(stderr, "mocap sketch: %s: %g s at %g fps is too long\n", in, duration, fps);
 		goto done;
 	}
 
 	m = mo_motion_clone(skel);
 	mo_motion_set_frames(m, n);
-	m->frame_time = 1.0 / k.fps;
+	m->frame_time = 1.0 / fps;
 	for (size_t f = 0; f < n; f++) {
 		double *v = mo_frame(m, f);
 
 		for (int ch = 0; ch < m->n_channels; ch++)
 			v[ch] = skel->n_frames ? mo_frame(skel, 0)[ch] : 0;
-		for (int i = 0; i < k.n_curves; i++)
-			v[k.curves[i].channel] = spline_at(k.curves[i].t, k.curves[i].v, k.curves[i].n,
-							   (double)f / k.fps);
+		for (int i = 0; i < k->n_curves; i++)
+			v[channel[i]] = spline_at(k->curve[i].t, k->curve[i].v, k->curve[i].n,
+						  (double)f / fps);
 	}
 	if (mo_bvh_write(m, out))
 		goto done;
 	fprintf(stderr, "mocap sketch: wrote %s (%zu frames at %g fps, %d keyed channels)\n", out, n,
-		k.fps, k.n_curves);
+		fps, k->n_curves);
 	rc = 0;
 done:
-	for (int i = 0; i < k.n_curves; i++)
-		free(k.lines[i]);
-	free(k.lines);
-	free(k.curves);
+	free(channel);
+	mo_keys_destroy(k);
 	mo_motion_destroy(skel);
 	mo_motion_destroy(m);
 	return rc;

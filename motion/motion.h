@@ -109,6 +109,27 @@ int mo_bvh_parse(const uint8_t *data, size_t len, const struct mo_bvh_options *o
 /* Reads a file; on failure logs "path:line: reason" and returns a negative errno. */
 int mo_bvh_read(const char *path, const struct mo_bvh_options *opt, struct mo_motion **out);
 
+/* A sketch keys file (mocap sketch): lines "skeleton FILE.bvh", "fps N", "duration SEC"
+ * and "JOINT.CHANNEL T:V T:V ..." (seconds, increasing; at most 1024 keys), '#' comments. */
+struct mo_key_curve {
+	char *channel;  /* "JOINT.CHANNEL" as written; resolved against a skeleton later */
+	int line;       /* 1-based line of the keys file */
+	int n;          /* keys, >= 1 */
+	double *t, *v;  /* n times (s, increasing, >= 0) and values (finite) */
+};
+struct mo_keys {
+	char *skeleton;        /* the last skeleton line, relative to path's folder, or NULL */
+	double fps, duration;  /* 0 where the file gives none */
+	int n_curves;
+	struct mo_key_curve *curve;
+};
+/* Parses a keys file held in data[0..len) (need not be NUL-terminated); path places a
+ * relative skeleton and may be NULL. Returns 0 and sets *out, or -EINVAL and fills *err
+ * (never logs). */
+int mo_keys_parse(const uint8_t *data, size_t len, const char *path, struct mo_keys **out,
+		  struct mo_error *err);
+void mo_keys_destroy(struct mo_keys *k); /* NULL is fine */
+
 /* Writes the safe form (see mo_bvh.c) to a stream. Returns 0 or -EIO. */
 int mo_bvh_write_stream(const struct mo_motion *m, void *file /* FILE * */);
 /* Writes to path through a temporary + fsync + rename ("-" is stdout).

@@ -79,5 +79,25 @@ expect_error 'bad.keys:3: the skeleton .* has no channel Nope.Xrotation' 'fps 30
 expect_error 'bad.keys:2: unknown setting' 'tempo 3'
 expect_error 'bad.keys:3: LeftLeg.Xrotation already has keys (line 2)' 'LeftLeg.Xrotation 0:1' 'LeftLeg.Xrotation 1:1'
 expect_error 'no keys' 'fps 30'
+# Seen while moving the parser out for the fuzzer: a NUL byte silently dropped the rest
+# of the file.
+printf 'skeleton %s\nLeftLeg.Xrotation 0:1\0\nNope.Xrotation 0:1\n' "$skel" >"$T/nul.keys"
+"$MOCAP" sketch "$T/nul.keys" -o "$T/out.bvh" 2>"$T/err" && fail "a NUL byte accepted"
+grep -q 'nul.keys:2: a NUL byte' "$T/err" || fail "NUL: message $(cat "$T/err")"
+[ "$(cat "$T/out.bvh")" = keep ] || fail "NUL: the output was touched"
+# Each keys line once took a fixed 16 KB for 1024 keys: 100000 one-key lines needed
+# 1.6 GB before any check ran. Now they cost their text (peak RSS well under 300 MB,
+# ASan's included); the error names the first unknown channel.
+awk 'BEGIN { for (i = 0; i < 100000; i++) printf "J%d.Xrotation 0:1\n", i }' >"$T/many.keys"
+python3 - "$MOCAP" "$T/many.keys" "$skel" "$T/out.bvh" "$T/err" <<'EOF' || fail "100000 keys lines"
+import resource, subprocess, sys
+mocap, keys, skel, out, err = sys.argv[1:]
+with open(err, "w") as e:
+    rc = subprocess.call([mocap, "sketch", keys, "--skeleton", skel, "-o", out], stderr=e)
+peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+msg = open(err).read()
+assert rc == 1 and "many.keys:1: the skeleton" in msg and "no channel J0.Xrotation" in msg, (rc, msg[:300])
+assert peak_mb < 300, f"peak RSS {peak_mb:.0f} MB"
+EOF
 ls -a "$T" | grep -q '\.tmp\.' && fail "a temporary file was left"
 echo PASS
