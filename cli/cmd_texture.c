@@ -85,7 +85,7 @@ struct args {
 	struct tex_options o;
 	bool pca;                  /* --method pca */
 	struct tex_pca_options po;
-	uint8_t *config_text[8];   /* config files read; the settings point into them */
+	struct tex_config *config[8]; /* config files read; the settings point into them */
 	int n_config;
 };
 
@@ -239,42 +239,38 @@ static int set_option(struct args *a, const char *name, const char *val, int dep
 #undef NEED_VAL
 }
 
-/* Config lines "name value" or "name = value"; the text stays alive for the values. */
+/* Reads a config file (see tex_config_parse) and applies its settings in order; the
+ * parsed text stays alive for the values. */
 static int read_config(const char *path, struct args *a, int depth)
 {
+	struct tex_config *cfg;
+	struct mo_error err;
 	uint8_t *data;
 	size_t len;
-	char *line, *save = NULL;
-	int lineno = 0;
+	int rc;
 
 	if (depth > 4 || a->n_config == 8)
 		return cli_usage_error("texture", "%s: too many or too deeply nested --config files",
 				       path);
 	if (file_read_all(path, &data, &len))
 		return 1;
-	a->config_text[a->n_config++] = data;   /* freed at the end: settings point into it */
-	for (line = strtok_r((char *)data, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
-		char *name, *val, *hash = strchr(line, '#'), *end;
-		int rc;
+	rc = tex_config_parse(data, len, &cfg, &err);
+	free(data);
+	if (rc) {
+		fprintf(stderr, "mocap texture: %s:%d: %s\n", path, err.line, err.msg);
+		return 1;
+	}
+	a->config[a->n_config++] = cfg; /* freed at the end: settings point into it */
+	for (int i = 0; i < cfg->n; i++) {
+		const struct tex_config_setting *st = &cfg->setting[i];
 
-		lineno++;
-		if (hash)
-			*hash = 0;
-		name = line + strspn(line, " \t\r");
-		if (!*name)
-			continue;
-		end = name + strcspn(name, " \t\r=");
-		val = end + strspn(end, " \t\r=");
-		*end = 0;
-		for (char *t = val + strlen(val); t > val && strchr(" \t\r", t[-1]); )
-			*--t = 0;
-		if (!strcmp(name, "data") && a->n_data < MAX_TAKES && *val) {
-			a->data[a->n_data++] = val;
+		if (!strcmp(st->name, "data") && a->n_data < MAX_TAKES && st->value) {
+			a->data[a->n_data++] = st->value;
 			continue;
 		}
-		rc = set_option(a, name, *val ? val : NULL, depth);
+		rc = set_option(a, st->name, st->value, depth);
 		if (rc) {
-			fprintf(stderr, "mocap texture: %s:%d: in this setting\n", path, lineno);
+			fprintf(stderr, "mocap texture: %s:%d: in this setting\n", path, st->line);
 			return rc;
 		}
 	}
@@ -417,6 +413,17 @@ int cmd_texture(int argc, char **argv)
 
 		if (file_read_all(a.map, &map_text, &len))
 			goto done;
+		/* The map is parsed as a C string: a NUL would hide the rest of the file. */
+		const uint8_t *nul = memchr(map_text, 0, len);
+		if (nul) {
+			int line = 1;
+
+			for (const uint8_t *q = map_text; q < nul; q++)
+				line += *q == '\n';
+			fprintf(stderr, "mocap texture: %s:%d: a NUL byte (not a text file?)\n", a.map,
+				line);
+			goto done;
+		}
 	}
 	if ((rc = select_channels(sketch, a.sketch, "match", a.match, &match, &n_match)) ||
 	    (a.synth && (rc = select_channels(sketch, a.sketch, "synthesize", a.synth, &synth, &n_synth))) ||
@@ -509,6 +516,6 @@ done:
 	}
 	free(match), free(synth), free(tex), free(role), free(needed), free(map_text);
 	for (int i = 0; i < a.n_config; i++)
-		free(a.config_text[i]);
+		tex_config_destroy(a.config[i]);
 	return rc;
 }

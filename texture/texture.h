@@ -12,6 +12,7 @@
 #pragma once
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "motion/motion.h"
 
@@ -231,6 +232,27 @@ void tex_result_info(const struct tex_result *r, int i, struct tex_path_info *in
  * after (5.12-5.13), texturing before and after on the first textured channel (5.10).
  * Each file is written whole or not at all. Returns 0 or a negative errno (logged). */
 int tex_plot(const struct tex_result *r, const struct tex_problem *pb, const char *dir);
+
+/* --- config file ------------------------------------------------------------------- */
+
+/* A config file of mocap texture: one "name value" or "name = value" setting per line,
+ * '#' starts a comment, blank lines are skipped (but counted). What a name means is the
+ * caller's (the same names as the command line's options). */
+struct tex_config_setting {
+	const char *name;  /* non-empty, without blanks, '=' or '#' */
+	const char *value; /* trimmed, or NULL if the line has none */
+	int line;          /* 1-based line of the file */
+};
+struct tex_config {
+	int n;
+	struct tex_config_setting *setting; /* n, in file order */
+	char *text;                         /* the strings above point into it */
+};
+/* Parses a config file held in data[0..len) (need not be NUL-terminated). Returns 0 and
+ * sets *out, or -EINVAL and fills *err (never logs). */
+int tex_config_parse(const uint8_t *data, size_t len, struct tex_config **out,
+		     struct mo_error *err);
+void tex_config_destroy(struct tex_config *cfg); /* NULL is fine */
 
 /* --- channel pairing ------------------------------------------------------------------ */
 

@@ -119,4 +119,20 @@ printf 'UpperLeg_L NoSuchJoint\n' >"$T/bad.map"
 expect_error 1 "map line 1" "${common[@]}" --map "$T/bad.map"
 expect_error 1 "foot joint 'Nope' matches no joint" "${common[@]}" --plant-feet Nope
 expect_error 2 "nothing to do" --data "$data" --sketch "$sketch" --match 'UpperLeg_L.Yrotation'
+# Config and map files (seen while moving the config parser into texture/ for the
+# fuzzer): blank lines were not counted, so errors named the wrong line; "= 3" ran as an
+# option with an empty name; a NUL byte silently dropped the rest of the file.
+printf 'paths 1\n\n\nblend x\n' >"$T/blank.conf"
+expect_error 2 "blank.conf:4: in this setting" "${common[@]}" --config "$T/blank.conf"
+printf 'paths 1\n= 3\n' >"$T/noname.conf"
+expect_error 1 "noname.conf:2: expected 'name value'" "${common[@]}" --config "$T/noname.conf"
+printf 'paths 1\0\nblend x\n' >"$T/nul.conf"
+expect_error 1 "nul.conf:1: a NUL byte" "${common[@]}" --config "$T/nul.conf"
+printf 'UpperLeg_L UpperLeg_L\n\0LowerLeg_L NoSuchJoint\n' >"$T/nul.map"
+expect_error 1 "nul.map:2: a NUL byte" "${common[@]}" --map "$T/nul.map"
+for spec in "--config noname.conf" "--config nul.conf" "--map nul.map"; do
+	set -- $spec
+	n=$("$MOCAP" texture "${common[@]}" "$1" "$T/$2" -o "$T/keep.bvh" 2>&1 >/dev/null | wc -l)
+	[ "$n" -eq 1 ] || fail "$2: $n lines of error, want one"
+done
 exit 0
