@@ -15,6 +15,7 @@
 #include "texture/synth.h"
 
 #define MAX_STEPS 100000
+#define MAX_FRAMES 1000000
 
 static const char usage_text[] =
 	"usage: mocap synth --data WALK.bvh [--steps STEPS.json | --seconds S]\n"
@@ -218,6 +219,12 @@ int cmd_synth(int argc, char **argv)
 		goto done;
 	}
 	double ft = data->frame_time;
+	/* Checked before the conversion: a double past size_t's range is undefined there. */
+	if (a.seconds / ft > MAX_FRAMES) {
+		fprintf(stderr, "mocap synth: --seconds %g is %.3g frames, at most %d\n", a.seconds,
+			a.seconds / ft, MAX_FRAMES);
+		goto done;
+	}
 	size_t n = a.seconds > 0 ? (size_t)(a.seconds / ft + 0.5) : syn_model_data(m)->n_frames;
 	int ns;
 	st = xmalloc(sizeof(*st) * MAX_STEPS);
@@ -248,6 +255,13 @@ int cmd_synth(int argc, char **argv)
 	}
 	if (n < 2) {
 		fprintf(stderr, "mocap synth: the result would have %zu frames\n", n);
+		goto done;
+	}
+	/* The synthesis holds every frame of every channel several times over: a longer
+	 * result would end in an out-of-memory abort instead of an error. */
+	if (n > MAX_FRAMES) {
+		fprintf(stderr, "mocap synth: the result would have %zu frames (%.0f s), at most %d\n",
+			n, (double)n * ft, MAX_FRAMES);
 		goto done;
 	}
 	for (long i = 0; i < a.count; i++) {

@@ -125,8 +125,10 @@ uint64_t syn_model_evaluations(const struct syn_model *m);
  * steps of each foot. */
 int syn_continue_steps(const struct syn_model *m, size_t n_frames, struct syn_step *steps,
 		       int max);
+#define SYN_MAX_STEP_SECONDS 1e6
 /* Parses footsteps as JSON: {"steps": [{"foot": "left"|"right", "pos": [x, y, z],
- * "start": SECONDS, "duration": SECONDS}, ...]} (times to frames at frame_time).
+ * "start": SECONDS, "duration": SECONDS}, ...]} (times to frames at frame_time; every
+ * step ends within SYN_MAX_STEP_SECONDS).
  * Returns the count, or -EINVAL with "line N: reason" in err. */
 int syn_parse_steps(const char *text, size_t len, double frame_time, struct syn_step *steps,
 		    int max, char *err, size_t err_len);

@@ -126,6 +126,10 @@ static int step(struct js *j, double ft, struct syn_step *st)
 		return -EINVAL;
 	if (st->foot < 0 || !have_pos || !(start >= 0) || !(dur > 0))
 		return fail(j, "a step needs foot, pos [x, y, z], start >= 0 and duration > 0");
+	/* A time past the frame counter's range once turned into a garbage frame number and
+	 * the synthesis then asked for exabytes; a million seconds is past any real take. */
+	if (!(start + dur <= SYN_MAX_STEP_SECONDS) || !((start + dur) / ft < 1e15))
+		return fail(j, "a step must end within 1e6 s");
 	st->start = (size_t)llround(start / ft);
 	st->end = st->start + (size_t)fmax(1, llround(dur / ft));
 	return 0;

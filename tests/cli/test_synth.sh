@@ -50,6 +50,18 @@ cp "$T/a.bvh" "$T/keep.bvh"
 [ $? -eq 1 ] || fail "a bad steps file does not fail with 1"
 grep -q "bad.json:2: foot must be" "$T/err" || { cat "$T/err"; fail "error does not name file and line"; }
 cmp -s "$T/a.bvh" "$T/keep.bvh" || fail "a failed run changed the existing output"
+# Found by trying what the steps fuzzer accepted: a step at 1e300 s became a garbage
+# frame number and the synthesis aborted on an exabyte allocation; --seconds 1e300 was an
+# undefined double-to-size_t conversion. Now one line each, exit 1, output kept.
+printf '{"steps": [\n {"foot": "left", "pos": [0, 0, 0], "start": 1e300, "duration": 1}]}\n' >"$T/huge.json"
+"$MOCAP" synth --data "$data" --steps "$T/huge.json" -o "$T/a.bvh" 2>"$T/err"
+[ $? -eq 1 ] || fail "a step at 1e300 s does not fail with 1"
+[ "$(wc -l <"$T/err")" -eq 1 ] && grep -q "huge.json:2: a step must end within 1e6 s" "$T/err" ||
+	{ cat "$T/err"; fail "huge step: want one line naming file and line"; }
+"$MOCAP" synth --data "$data" --seconds 1e300 -o "$T/a.bvh" 2>"$T/err"
+[ $? -eq 1 ] || fail "--seconds 1e300 does not fail with 1"
+grep -q "at most 1000000" "$T/err" || { cat "$T/err"; fail "--seconds 1e300: no limit named"; }
+cmp -s "$T/a.bvh" "$T/keep.bvh" || fail "a failed run changed the existing output"
 "$MOCAP" synth --data "$T/nope.bvh" -o "$T/a.bvh" 2>"$T/err" && fail "missing data accepted"
 grep -q "nope.bvh" "$T/err" || fail "missing data file not named"
 exit 0
