@@ -12,6 +12,8 @@
 
 #include "common/xalloc.h"
 
+#define MAX_KEY_TIME 1e6  /* seconds: 11 days of sketch */
+#define MAX_KEY_VALUE 1e9 /* degrees or BVH units */
 #define MAX_KEYS 1024
 
 static int fail(struct mo_error *err, int line, const char *fmt, ...)
@@ -54,8 +56,12 @@ static int parse_curve(char *s, struct mo_key_curve *c, struct mo_error *err)
 			return fail(err, c->line, "key '%s' is not TIME:VALUE", tok);
 		vs = end + 1;
 		v = strtod(vs, &end);
-		if (end == vs || *end || !isfinite(t) || !isfinite(v) || t < 0)
-			return fail(err, c->line, "key '%s' is not TIME:VALUE (time >= 0)", tok);
+		/* bounded so the spline through the keys stays finite (values near 1e308
+		 * overflowed it, and the BVH writer refused the result without naming the line) */
+		if (end == vs || *end || !isfinite(t) || !isfinite(v) || t < 0 || t > MAX_KEY_TIME ||
+		    fabs(v) > MAX_KEY_VALUE)
+			return fail(err, c->line, "key '%s' is not TIME:VALUE (0 <= time <= %g s, |value| <= %g)",
+				    tok, MAX_KEY_TIME, MAX_KEY_VALUE);
 		if (c->n && t <= c->t[c->n - 1])
 			return fail(err, c->line, "key times must increase ('%s' after %g)", tok,
 				    c->t[c->n - 1]);

@@ -15,6 +15,7 @@
 
 /* Longest glob kept; a longer word is an error, not a silently shortened pattern. */
 #define MAX_GLOB 255
+#define MAX_RADIUS 1e6 /* BVH units */
 
 static bool is_blank(char c)
 {
@@ -51,7 +52,9 @@ static bool parse_radius(const char *w, size_t len, double *out)
 	memcpy(buf, w, len);
 	buf[len] = 0;
 	*out = strtod(buf, &end);
-	return end == buf + len && isfinite(*out) && *out >= 0;
+	/* bounded so its square stays finite in the ray cast (a 1e300 radius silently dropped
+	 * the segment from the render) */
+	return end == buf + len && isfinite(*out) && *out >= 0 && *out <= MAX_RADIUS;
 }
 
 int rnd_shape_parse(const uint8_t *data, size_t len, const char *path, struct rnd_shape **out)
@@ -81,7 +84,7 @@ int rnd_shape_parse(const uint8_t *data, size_t len, const char *path, struct rn
 		if (n == 0)
 			continue;
 		if (n != 2 || !parse_radius(w[1], wl[1], &radius)) {
-			log_error("%s:%d: expected 'GLOB RADIUS' with RADIUS >= 0", path, lineno);
+			log_error("%s:%d: expected 'GLOB RADIUS' with 0 <= RADIUS <= %g", path, lineno, MAX_RADIUS);
 			goto fail;
 		}
 		if (wl[0] > MAX_GLOB) {

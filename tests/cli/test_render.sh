@@ -231,7 +231,9 @@ long=$(head -c 255 /dev/zero | tr '\0' a)
 printf '# radii\n%s5\n' "$long" > long.shape
 printf 'Hips 3\nLeftUpLeg\0 junk 4\n' > nul.shape
 printf '\n\nHips 3 4\n' > extra.shape
-for sh in long.shape:2:GLOB nul.shape:2:NUL extra.shape:3:GLOB; do
+# a radius of 1e300 silently dropped its segment from the render (its square is inf)
+printf 'Hips 1e300\n' > huge.shape
+for sh in long.shape:2:GLOB nul.shape:2:NUL extra.shape:3:GLOB huge.shape:1:RADIUS; do
 	f=${sh%%:*} want=${sh#*:}
 	if "$MOCAP" render "$bvh" -o out.y4m --shape "$f" -q --frames 1:2 2>err.txt; then
 		fail "$f accepted"

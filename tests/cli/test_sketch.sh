@@ -79,6 +79,10 @@ expect_error 'bad.keys:3: the skeleton .* has no channel Nope.Xrotation' 'fps 30
 expect_error 'bad.keys:2: unknown setting' 'tempo 3'
 expect_error 'bad.keys:3: LeftLeg.Xrotation already has keys (line 2)' 'LeftLeg.Xrotation 0:1' 'LeftLeg.Xrotation 1:1'
 expect_error 'no keys' 'fps 30'
+# values near 1e308 overflowed the spline (the BVH writer then refused the frames without
+# naming the keys line), and times are bounded as the synth steps are
+expect_error 'bad.keys:2: .*not TIME:VALUE (0 <= time <= 1e+06 s' 'LeftUpLeg.Xrotation 0:1e308 1:-1e308 2:1e308'
+expect_error 'bad.keys:2: .*not TIME:VALUE' 'LeftUpLeg.Xrotation 0:1 2e6:3'
 # Seen while moving the parser out for the fuzzer: a NUL byte silently dropped the rest
 # of the file.
 printf 'skeleton %s\nLeftLeg.Xrotation 0:1\0\nNope.Xrotation 0:1\n' "$skel" >"$T/nul.keys"
