@@ -155,6 +155,31 @@ static struct trk_camera level_camera(const struct trk_camera *cam, unsigned l)
 	return c;
 }
 
+/* Per joint, the map from its frame to camera coordinates times the level's scale (the
+ * camera coordinates themselves under perspective: project_point divides), for the joints'
+ * world transforms `world`. */
+static void joint_maps_of(struct trk_track *t, const struct mo_xform *world, const struct trk_camera *c)
+{
+	for (int j = 0; j < t->n_joints; j++) {
+		double r[9], tt[3];
+
+		mo_mat_mul(c->r, world[j].r, r);
+		mo_mat_vec(c->r, world[j].t, tt);
+		double sc = c->focal > 0 ? 1 : c->scale;
+
+		for (int i = 0; i < 9; i++)
+			t->m[j][i] = sc * r[i];
+		for (int i = 0; i < 3; i++)
+			t->m[j][9 + i] = sc * (tt[i] + c->t[i]);
+	}
+}
+
+/* The same for the chain's current linearization point. */
+static void joint_maps(struct trk_track *t, const struct trk_camera *c)
+{
+	joint_maps_of(t, trk_chain_world(t->chain), c);
+}
+
 /* A point of a joint's frame to the image through that joint's map (joint_maps): the pixel
  * and the depth trk_chain_add takes. */
 static inline void project_point(const double *m, const float *p, const struct trk_camera *c, double img[2],
@@ -398,16 +423,7 @@ static void reference_visibility(struct trk_track *t)
 		struct ref_support *r = &t->ref[l];
 		struct trk_camera c = level_camera(&t->cam, l);
 
-		for (int j = 0; j < t->n_joints; j++) {
-			double rr[9], tt[3], sc = c.focal > 0 ? 1 : c.scale;
-
-			mo_mat_mul(c.r, t->world[j].r, rr);
-			mo_mat_vec(c.r, t->world[j].t, tt);
-			for (int i = 0; i < 9; i++)
-				t->m[j][i] = sc * rr[i];
-			for (int i = 0; i < 3; i++)
-				t->m[j][9 + i] = sc * (tt[i] + c.t[i]);
-		}
+		joint_maps_of(t, t->world, &c);
 		for (size_t i = 0; i < r->n; i++) {
 			double img[2], z;
 			float n[3];
@@ -568,16 +584,7 @@ static void bank_visibility(struct trk_track *t)
 		const struct level_support *s = &t->sup[l];
 		struct trk_camera c = level_camera(&t->cam, l);
 
-		for (int j = 0; j < t->n_joints; j++) {
-			double rr[9], tt[3], sc = c.focal > 0 ? 1 : c.scale;
-
-			mo_mat_mul(c.r, t->world[j].r, rr);
-			mo_mat_vec(c.r, t->world[j].t, tt);
-			for (int i = 0; i < 9; i++)
-				t->m[j][i] = sc * rr[i];
-			for (int i = 0; i < 3; i++)
-				t->m[j][9 + i] = sc * (tt[i] + c.t[i]);
-		}
+		joint_maps_of(t, t->world, &c);
 		for (int j = 0; j < t->n_joints; j++) {
 			if (t->bank_sel[j] < 0)
 				continue;
@@ -1052,27 +1059,6 @@ int trk_track_guess(struct trk_track *t, const double *values, const struct trk_
 	t->guess_cam = *cam;
 	t->have_guess = 1;
 	return 0;
-}
-
-/* Per joint, the map from its frame to image-scaled camera coordinates at the estimate (camera
- * coordinates under perspective). */
-static void joint_maps(struct trk_track *t, const struct trk_camera *c)
-{
-	const struct mo_xform *world = trk_chain_world(t->chain);
-
-	for (int j = 0; j < t->n_joints; j++) {
-		double r[9], tt[3];
-
-		mo_mat_mul(c->r, world[j].r, r);
-		mo_mat_vec(c->r, world[j].t, tt);
-		/* Perspective: camera coordinates themselves (project_point divides). */
-		double s = c->focal > 0 ? 1 : c->scale;
-
-		for (int i = 0; i < 9; i++)
-			t->m[j][i] = s * r[i];
-		for (int i = 0; i < 3; i++)
-			t->m[j][9 + i] = s * (tt[i] + c->t[i]);
-	}
 }
 
 /* Per-limb re-detection (cfg.limb_search) after check_track: limbs whose segments slid off the
