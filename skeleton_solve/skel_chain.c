@@ -384,6 +384,14 @@ done0:
 	return rc;
 }
 
+/* cc := the prior's capsules caps moved with skeleton cur's offsets (skel_capsules_follow). */
+static void capsules_at(const struct mo_motion *skel, const struct mo_motion *cur, const struct trk_capsule *caps,
+			int n_caps, struct trk_capsule *cc)
+{
+	memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
+	skel_capsules_follow(skel, cur, cc, n_caps);
+}
+
 /* What one tracking run sees: the caller's frames, camera, background and tracker settings, or
  * all of them at half resolution (the length search's coarse sweeps). */
 struct view {
@@ -553,8 +561,7 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 	const struct view *v = full;
 	int rc;
 
-	memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
-	skel_capsules_follow(skel, st->cur, cc, n_caps);
+	capsules_at(skel, st->cur, caps, n_caps, cc);
 	double *best_rec = xcalloc((size_t)n_frames, sizeof(double)), *rec = xcalloc((size_t)n_frames, sizeof(double));
 	const double *bound = cfg->abort_margin > 0 ? best_rec : NULL;
 	rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL);
@@ -570,8 +577,7 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 		if (sweep == coarse && v != full) {
 			/* on to the full view: the best so far scored again there */
 			v = full;
-			memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
-			skel_capsules_follow(skel, st->cur, cc, n_caps);
+			capsules_at(skel, st->cur, caps, n_caps, cc);
 			if ((rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL)))
 				break;
 		}
@@ -589,8 +595,7 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 					/* keep going while it improves: a 20 % error is two steps of 0.1 */
 					for (int i = 0; i < 3; i++)
 						st->cur->joints[k].offset[i] = o[i] * (1 + sgn * step);
-					memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
-					skel_capsules_follow(skel, st->cur, cc, n_caps);
+					capsules_at(skel, st->cur, caps, n_caps, cc);
 					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound, NULL);
 					sum->evaluations++;
 					sum->evaluations_coarse += v != full;
@@ -607,8 +612,7 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 	}
 	if (!rc && v != full) {
 		/* every sweep was coarse: the answer's fit on the caller's view */
-		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
-		skel_capsules_follow(skel, st->cur, cc, n_caps);
+		capsules_at(skel, st->cur, caps, n_caps, cc);
 		rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, NULL, NULL, NULL);
 	}
 	sum->fit_solved = best;
@@ -860,8 +864,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		 * as the prior does; the rows' own checks pass solutions that do not (measured on
 		 * the CMU dance: mean IoU 0.92 with the prior, 0.90 solved, 0.98 with the truth). */
 		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
-		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
-		skel_capsules_follow(skel, st.cur, cc, n_caps);
+		capsules_at(skel, st.cur, caps, n_caps, cc);
 		rc = track_fit(cfg, &full, n_frames, skel, values0, caps, n_caps, &sum->fit_prior, NULL, NULL, NULL);
 		if (!rc)
 			rc = track_fit(cfg, &full, n_frames, st.cur, values0, cc, n_caps, &sum->fit_solved, NULL, NULL, NULL);
@@ -890,8 +893,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 	{
 		/* the bend axes from one more run on the answer (what the tracker will use) */
 		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
-		memcpy(cc, caps, (size_t)n_caps * sizeof(*cc));
-		skel_capsules_follow(skel, st.cur, cc, n_caps);
+		capsules_at(skel, st.cur, caps, n_caps, cc);
 		rc = bend_axes(cfg, &full, n_frames, st.cur, values0, cc, n_caps, fits);
 		free(cc);
 		if (rc)
