@@ -735,6 +735,7 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 		.search_sweeps = getenv("CHAIN_SEARCH") ? (unsigned)atoi(getenv("CHAIN_SEARCH")) : 0,
 		.search_coarse = getenv("CHAIN_COARSE") ? (unsigned)atoi(getenv("CHAIN_COARSE")) : 0,
 		.search_full_size = getenv("CHAIN_FULL") ? atoi(getenv("CHAIN_FULL")) : 0,
+		.search_symmetric = getenv("CHAIN_SYM") ? atoi(getenv("CHAIN_SYM")) : 0,
 		.consecutive = getenv("CHAIN_CONSECUTIVE") ? atoi(getenv("CHAIN_CONSECUTIVE")) : 0,
 		.limits = getenv("CHAIN_LIMITS") ? atoi(getenv("CHAIN_LIMITS")) : 0,
 		.offset_prior = getenv("CHAIN_OFFSET_PRIOR") ? atof(getenv("CHAIN_OFFSET_PRIOR")) : 0,

@@ -24,6 +24,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "common/log.h"
@@ -542,6 +543,34 @@ done:
 	return rc;
 }
 
+/* Whether the length search scales joint k's bone: the chosen joints' bones, and the End Sites
+ * below them (a shin to the foot's end, a forearm to the hand's). */
+static int searched(const struct mo_motion *skel, const int *want, int k)
+{
+	const struct mo_joint *j = &skel->joints[k];
+	return (want[k] || (j->end_site && j->parent >= 0 && want[j->parent])) && norm3(j->offset) > 0;
+}
+
+/* The joint whose name mirrors k's (Left <-> Right, or a leading L <-> R before an upper-case
+ * letter: CMU's LHipJoint), -1 if none. */
+static int mirror_of(const struct mo_motion *skel, int k)
+{
+	const char *n = skel->joints[k].name;
+	char want[128];
+	if (!strncmp(n, "Left", 4))
+		snprintf(want, sizeof(want), "Right%s", n + 4);
+	else if (!strncmp(n, "Right", 5))
+		snprintf(want, sizeof(want), "Left%s", n + 5);
+	else if ((n[0] == 'L' || n[0] == 'R') && n[1] >= 'A' && n[1] <= 'Z')
+		snprintf(want, sizeof(want), "%c%s", n[0] == 'L' ? 'R' : 'L', n + 1);
+	else
+		return -1;
+	for (int i = 0; i < skel->n_joints; i++)
+		if (i != k && !strcmp(skel->joints[i].name, want))
+			return i;
+	return -1;
+}
+
 /* The lengths by search: every chosen bone scaled by 1 +- step in turn, kept where the plain
  * tracker then follows the frames better (track_fit), step halved each sweep; the first
  * sweeps on the half-size view (a quarter of the pixels, a fifth of the time per try), the
@@ -550,7 +579,7 @@ done:
 static int search_lengths(const struct skel_chain_config *cfg, const struct view *full, int n_frames,
 			  const struct mo_motion *skel, const double *values0, const struct trk_capsule *caps,
 			  int n_caps, const int *want, struct chain_state *st, struct skel_chain_fit *fits,
-			  struct skel_chain_summary *sum)
+			  struct skel_chain_summary *sum, double *best_vals)
 {
 	struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
 	double best, step = cfg->search_step > 0 ? cfg->search_step : 0.1;
@@ -561,10 +590,19 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 	const struct view *v = full;
 	int rc;
 
+	int *mirror = xcalloc((size_t)skel->n_joints, sizeof(int));
+	for (int k = 0; k < skel->n_joints; k++) {
+		mirror[k] = cfg->search_symmetric ? mirror_of(skel, k) : -1;
+		if (mirror[k] >= 0 && (!searched(skel, want, k) || !searched(skel, want, mirror[k])))
+			mirror[k] = -1; /* a pair is tied only if both bones are searched */
+	}
 	capsules_at(skel, st->cur, caps, n_caps, cc);
 	double *best_rec = xcalloc((size_t)n_frames, sizeof(double)), *rec = xcalloc((size_t)n_frames, sizeof(double));
+	/* every frame's values of the best full-size run, for the bend axes (one run fewer) */
+	size_t n_vals = (size_t)n_frames * (size_t)skel->n_channels;
+	double *try_vals = xcalloc(n_vals + 1, sizeof(double));
 	const double *bound = cfg->abort_margin > 0 ? best_rec : NULL;
-	rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL);
+	rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, best_vals);
 	if (!sum->verified)
 		sum->fit_prior = best;
 	if (!rc && coarse) {
@@ -578,45 +616,58 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 			/* on to the full view: the best so far scored again there */
 			v = full;
 			capsules_at(skel, st->cur, caps, n_caps, cc);
-			if ((rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL)))
+			if ((rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, best_vals)))
 				break;
 		}
 		for (int k = 0; !rc && k < skel->n_joints; k++) {
-			const struct mo_joint *j = &skel->joints[k];
-			double o[3], f;
-			int moved = 0;
-			/* the chosen joints' bones, and the End Sites below them (a shin to the foot's
-			 * end, a forearm to the hand's) */
-			if (!(want[k] || (j->end_site && j->parent >= 0 && want[j->parent])) || !(norm3(j->offset) > 0))
-				continue;
+			double o[3], op[3], f;
+			int moved = 0, p = mirror[k];
+			if (!searched(skel, want, k) || (p >= 0 && p < k))
+				continue; /* not chosen, or scaled with its mirror already */
 			memcpy(o, st->cur->joints[k].offset, sizeof(o));
+			if (p >= 0)
+				memcpy(op, st->cur->joints[p].offset, sizeof(op));
 			for (int sgn = -1; sgn <= 1 && !moved && !rc; sgn += 2)
 				for (int rep = 0; rep < 3 && !rc; rep++) {
 					/* keep going while it improves: a 20 % error is two steps of 0.1 */
-					for (int i = 0; i < 3; i++)
+					for (int i = 0; i < 3; i++) {
 						st->cur->joints[k].offset[i] = o[i] * (1 + sgn * step);
+						if (p >= 0)
+							st->cur->joints[p].offset[i] = op[i] * (1 + sgn * step);
+					}
 					capsules_at(skel, st->cur, caps, n_caps, cc);
-					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound, NULL);
+					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound,
+						       v == full ? try_vals : NULL);
 					sum->evaluations++;
 					sum->evaluations_coarse += v != full;
 					if (rc || !(f > best))
 						break;
 					best = f;
 					memcpy(best_rec, rec, (size_t)n_frames * sizeof(double));
+					if (v == full)
+						memcpy(best_vals, try_vals, n_vals * sizeof(double));
 					moved = 1;
 					memcpy(o, st->cur->joints[k].offset, sizeof(o));
 					fits[k].status = SKEL_SOLVED;
+					if (p >= 0) {
+						memcpy(op, st->cur->joints[p].offset, sizeof(op));
+						fits[p].status = SKEL_SOLVED;
+					}
 				}
 			memcpy(st->cur->joints[k].offset, o, sizeof(o));
+			if (p >= 0)
+				memcpy(st->cur->joints[p].offset, op, sizeof(op));
 		}
 	}
 	if (!rc && v != full) {
 		/* every sweep was coarse: the answer's fit on the caller's view */
 		capsules_at(skel, st->cur, caps, n_caps, cc);
-		rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, NULL, NULL, NULL);
+		rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, NULL, NULL, best_vals);
 	}
 	sum->fit_solved = best;
 	half_view_destroy(&half);
+	free(mirror);
+	free(try_vals);
 	free(cc);
 	free(best_rec);
 	free(rec);
@@ -631,16 +682,17 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
  * barely sees and which dominates the tracked rotations (docs/skeleton_solve.md). */
 static int bend_axes(const struct skel_chain_config *cfg, const struct view *v, int n_frames,
 		     const struct mo_motion *m, const double *values0, const struct trk_capsule *caps, int n_caps,
-		     struct skel_chain_fit *fits)
+		     const double *tracked, struct skel_chain_fit *fits)
 {
-	int nj = m->n_joints, nc = m->n_channels, rc;
+	int nj = m->n_joints, nc = m->n_channels, rc = 0;
 	double *vals = xcalloc((size_t)n_frames * (size_t)nc + 1, sizeof(double)), fit;
 	struct mo_xform *w0 = xcalloc((size_t)nj, sizeof(*w0)), *wj = xcalloc((size_t)nj, sizeof(*wj));
 	int *child = xcalloc((size_t)nj, sizeof(int));
 	double *e = xcalloc((size_t)nj * (size_t)n_frames * 3 + 1, sizeof(double));
 
-	rc = track_fit(cfg, v, n_frames, m, values0, caps, n_caps, &fit, NULL, NULL, vals);
-	if (rc)
+	if (tracked)
+		memcpy(vals, tracked, (size_t)n_frames * (size_t)nc * sizeof(double));
+	else if ((rc = track_fit(cfg, v, n_frames, m, values0, caps, n_caps, &fit, NULL, NULL, vals)))
 		goto done;
 	/* the one child whose bone the joint turns; none for a joint with two (a pelvis) */
 	for (int k = 0; k < nj; k++)
@@ -741,6 +793,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 	int *free_rot = xcalloc((size_t)nj, sizeof(int)), *map = xcalloc((size_t)skel->n_channels + 1, sizeof(int));
 	int *ever = xcalloc((size_t)nj, sizeof(int)), *want = xcalloc((size_t)nj, sizeof(int));
 	int *depth = xcalloc((size_t)nj, sizeof(int));
+	double *tracked = NULL; /* the search's best run on the answer, for the bend axes */
 	struct trk_body *tb = NULL;
 	int n_free = 0;
 	double size = 0;
@@ -883,7 +936,8 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		}
 	}
 	if (cfg->method != SKEL_CHAIN_RELATION) {
-		rc = search_lengths(cfg, &full, n_frames, skel, values0, caps, n_caps, want, &st, fits, sum);
+		tracked = xcalloc((size_t)n_frames * (size_t)skel->n_channels + 1, sizeof(double));
+		rc = search_lengths(cfg, &full, n_frames, skel, values0, caps, n_caps, want, &st, fits, sum, tracked);
 		if (rc)
 			goto done;
 		n_solved = 0;
@@ -891,10 +945,11 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 			n_solved += fits[k].status == SKEL_SOLVED;
 	}
 	{
-		/* the bend axes from one more run on the answer (what the tracker will use) */
+		/* the bend axes from the search's best run on the answer (what the tracker will
+		 * use), or one more run on it */
 		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
 		capsules_at(skel, st.cur, caps, n_caps, cc);
-		rc = bend_axes(cfg, &full, n_frames, st.cur, values0, cc, n_caps, fits);
+		rc = bend_axes(cfg, &full, n_frames, st.cur, values0, cc, n_caps, tracked, fits);
 		free(cc);
 		if (rc)
 			goto done;
@@ -923,5 +978,6 @@ done:
 	free(ever);
 	free(want);
 	free(depth);
+	free(tracked);
 	return rc;
 }
