@@ -643,11 +643,15 @@ static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int 
 
 #define HOLD_CMU "*HipJoint,*Shoulder"
 
+/* the tracker's prior for the 2D error figures: the tracks are chaotic, so CHAIN_TRACK_RUNS=3
+ * repeats them at 1e-3 x (1, 1.03, 0.97) as track_bench does, for their spread */
+static double chain_figure_prior = 1e-3;
+
 static struct trk_track_config chain_track_config(unsigned w, unsigned h)
 {
 	/* mocap track's defaults with the silhouette (the renders' flat background), scale held */
-	struct trk_track_config c = { .width = w, .height = h, .iterations = 8, .prior = 1e-3, .scale_prior = 1e6,
-				      .silhouette = 1, .coverage = 0.3 };
+	struct trk_track_config c = { .width = w, .height = h, .iterations = 8, .prior = chain_figure_prior,
+				      .scale_prior = 1e6, .silhouette = 1, .coverage = 0.3 };
 	return c;
 }
 
@@ -735,7 +739,6 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 		.search_sweeps = getenv("CHAIN_SEARCH") ? (unsigned)atoi(getenv("CHAIN_SEARCH")) : 0,
 		.search_coarse = getenv("CHAIN_COARSE") ? (unsigned)atoi(getenv("CHAIN_COARSE")) : 0,
 		.search_full_size = getenv("CHAIN_FULL") ? atoi(getenv("CHAIN_FULL")) : 0,
-		.search_symmetric = getenv("CHAIN_SYM") ? atoi(getenv("CHAIN_SYM")) : 0,
 		.consecutive = getenv("CHAIN_CONSECUTIVE") ? atoi(getenv("CHAIN_CONSECUTIVE")) : 0,
 		.limits = getenv("CHAIN_LIMITS") ? atoi(getenv("CHAIN_LIMITS")) : 0,
 		.offset_prior = getenv("CHAIN_OFFSET_PRIOR") ? atof(getenv("CHAIN_OFFSET_PRIOR")) : 0,
@@ -819,6 +822,23 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 	if (getenv("SOLVE_BENCH_FIT"))
 		fprintf(stderr, "%s %d fit iou/rms prior %.4f %.3f solved %.4f %.3f true %.4f %.3f\n", label, n, fp[0], fp[1],
 			fs[0], fs[1], ft[0], ft[1]);
+	if (getenv("CHAIN_TRACK_RUNS") && atoi(getenv("CHAIN_TRACK_RUNS")) > 1) {
+		/* the same comparison at the perturbed tracker priors: is the gain beyond the spread? */
+		static const double f[] = { 1.03, 0.97 };
+		fprintf(stderr, "%s %d 2D px perturbed / solved / true at prior 1e-3: %.2f / %.2f / %.2f\n", label, n, mp,
+			msv, mt);
+		for (int run = 0; run < 2; run++) {
+			double a, b, c, l;
+			int lo;
+			chain_figure_prior = 1e-3 * f[run];
+			chain_track_error(s, bg, n, first, step, s->prior, s->caps, s->n_caps, &a, &l, &lo, fp);
+			chain_track_error(s, bg, n, first, step, out, cs, s->n_caps, &b, &l, &lo, fs);
+			chain_track_error(s, bg, n, first, step, s->m, ct, nct, &c, &l, &lo, ft);
+			fprintf(stderr, "%s %d 2D px perturbed / solved / true at prior %.2fe-3: %.2f / %.2f / %.2f\n", label,
+				n, f[run], a, b, c);
+		}
+		chain_figure_prior = 1e-3;
+	}
 	free(ct);
 	printf(" %.2f / %.2f (%.2f) | %.2f / %.2f (%.2f) | %d / %d (%d) | %7.0f | %.1f |\n", mp, msv, mt, lp, ls, ltr, lostp,
 	       losts, lostt, ms, track_ms);

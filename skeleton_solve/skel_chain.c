@@ -24,7 +24,6 @@
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
-#include <stdio.h>
 #include <string.h>
 
 #include "common/log.h"
@@ -551,26 +550,6 @@ static int searched(const struct mo_motion *skel, const int *want, int k)
 	return (want[k] || (j->end_site && j->parent >= 0 && want[j->parent])) && norm3(j->offset) > 0;
 }
 
-/* The joint whose name mirrors k's (Left <-> Right, or a leading L <-> R before an upper-case
- * letter: CMU's LHipJoint), -1 if none. */
-static int mirror_of(const struct mo_motion *skel, int k)
-{
-	const char *n = skel->joints[k].name;
-	char want[128];
-	if (!strncmp(n, "Left", 4))
-		snprintf(want, sizeof(want), "Right%s", n + 4);
-	else if (!strncmp(n, "Right", 5))
-		snprintf(want, sizeof(want), "Left%s", n + 5);
-	else if ((n[0] == 'L' || n[0] == 'R') && n[1] >= 'A' && n[1] <= 'Z')
-		snprintf(want, sizeof(want), "%c%s", n[0] == 'L' ? 'R' : 'L', n + 1);
-	else
-		return -1;
-	for (int i = 0; i < skel->n_joints; i++)
-		if (i != k && !strcmp(skel->joints[i].name, want))
-			return i;
-	return -1;
-}
-
 /* The lengths by search: every chosen bone scaled by 1 +- step in turn, kept where the plain
  * tracker then follows the frames better (track_fit), step halved each sweep; the first
  * sweeps on the half-size view (a quarter of the pixels, a fifth of the time per try), the
@@ -590,12 +569,6 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 	const struct view *v = full;
 	int rc;
 
-	int *mirror = xcalloc((size_t)skel->n_joints, sizeof(int));
-	for (int k = 0; k < skel->n_joints; k++) {
-		mirror[k] = cfg->search_symmetric ? mirror_of(skel, k) : -1;
-		if (mirror[k] >= 0 && (!searched(skel, want, k) || !searched(skel, want, mirror[k])))
-			mirror[k] = -1; /* a pair is tied only if both bones are searched */
-	}
 	capsules_at(skel, st->cur, caps, n_caps, cc);
 	double *best_rec = xcalloc((size_t)n_frames, sizeof(double)), *rec = xcalloc((size_t)n_frames, sizeof(double));
 	/* every frame's values of the best full-size run, for the bend axes (one run fewer) */
@@ -620,21 +593,16 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 				break;
 		}
 		for (int k = 0; !rc && k < skel->n_joints; k++) {
-			double o[3], op[3], f;
-			int moved = 0, p = mirror[k];
-			if (!searched(skel, want, k) || (p >= 0 && p < k))
-				continue; /* not chosen, or scaled with its mirror already */
+			double o[3], f;
+			int moved = 0;
+			if (!searched(skel, want, k))
+				continue;
 			memcpy(o, st->cur->joints[k].offset, sizeof(o));
-			if (p >= 0)
-				memcpy(op, st->cur->joints[p].offset, sizeof(op));
 			for (int sgn = -1; sgn <= 1 && !moved && !rc; sgn += 2)
 				for (int rep = 0; rep < 3 && !rc; rep++) {
 					/* keep going while it improves: a 20 % error is two steps of 0.1 */
-					for (int i = 0; i < 3; i++) {
+					for (int i = 0; i < 3; i++)
 						st->cur->joints[k].offset[i] = o[i] * (1 + sgn * step);
-						if (p >= 0)
-							st->cur->joints[p].offset[i] = op[i] * (1 + sgn * step);
-					}
 					capsules_at(skel, st->cur, caps, n_caps, cc);
 					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound,
 						       v == full ? try_vals : NULL);
@@ -649,14 +617,8 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 					moved = 1;
 					memcpy(o, st->cur->joints[k].offset, sizeof(o));
 					fits[k].status = SKEL_SOLVED;
-					if (p >= 0) {
-						memcpy(op, st->cur->joints[p].offset, sizeof(op));
-						fits[p].status = SKEL_SOLVED;
-					}
 				}
 			memcpy(st->cur->joints[k].offset, o, sizeof(o));
-			if (p >= 0)
-				memcpy(st->cur->joints[p].offset, op, sizeof(op));
 		}
 	}
 	if (!rc && v != full) {
@@ -666,7 +628,6 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 	}
 	sum->fit_solved = best;
 	half_view_destroy(&half);
-	free(mirror);
 	free(try_vals);
 	free(cc);
 	free(best_rec);

@@ -382,9 +382,6 @@ struct skel_chain_config {
 				  * about a fifth of the time per try), the rest at full size;
 				  * 0: all but the last (docs/skeleton_solve.md: measured) */
 	int search_full_size;    /* 1: every sweep at full size (search_coarse ignored) */
-	int search_symmetric;    /* 1: a bone and its mirror (Left/Right names, or L/R before a capital) are
-				  * scaled together, one try for the pair (a body is symmetric, and
-				  * a side view sees one side at a time); 0: each bone alone */
 	double abort_margin;     /* > 0: a search try whose running fit falls behind the best's by
 				  * more than this a frame (after frame 5) is stopped as lost; 0:
 				  * every try runs over all frames */
