@@ -17,7 +17,9 @@
  * CHAIN_SIL, CHAIN_MARGIN, CHAIN_OFFSET_PRIOR, CHAIN_SPLIT, CHAIN_NOVERIFY, CHAIN_SEARCH (sweeps),
  * CHAIN_COARSE (of them at half size), CHAIN_FULL (1: none at half size) set the
  * config's fields): bone lengths, hinge axes, and the tracker's 2D joint error over the frames
- * with the perturbed, the solved and the true skeleton (same settings). */
+ * with the perturbed, the solved and the true skeleton (same settings). CHAIN_TRACK_RUNS=3 also
+ * prints that comparison at tracker priors 1e-3 x (1, 1.03, 0.97) on stderr (the tracks are
+ * chaotic); SOLVE_BENCH_SOLVE_N=K solves on the first K frames only and tracks all N. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -755,7 +757,11 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 	if (getenv("CHAIN_COV"))
 		cfg.track.coverage = atof(getenv("CHAIN_COV"));
 	double t0 = now_cpu();
-	int r = skel_chain_solve(&cfg, s->fp, n, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, &sumr, &out);
+	/* SOLVE_BENCH_SOLVE_N=K: solve on the first K frames only (the appliance's warm-up), and
+	 * still track all n with the answer */
+	int n_solve = getenv("SOLVE_BENCH_SOLVE_N") && atoi(getenv("SOLVE_BENCH_SOLVE_N")) >= 3 &&
+				      atoi(getenv("SOLVE_BENCH_SOLVE_N")) < n ? atoi(getenv("SOLVE_BENCH_SOLVE_N")) : n;
+	int r = skel_chain_solve(&cfg, s->fp, n_solve, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, &sumr, &out);
 	double ms = 1e3 * (now_cpu() - t0);
 	if (r && r != -ENODATA) {
 		printf("| %s | %d | skel_chain_solve failed (%d) |\n", label, n, r);
