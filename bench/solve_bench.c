@@ -17,7 +17,9 @@
  * CHAIN_SIL, CHAIN_MARGIN, CHAIN_OFFSET_PRIOR, CHAIN_SPLIT, CHAIN_NOVERIFY, CHAIN_SEARCH (sweeps),
  * CHAIN_COARSE (of them at half size), CHAIN_FULL (1: none at half size) set the
  * config's fields): bone lengths, hinge axes, and the tracker's 2D joint error over the frames
- * with the perturbed, the solved and the true skeleton (same settings). */
+ * with the perturbed, the solved and the true skeleton (same settings). CHAIN_TRACK_RUNS=3 also
+ * prints that comparison at tracker priors 1e-3 x (1, 1.03, 0.97) on stderr (the tracks are
+ * chaotic); SOLVE_BENCH_SOLVE_N=K solves on the first K frames only and tracks all N. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -643,11 +645,15 @@ static int bench3d(const char *data, unsigned w, unsigned h, const int *ns, int 
 
 #define HOLD_CMU "*HipJoint,*Shoulder"
 
+/* the tracker's prior for the 2D error figures: the tracks are chaotic, so CHAIN_TRACK_RUNS=3
+ * repeats them at 1e-3 x (1, 1.03, 0.97) as track_bench does, for their spread */
+static double chain_figure_prior = 1e-3;
+
 static struct trk_track_config chain_track_config(unsigned w, unsigned h)
 {
 	/* mocap track's defaults with the silhouette (the renders' flat background), scale held */
-	struct trk_track_config c = { .width = w, .height = h, .iterations = 8, .prior = 1e-3, .scale_prior = 1e6,
-				      .silhouette = 1, .coverage = 0.3 };
+	struct trk_track_config c = { .width = w, .height = h, .iterations = 8, .prior = chain_figure_prior,
+				      .scale_prior = 1e6, .silhouette = 1, .coverage = 0.3 };
 	return c;
 }
 
@@ -751,7 +757,11 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 	if (getenv("CHAIN_COV"))
 		cfg.track.coverage = atof(getenv("CHAIN_COV"));
 	double t0 = now_cpu();
-	int r = skel_chain_solve(&cfg, s->fp, n, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, &sumr, &out);
+	/* SOLVE_BENCH_SOLVE_N=K: solve on the first K frames only (the appliance's warm-up), and
+	 * still track all n with the answer */
+	int n_solve = getenv("SOLVE_BENCH_SOLVE_N") && atoi(getenv("SOLVE_BENCH_SOLVE_N")) >= 3 &&
+				      atoi(getenv("SOLVE_BENCH_SOLVE_N")) < n ? atoi(getenv("SOLVE_BENCH_SOLVE_N")) : n;
+	int r = skel_chain_solve(&cfg, s->fp, n_solve, s->prior, values0, &s->tcam, s->caps, s->n_caps, fits, &sumr, &out);
 	double ms = 1e3 * (now_cpu() - t0);
 	if (r && r != -ENODATA) {
 		printf("| %s | %d | skel_chain_solve failed (%d) |\n", label, n, r);
@@ -818,6 +828,23 @@ static void chain_row(struct scene3d *s, struct trk_bg *bg, const char *label, i
 	if (getenv("SOLVE_BENCH_FIT"))
 		fprintf(stderr, "%s %d fit iou/rms prior %.4f %.3f solved %.4f %.3f true %.4f %.3f\n", label, n, fp[0], fp[1],
 			fs[0], fs[1], ft[0], ft[1]);
+	if (getenv("CHAIN_TRACK_RUNS") && atoi(getenv("CHAIN_TRACK_RUNS")) > 1) {
+		/* the same comparison at the perturbed tracker priors: is the gain beyond the spread? */
+		static const double f[] = { 1.03, 0.97 };
+		fprintf(stderr, "%s %d 2D px perturbed / solved / true at prior 1e-3: %.2f / %.2f / %.2f\n", label, n, mp,
+			msv, mt);
+		for (int run = 0; run < 2; run++) {
+			double a, b, c, l;
+			int lo;
+			chain_figure_prior = 1e-3 * f[run];
+			chain_track_error(s, bg, n, first, step, s->prior, s->caps, s->n_caps, &a, &l, &lo, fp);
+			chain_track_error(s, bg, n, first, step, out, cs, s->n_caps, &b, &l, &lo, fs);
+			chain_track_error(s, bg, n, first, step, s->m, ct, nct, &c, &l, &lo, ft);
+			fprintf(stderr, "%s %d 2D px perturbed / solved / true at prior %.2fe-3: %.2f / %.2f / %.2f\n", label,
+				n, f[run], a, b, c);
+		}
+		chain_figure_prior = 1e-3;
+	}
 	free(ct);
 	printf(" %.2f / %.2f (%.2f) | %.2f / %.2f (%.2f) | %d / %d (%d) | %7.0f | %.1f |\n", mp, msv, mt, lp, ls, ltr, lostp,
 	       losts, lostt, ms, track_ms);

@@ -542,6 +542,14 @@ done:
 	return rc;
 }
 
+/* Whether the length search scales joint k's bone: the chosen joints' bones, and the End Sites
+ * below them (a shin to the foot's end, a forearm to the hand's). */
+static int searched(const struct mo_motion *skel, const int *want, int k)
+{
+	const struct mo_joint *j = &skel->joints[k];
+	return (want[k] || (j->end_site && j->parent >= 0 && want[j->parent])) && norm3(j->offset) > 0;
+}
+
 /* The lengths by search: every chosen bone scaled by 1 +- step in turn, kept where the plain
  * tracker then follows the frames better (track_fit), step halved each sweep; the first
  * sweeps on the half-size view (a quarter of the pixels, a fifth of the time per try), the
@@ -550,7 +558,7 @@ done:
 static int search_lengths(const struct skel_chain_config *cfg, const struct view *full, int n_frames,
 			  const struct mo_motion *skel, const double *values0, const struct trk_capsule *caps,
 			  int n_caps, const int *want, struct chain_state *st, struct skel_chain_fit *fits,
-			  struct skel_chain_summary *sum)
+			  struct skel_chain_summary *sum, double *best_vals)
 {
 	struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
 	double best, step = cfg->search_step > 0 ? cfg->search_step : 0.1;
@@ -563,8 +571,11 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 
 	capsules_at(skel, st->cur, caps, n_caps, cc);
 	double *best_rec = xcalloc((size_t)n_frames, sizeof(double)), *rec = xcalloc((size_t)n_frames, sizeof(double));
+	/* every frame's values of the best full-size run, for the bend axes (one run fewer) */
+	size_t n_vals = (size_t)n_frames * (size_t)skel->n_channels;
+	double *try_vals = xcalloc(n_vals + 1, sizeof(double));
 	const double *bound = cfg->abort_margin > 0 ? best_rec : NULL;
-	rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL);
+	rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, best_vals);
 	if (!sum->verified)
 		sum->fit_prior = best;
 	if (!rc && coarse) {
@@ -578,16 +589,13 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 			/* on to the full view: the best so far scored again there */
 			v = full;
 			capsules_at(skel, st->cur, caps, n_caps, cc);
-			if ((rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, NULL)))
+			if ((rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &best, best_rec, NULL, best_vals)))
 				break;
 		}
 		for (int k = 0; !rc && k < skel->n_joints; k++) {
-			const struct mo_joint *j = &skel->joints[k];
 			double o[3], f;
 			int moved = 0;
-			/* the chosen joints' bones, and the End Sites below them (a shin to the foot's
-			 * end, a forearm to the hand's) */
-			if (!(want[k] || (j->end_site && j->parent >= 0 && want[j->parent])) || !(norm3(j->offset) > 0))
+			if (!searched(skel, want, k))
 				continue;
 			memcpy(o, st->cur->joints[k].offset, sizeof(o));
 			for (int sgn = -1; sgn <= 1 && !moved && !rc; sgn += 2)
@@ -596,13 +604,16 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 					for (int i = 0; i < 3; i++)
 						st->cur->joints[k].offset[i] = o[i] * (1 + sgn * step);
 					capsules_at(skel, st->cur, caps, n_caps, cc);
-					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound, NULL);
+					rc = track_fit(cfg, v, n_frames, st->cur, values0, cc, n_caps, &f, rec, bound,
+						       v == full ? try_vals : NULL);
 					sum->evaluations++;
 					sum->evaluations_coarse += v != full;
 					if (rc || !(f > best))
 						break;
 					best = f;
 					memcpy(best_rec, rec, (size_t)n_frames * sizeof(double));
+					if (v == full)
+						memcpy(best_vals, try_vals, n_vals * sizeof(double));
 					moved = 1;
 					memcpy(o, st->cur->joints[k].offset, sizeof(o));
 					fits[k].status = SKEL_SOLVED;
@@ -613,10 +624,11 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
 	if (!rc && v != full) {
 		/* every sweep was coarse: the answer's fit on the caller's view */
 		capsules_at(skel, st->cur, caps, n_caps, cc);
-		rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, NULL, NULL, NULL);
+		rc = track_fit(cfg, full, n_frames, st->cur, values0, cc, n_caps, &best, NULL, NULL, best_vals);
 	}
 	sum->fit_solved = best;
 	half_view_destroy(&half);
+	free(try_vals);
 	free(cc);
 	free(best_rec);
 	free(rec);
@@ -631,16 +643,17 @@ static int search_lengths(const struct skel_chain_config *cfg, const struct view
  * barely sees and which dominates the tracked rotations (docs/skeleton_solve.md). */
 static int bend_axes(const struct skel_chain_config *cfg, const struct view *v, int n_frames,
 		     const struct mo_motion *m, const double *values0, const struct trk_capsule *caps, int n_caps,
-		     struct skel_chain_fit *fits)
+		     const double *tracked, struct skel_chain_fit *fits)
 {
-	int nj = m->n_joints, nc = m->n_channels, rc;
+	int nj = m->n_joints, nc = m->n_channels, rc = 0;
 	double *vals = xcalloc((size_t)n_frames * (size_t)nc + 1, sizeof(double)), fit;
 	struct mo_xform *w0 = xcalloc((size_t)nj, sizeof(*w0)), *wj = xcalloc((size_t)nj, sizeof(*wj));
 	int *child = xcalloc((size_t)nj, sizeof(int));
 	double *e = xcalloc((size_t)nj * (size_t)n_frames * 3 + 1, sizeof(double));
 
-	rc = track_fit(cfg, v, n_frames, m, values0, caps, n_caps, &fit, NULL, NULL, vals);
-	if (rc)
+	if (tracked)
+		memcpy(vals, tracked, (size_t)n_frames * (size_t)nc * sizeof(double));
+	else if ((rc = track_fit(cfg, v, n_frames, m, values0, caps, n_caps, &fit, NULL, NULL, vals)))
 		goto done;
 	/* the one child whose bone the joint turns; none for a joint with two (a pelvis) */
 	for (int k = 0; k < nj; k++)
@@ -741,6 +754,7 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 	int *free_rot = xcalloc((size_t)nj, sizeof(int)), *map = xcalloc((size_t)skel->n_channels + 1, sizeof(int));
 	int *ever = xcalloc((size_t)nj, sizeof(int)), *want = xcalloc((size_t)nj, sizeof(int));
 	int *depth = xcalloc((size_t)nj, sizeof(int));
+	double *tracked = NULL; /* the search's best run on the answer, for the bend axes */
 	struct trk_body *tb = NULL;
 	int n_free = 0;
 	double size = 0;
@@ -883,7 +897,8 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 		}
 	}
 	if (cfg->method != SKEL_CHAIN_RELATION) {
-		rc = search_lengths(cfg, &full, n_frames, skel, values0, caps, n_caps, want, &st, fits, sum);
+		tracked = xcalloc((size_t)n_frames * (size_t)skel->n_channels + 1, sizeof(double));
+		rc = search_lengths(cfg, &full, n_frames, skel, values0, caps, n_caps, want, &st, fits, sum, tracked);
 		if (rc)
 			goto done;
 		n_solved = 0;
@@ -891,10 +906,11 @@ int skel_chain_solve(const struct skel_chain_config *cfg, const struct frame *co
 			n_solved += fits[k].status == SKEL_SOLVED;
 	}
 	{
-		/* the bend axes from one more run on the answer (what the tracker will use) */
+		/* the bend axes from the search's best run on the answer (what the tracker will
+		 * use), or one more run on it */
 		struct trk_capsule *cc = xcalloc((size_t)n_caps, sizeof(*cc));
 		capsules_at(skel, st.cur, caps, n_caps, cc);
-		rc = bend_axes(cfg, &full, n_frames, st.cur, values0, cc, n_caps, fits);
+		rc = bend_axes(cfg, &full, n_frames, st.cur, values0, cc, n_caps, tracked, fits);
 		free(cc);
 		if (rc)
 			goto done;
@@ -923,5 +939,6 @@ done:
 	free(ever);
 	free(want);
 	free(depth);
+	free(tracked);
 	return rc;
 }
