@@ -53,8 +53,14 @@ void config_defaults(struct mocapd_config *c);
 /* Sets one key ("source", "record_frames", ...; '-' and '_' alike). Returns 0 or -EINVAL
  * with a reason in err. */
 int config_set(struct mocapd_config *c, const char *key, const char *value, char *err, size_t err_len);
-/* Reads an INI file (keys at the top or under [mocapd]). Returns 0, -ENOENT, or -EINVAL
- * (logged with file and line). */
+/* Parses INI text held in data[0..len) (need not be NUL-terminated; keys at the top or
+ * under [mocapd], other sections ignored, '#' and ';' comments, at most 198 characters a
+ * line). *c changes only if every line is good. Returns 0, or -EINVAL with one line
+ * "NAME:LINE: reason" in err (never logs). */
+int config_parse(struct mocapd_config *c, const char *name, const uint8_t *data, size_t len,
+		 char *err, size_t err_len);
+/* Reads an INI file with config_parse. Returns 0, -ENOENT (not logged), or another
+ * negative errno (logged with the file, and the line if it is the text's fault). */
 int config_load(struct mocapd_config *c, const char *path);
 /* Checks a body_background value; for flat:LEVEL sets *level (else -1; level may be NULL).
  * Returns 0 or -EINVAL. */

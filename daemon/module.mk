@@ -66,3 +66,9 @@ $(BUILD)/tests/test_daemon_%: tests/unit/test_daemon_%.c $(DAEMON_TEST_OBJS) $(D
 	@mkdir -p $(dir $@)
 	$(LINK) $(CPPFLAGS) $(DAEMON_CFLAGS) $(CFLAGS) $(LDFLAGS) -o $@ -x c $< -x none $(DAEMON_TEST_OBJS) \
 		$(DAEMON_TEST_HELPERS) $(DAEMON_LIBS) $(LDLIBS) $(DAEMON_LDLIBS)
+
+# The configuration's fuzz target links the daemon object it fuzzes, and libinih.
+$(BUILD)/fuzz/fuzz_mocapd_config: tests/fuzz/fuzz_mocapd_config.c $(BUILD)/daemon/config.o $(DAEMON_LIBS)
+	@mkdir -p $(dir $@)
+	$(LINK) $(CPPFLAGS) $(DAEMON_CFLAGS) $(CFLAGS) -fsanitize=fuzzer -o $@ -x c $< -x none \
+		$(BUILD)/daemon/config.o $(DAEMON_LIBS) $(LDLIBS) $(DAEMON_LDLIBS)
