@@ -12,9 +12,10 @@
 #include "common/xalloc.h"
 #include "motion/motion.h"
 #include "texture/pca.h"
+#include "texture/tex_settings.h"
 #include "texture/texture.h"
 
-#define MAX_TAKES 16
+#define MAX_TAKES TEX_SETTINGS_MAX_DATA
 
 static const char usage_text[] =
 	"usage: mocap texture --data D.bvh [--data D2.bvh ...] --sketch S.bvh\n"
@@ -79,164 +80,28 @@ static const char usage_text[] =
 	"Every output is written to a temporary file and renamed into place.\n";
 
 struct args {
-	const char *data[MAX_TAKES];
-	int n_data;
-	const char *sketch, *out, *map, *match, *synth, *tex, *plot;
-	struct tex_options o;
-	bool pca;                  /* --method pca */
-	struct tex_pca_options po;
+	struct tex_settings st;
 	struct tex_config *config[8]; /* config files read; the settings point into them */
 	int n_config;
 };
 
-static int parse_bands(const char *s, int *lo, int *hi)
-{
-	char *end;
-	long a = strtol(s, &end, 10), b;
-
-	if (end == s)
-		return -EINVAL;
-	if (*end == '-') {
-		const char *t = end + 1;
-
-		b = strtol(t, &end, 10);
-		if (end == t)
-			return -EINVAL;
-	} else {
-		b = a;
-	}
-	if (*end || a < 2 || b < a || b > TEX_MAX_BANDS)
-		return -EINVAL;
-	*lo = (int)a;
-	*hi = (int)b;
-	return 0;
-}
-
 static int read_config(const char *path, struct args *a, int depth);
 
-/* One setting, from the command line or a config file. Returns 0, or 2 (reported). */
-static int set_option(struct args *a, const char *name, const char *val, int depth)
+/* One setting, from the command line or a config file (where names the file and line, or
+ * is NULL). Returns 0, or 2 (reported in one line). */
+static int set_option(struct args *a, const char *name, const char *val, int depth,
+		      const char *where)
 {
-	long l;
-	double d;
+	char err[300];
 
-#define NEED_VAL() do { if (!val) return cli_usage_error("texture", "--%s needs a value", name); } while (0)
-	if (!strcmp(name, "scale") || !strcmp(name, "demean")) {
-		if (val && strcmp(val, "1") && strcmp(val, "yes") && strcmp(val, "true") &&
-		    strcmp(val, "0") && strcmp(val, "no") && strcmp(val, "false"))
-			return cli_usage_error("texture", "--%s takes no value (or yes/no)", name);
-		bool on = !val || !strcmp(val, "1") || !strcmp(val, "yes") || !strcmp(val, "true");
-		if (!strcmp(name, "scale"))
-			a->o.scale = on;
-		else
-			a->o.demean = on;
-		return 0;
-	}
-	if (!strcmp(name, "plant-feet")) {
-		a->o.plant_feet = val ? val : "auto";
-		return 0;
-	}
-	NEED_VAL();
-	if (!strcmp(name, "data")) {
-		if (a->n_data == MAX_TAKES)
-			return cli_usage_error("texture", "at most %d --data takes", MAX_TAKES);
-		a->data[a->n_data++] = val;
-	} else if (!strcmp(name, "sketch")) {
-		a->sketch = val;
-	} else if (!strcmp(name, "output") || !strcmp(name, "o")) {
-		a->out = val;
-	} else if (!strcmp(name, "map")) {
-		a->map = val;
-	} else if (!strcmp(name, "plot")) {
-		a->plot = val;
-	} else if (!strcmp(name, "match")) {
-		a->match = val;
-	} else if (!strcmp(name, "synthesize")) {
-		a->synth = val;
-	} else if (!strcmp(name, "texture")) {
-		a->tex = val;
-	} else if (!strcmp(name, "paths") || !strcmp(name, "P")) {
-		if (cli_parse_long("--paths", val, 1, 100, &l))
-			return 2;
-		a->o.paths = (int)l;
-	} else if (!strcmp(name, "matches")) {
-		if (cli_parse_long("--matches", val, 1, 1000, &l))
-			return 2;
-		a->o.matches = (int)l;
-	} else if (!strcmp(name, "match-band")) {
-		if (!strcmp(val, "auto"))
-			a->o.match_band = TEX_MATCH_BAND_AUTO;
-		else if (cli_parse_long("--match-band", val, 1, TEX_MAX_BANDS, &l))
-			return 2;
-		else
-			a->o.match_band = (int)l;
-	} else if (!strcmp(name, "bands")) {
-		if (cli_parse_long("--bands", val, 2, TEX_MAX_BANDS, &l))
-			return 2;
-		a->o.n_bands = (int)l;
-	} else if (!strcmp(name, "blend")) {
-		if (cli_parse_long("--blend", val, 0, 1000, &l))
-			return 2;
-		a->o.blend = (int)l;
-	} else if (!strcmp(name, "texture-bands")) {
-		if (parse_bands(val, &a->o.texture_lo, &a->o.texture_hi))
-			return cli_usage_error("texture", "--texture-bands: want A-B with 2 <= A <= B <= %d, not '%s'",
-					       TEX_MAX_BANDS, val);
-	} else if (!strcmp(name, "cost")) {
-		if (!strcmp(val, "consecutive"))
-			a->o.cost = TEX_COST_CONSECUTIVE;
-		else if (!strcmp(val, "distance"))
-			a->o.cost = TEX_COST_DISTANCE;
-		else
-			return cli_usage_error("texture", "--cost: consecutive or distance, not '%s'", val);
-	} else if (!strcmp(name, "rotations")) {
-		if (!strcmp(val, "vector"))
-			a->o.rotations = TEX_ROT_VECTOR;
-		else if (!strcmp(val, "euler"))
-			a->o.rotations = TEX_ROT_EULER;
-		else
-			return cli_usage_error("texture", "--rotations: vector or euler, not '%s'", val);
-	} else if (!strcmp(name, "method")) {
-		if (strcmp(val, "fragment") && strcmp(val, "pca"))
-			return cli_usage_error("texture", "--method: fragment or pca, not '%s'", val);
-		a->pca = !strcmp(val, "pca");
-	} else if (!strcmp(name, "pca-window")) {
-		if (cli_parse_long("--pca-window", val, 1, 100000, &l))
-			return 2;
-		a->po.window = (int)l;
-	} else if (!strcmp(name, "pca-coef")) {
-		if (!strcmp(val, "solve"))
-			a->po.coef = TEX_PCA_SOLVE;
-		else if (!strcmp(val, "project"))
-			a->po.coef = TEX_PCA_PROJECT;
-		else
-			return cli_usage_error("texture", "--pca-coef: solve or project, not '%s'", val);
-	} else if (!strcmp(name, "max-stretch")) {
-		if (cli_parse_double("--max-stretch", val, &d) || d < 1)
-			return cli_usage_error("texture", "--max-stretch: a number >= 1");
-		a->o.max_stretch = d;
-	} else if (!strcmp(name, "deriv-weight")) {
-		if (cli_parse_double("--deriv-weight", val, &d) || d < 0)
-			return cli_usage_error("texture", "--deriv-weight: a number >= 0");
-		a->o.deriv_weight = d;
-	} else if (!strcmp(name, "plant-height") || !strcmp(name, "plant-speed")) {
-		if (cli_parse_double(name, val, &d) || !(d > 0))
-			return cli_usage_error("texture", "--%s: a number > 0", name);
-		if (!strcmp(name, "plant-height"))
-			a->o.plant.height_tol = d;
-		else
-			a->o.plant.speed_tol = d;
-	} else if (!strcmp(name, "plant-blend")) {
-		if (cli_parse_long("--plant-blend", val, 0, 1000, &l))
-			return 2;
-		a->o.plant.blend = (int)l;
-	} else if (!strcmp(name, "config")) {
+	if (!strcmp(name, "config")) {
+		if (!val)
+			return cli_usage_error("texture", "%s--config needs a value", where ? where : "");
 		return read_config(val, a, depth + 1);
-	} else {
-		return cli_usage_error("texture", "unknown option --%s (see --help)", name);
 	}
+	if (tex_settings_set(&a->st, name, val, err, sizeof(err)))
+		return cli_usage_error("texture", "%s%s", where ? where : "", err);
 	return 0;
-#undef NEED_VAL
 }
 
 /* Reads a config file (see tex_config_parse) and applies its settings in order; the
@@ -263,22 +128,21 @@ static int read_config(const char *path, struct args *a, int depth)
 	a->config[a->n_config++] = cfg; /* freed at the end: settings point into it */
 	for (int i = 0; i < cfg->n; i++) {
 		const struct tex_config_setting *st = &cfg->setting[i];
+		char where[300];
 
-		if (!strcmp(st->name, "data") && a->n_data < MAX_TAKES && st->value) {
-			a->data[a->n_data++] = st->value;
-			continue;
-		}
-		rc = set_option(a, st->name, st->value, depth);
-		if (rc) {
-			fprintf(stderr, "mocap texture: %s:%d: in this setting\n", path, st->line);
+		/* One line naming the file, the line and the reason (it was two lines). */
+		snprintf(where, sizeof(where), "%s:%d: ", path, st->line);
+		rc = set_option(a, st->name, st->value, depth, where);
+		if (rc)
 			return rc;
-		}
 	}
 	return 0;
 }
 
 static int parse_args(int argc, char **argv, struct args *a)
 {
+	char err[300];
+
 	for (int i = 1; i < argc; i++) {
 		const char *arg = argv[i], *name, *val = NULL;
 		char buf[64];
@@ -303,19 +167,17 @@ static int parse_args(int argc, char **argv, struct args *a)
 			/* The joints are optional: a following word that is not an option. */
 			if (i + 1 < argc && argv[i + 1][0] != '-')
 				val = argv[++i];
-		} else if (!val && strcmp(name, "scale") && strcmp(name, "demean")) {
+		} else if (!val && !tex_setting_value_optional(name)) {
 			if (i + 1 >= argc)
 				return cli_usage_error("texture", "%s needs a value", arg);
 			val = argv[++i];
 		}
-		rc = set_option(a, name, val, 0);
+		rc = set_option(a, name, val, 0, NULL);
 		if (rc)
 			return rc;
 	}
-	if (!a->n_data || !a->sketch || !a->out || !a->match)
-		return cli_usage_error("texture", "need --data, --sketch, --match and -o (see --help)");
-	if (!a->synth && !a->tex)
-		return cli_usage_error("texture", "nothing to do: give --synthesize and/or --texture");
+	if (tex_settings_check(&a->st, err, sizeof(err)))
+		return cli_usage_error("texture", "%s", err);
 	return 0;
 }
 
@@ -366,16 +228,16 @@ static int run_pca(const struct tex_problem *pb, const struct args *a)
 	char *name;
 	int err;
 
-	if (a->plot || a->o.paths > 1)
+	if (a->st.plot || a->st.o.paths > 1)
 		fprintf(stderr, "mocap texture: --method pca makes one result%s\n",
-			a->plot ? " and no plots" : "");
-	if (tex_pca_run(pb, &a->o, &a->po, &m))
+			a->st.plot ? " and no plots" : "");
+	if (tex_pca_run(pb, &a->st.o, &a->st.po, &m))
 		return 1;
-	name = output_name(a->out, 0, 1);
+	name = output_name(a->st.out, 0, 1);
 	err = mo_bvh_write(m, name);
 	if (!err)
 		fprintf(stderr, "mocap texture: wrote %s (PCA, %s)\n", name,
-			a->po.window ? "sliding window" : "whole take");
+			a->st.po.window ? "sliding window" : "whole take");
 	free(name);
 	mo_motion_destroy(m);
 	return err ? 1 : 0;
@@ -397,21 +259,20 @@ int cmd_texture(int argc, char **argv)
 		fputs(usage_text, stdout);
 		return 0;
 	}
-	tex_options_default(&a.o);
-	tex_pca_options_default(&a.po);
+	tex_settings_default(&a.st);
 	rc = parse_args(argc, argv, &a);
 	if (rc)
 		goto done;
 	rc = 1;
-	if (mo_bvh_read(a.sketch, NULL, &sketch))
+	if (mo_bvh_read(a.st.sketch, NULL, &sketch))
 		goto done;
-	for (int t = 0; t < a.n_data; t++)
-		if (mo_bvh_read(a.data[t], NULL, &data[t]))
+	for (int t = 0; t < a.st.n_data; t++)
+		if (mo_bvh_read(a.st.data[t], NULL, &data[t]))
 			goto done;
-	if (a.map) {
+	if (a.st.map) {
 		size_t len;
 
-		if (file_read_all(a.map, &map_text, &len))
+		if (file_read_all(a.st.map, &map_text, &len))
 			goto done;
 		/* The map is parsed as a C string: a NUL would hide the rest of the file. */
 		const uint8_t *nul = memchr(map_text, 0, len);
@@ -420,14 +281,14 @@ int cmd_texture(int argc, char **argv)
 
 			for (const uint8_t *q = map_text; q < nul; q++)
 				line += *q == '\n';
-			fprintf(stderr, "mocap texture: %s:%d: a NUL byte (not a text file?)\n", a.map,
+			fprintf(stderr, "mocap texture: %s:%d: a NUL byte (not a text file?)\n", a.st.map,
 				line);
 			goto done;
 		}
 	}
-	if ((rc = select_channels(sketch, a.sketch, "match", a.match, &match, &n_match)) ||
-	    (a.synth && (rc = select_channels(sketch, a.sketch, "synthesize", a.synth, &synth, &n_synth))) ||
-	    (a.tex && (rc = select_channels(sketch, a.sketch, "texture", a.tex, &tex, &n_tex))))
+	if ((rc = select_channels(sketch, a.st.sketch, "match", a.st.match, &match, &n_match)) ||
+	    (a.st.synth && (rc = select_channels(sketch, a.st.sketch, "synthesize", a.st.synth, &synth, &n_synth))) ||
+	    (a.st.tex && (rc = select_channels(sketch, a.st.sketch, "texture", a.st.tex, &tex, &n_tex))))
 		goto done;
 	rc = 1;
 	role = xcalloc((size_t)sketch->n_channels, sizeof(*role));
@@ -449,44 +310,44 @@ int cmd_texture(int argc, char **argv)
 		needed[c] = role[c] != TEX_UNTOUCHED;
 	for (int i = 0; i < n_match; i++)
 		needed[match[i]] = true;
-	for (int t = 0; t < a.n_data; t++) {
+	for (int t = 0; t < a.st.n_data; t++) {
 		char err[256];
 
 		maps[t] = xmalloc((size_t)sketch->n_channels * sizeof(int));
 		if (tex_map_channels(sketch, data[t], (const char *)map_text, needed, maps[t], err,
 				     sizeof(err))) {
-			fprintf(stderr, "mocap texture: %s: %s%s%s\n", a.data[t], err,
-				a.map ? " in " : "", a.map ? a.map : "");
+			fprintf(stderr, "mocap texture: %s: %s%s%s\n", a.st.data[t], err,
+				a.st.map ? " in " : "", a.st.map ? a.st.map : "");
 			goto done;
 		}
 	}
 	fprintf(stderr, "mocap texture: sketch %s (%zu frames), %d take(s); matching %d, "
-		"synthesizing %d, texturing %d channels\n", a.sketch, sketch->n_frames, a.n_data,
+		"synthesizing %d, texturing %d channels\n", a.st.sketch, sketch->n_frames, a.st.n_data,
 		n_match, n_synth, n_tex);
 	struct tex_problem pb = {
-		.sketch = sketch, .n_data = a.n_data,
+		.sketch = sketch, .n_data = a.st.n_data,
 		.data = (const struct mo_motion *const *)data, .map = (const int *const *)maps,
 		.match = match, .n_match = n_match, .role = role,
 	};
-	if (a.pca) {
+	if (a.st.pca) {
 		rc = run_pca(&pb, &a);
 		goto done;
 	}
-	a.o.keep_analysis = a.plot != NULL;
-	if (tex_run(&pb, &a.o, &res))
+	a.st.o.keep_analysis = a.st.plot != NULL;
+	if (tex_run(&pb, &a.st.o, &res))
 		goto done;
-	if (a.plot) {
-		if (mkdir(a.plot, 0777) && errno != EEXIST) {
-			fprintf(stderr, "mocap texture: --plot %s: %s\n", a.plot, strerror(errno));
+	if (a.st.plot) {
+		if (mkdir(a.st.plot, 0777) && errno != EEXIST) {
+			fprintf(stderr, "mocap texture: --plot %s: %s\n", a.st.plot, strerror(errno));
 			goto done;
 		}
-		if (tex_plot(res, &pb, a.plot))
+		if (tex_plot(res, &pb, a.st.plot))
 			goto done;
-		fprintf(stderr, "mocap texture: figures in %s/\n", a.plot);
+		fprintf(stderr, "mocap texture: figures in %s/\n", a.st.plot);
 	}
 	for (int i = 0; i < tex_result_count(res); i++) {
 		struct tex_path_info info;
-		char *name = output_name(a.out, i, tex_result_count(res));
+		char *name = output_name(a.st.out, i, tex_result_count(res));
 		int err = mo_bvh_write(tex_result_motion(res, i), name);
 
 		tex_result_info(res, i, &info);
@@ -503,9 +364,9 @@ int cmd_texture(int argc, char **argv)
 		if (err)
 			goto done;
 	}
-	if (tex_result_count(res) < a.o.paths)
+	if (tex_result_count(res) < a.st.o.paths)
 		fprintf(stderr, "mocap texture: only %d different paths exist (asked for %d)\n",
-			tex_result_count(res), a.o.paths);
+			tex_result_count(res), a.st.o.paths);
 	rc = 0;
 done:
 	tex_result_destroy(res);

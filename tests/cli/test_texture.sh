@@ -123,14 +123,25 @@ expect_error 2 "nothing to do" --data "$data" --sketch "$sketch" --match 'UpperL
 # fuzzer): blank lines were not counted, so errors named the wrong line; "= 3" ran as an
 # option with an empty name; a NUL byte silently dropped the rest of the file.
 printf 'paths 1\n\n\nblend x\n' >"$T/blank.conf"
-expect_error 2 "blank.conf:4: in this setting" "${common[@]}" --config "$T/blank.conf"
+expect_error 2 "blank.conf:4: --blend: expected a whole number in 0..1000, got .x." "${common[@]}" --config "$T/blank.conf"
 printf 'paths 1\n= 3\n' >"$T/noname.conf"
 expect_error 1 "noname.conf:2: expected 'name value'" "${common[@]}" --config "$T/noname.conf"
 printf 'paths 1\0\nblend x\n' >"$T/nul.conf"
 expect_error 1 "nul.conf:1: a NUL byte" "${common[@]}" --config "$T/nul.conf"
 printf 'UpperLeg_L UpperLeg_L\n\0LowerLeg_L NoSuchJoint\n' >"$T/nul.map"
 expect_error 1 "nul.map:2: a NUL byte" "${common[@]}" --map "$T/nul.map"
-for spec in "--config noname.conf" "--config nul.conf" "--map nul.map"; do
+# Settings' values (moved to texture/tex_settings.c for fuzz_texsettings): a bad value in
+# a config file is one line naming file, line and option (it was two), and values strtol
+# and strtod let through are refused: signs, blanks inside, hex, a weight so large (1e308)
+# that the distance sums overflow to infinity and the ranking of matches is arbitrary.
+printf 'paths 1\n# weights\nderiv-weight 1e308\n' >"$T/huge.conf"
+expect_error 2 "huge.conf:3: --deriv-weight: a number in 0..1e6, not '1e308'" "${common[@]}" --config "$T/huge.conf"
+printf 'texture-bands 2- 3\n' >"$T/bands.conf"
+expect_error 2 "bands.conf:1: --texture-bands" "${common[@]}" --config "$T/bands.conf"
+expect_error 2 "expected a whole number in 1..100, got '+2'" "${common[@]}" --paths +2
+expect_error 2 "max-stretch" "${common[@]}" --max-stretch 0x10
+for spec in "--config noname.conf" "--config nul.conf" "--map nul.map" "--config blank.conf" \
+	"--config huge.conf"; do
 	set -- $spec
 	n=$("$MOCAP" texture "${common[@]}" "$1" "$T/$2" -o "$T/keep.bvh" 2>&1 >/dev/null | wc -l)
 	[ "$n" -eq 1 ] || fail "$2: $n lines of error, want one"
