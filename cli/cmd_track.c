@@ -52,6 +52,11 @@ static const char usage_text[] =
     "                            frame's exposure (automatic gain) is divided out (-nogain: not)\n"
     "      --save-background OUT.y4m  with take: the estimate as 3 frames: the background,\n"
     "                            the support (255: every kept frame agrees), 3 x the spread\n"
+    "      --align-background    with take: a camera that shifts by a few pixels; the kept\n"
+    "                            frames are registered to the first before the estimate, and\n"
+    "                            every tracked frame's shift and gain against the estimate is\n"
+    "                            fitted (without the last frame's foreground) and the\n"
+    "                            background moved onto the frame before its foreground test\n"
     "      --silhouette W        weight of the silhouette rows (1 with a background)\n"
     "      --coverage W          weight of the rows that pull the model over foreground it\n"
     "                            misses, relative to the silhouette's (0.3)\n"
@@ -108,6 +113,7 @@ struct options {
 	long reference_bank;
 	int no_limits, limb_search;
 	int predict, quiet, free_scale;
+	int align_bg; /* --align-background */
 };
 
 
@@ -115,7 +121,7 @@ static int parse(int argc, char **argv, struct options *o)
 {
 	enum { O_INIT = 256, O_INIT_FRAME, O_TRUTH, O_CAMERA, O_SHAPE, O_RSCALE, O_ITER, O_ROBUST, O_PREDICT, O_LOG, O_PRIOR, O_FREE,
 	       O_CALIB, O_BG, O_SIL, O_COV, O_FGT, O_HOLD, O_OVERLAY, O_BOX, O_SKELETON,
-	       O_ANCHOR, O_NOLIM, O_REF, O_BANK, O_LIMB, O_SAVEBG };
+	       O_ANCHOR, O_NOLIM, O_REF, O_BANK, O_LIMB, O_SAVEBG, O_ALIGN };
 	static const struct option opts[] = {
 		{ "output", required_argument, NULL, 'o' },     { "init", required_argument, NULL, O_INIT },
 		{ "init-frame", required_argument, NULL, O_INIT_FRAME },
@@ -135,6 +141,7 @@ static int parse(int argc, char **argv, struct options *o)
 		{ "reference-bank", required_argument, NULL, O_BANK },
 		{ "limb-search", no_argument, NULL, O_LIMB },
 		{ "save-background", required_argument, NULL, O_SAVEBG },
+		{ "align-background", no_argument, NULL, O_ALIGN },
 		{ NULL, 0, NULL, 0 },
 	};
 	int c;
@@ -222,6 +229,7 @@ static int parse(int argc, char **argv, struct options *o)
 				return 2;
 			break;
 		case O_SAVEBG: o->save_bg = optarg; break;
+		case O_ALIGN: o->align_bg = 1; break;
 		case O_HOLD: o->hold = optarg; break;
 		case O_OVERLAY: o->overlay = optarg; break;
 		case O_BOX:
@@ -261,6 +269,9 @@ static int parse(int argc, char **argv, struct options *o)
 	/* options that would do nothing are refused rather than ignored */
 	if (o->reference_bank > 1 && !(o->reference > 0))
 		return cli_usage_error("track", "--reference-bank keeps references: give --reference W too");
+	if (o->align_bg && !o->take.on)
+		return cli_usage_error("track", "--align-background registers frames to the take's background: give "
+				       "--background take");
 	if (o->save_bg && !o->take.on)
 		return cli_usage_error("track", "--save-background writes the take's estimate: give --background take");
 	if (o->limb_search && !o->background && !o->calibrate)
@@ -271,12 +282,14 @@ static int parse(int argc, char **argv, struct options *o)
 
 static void log_frame(FILE *fp, size_t index, const struct trk_track_result *res, const struct trk_camera *cam,
 		      const struct mo_motion *m, const double *values, const struct mo_xform *world,
-		      const struct trk_track *tt, int sil)
+		      const struct trk_track *tt, int sil, const double *shift)
 {
 	fprintf(fp, "{\"frame\":%zu,\"status\":\"%s\",\"iterations\":%u,\"rms\":%.4g,\"quality\":%.4g,"
 		"\"pixels\":%zu,\"scale\":%.9g", index, res ? trk_status_name(res->status) : "start",
 		res ? res->iterations : 0, res ? res->rms_residual : 0, res ? res->quality : 1,
 		res ? res->pixels : 0, cam->scale);
+	if (shift)
+		fprintf(fp, ",\"shift\":[%.3f,%.3f],\"gain\":%.4f", shift[0], shift[1], shift[2]);
 	if (sil && res) {
 		fprintf(fp, ",\"iou\":%.4f,\"lost\":%s,\"recovered\":%s", res->iou, res->lost ? "true" : "false",
 			res->recovered ? "true" : "false");
@@ -418,6 +431,9 @@ static int run(const struct options *o)
 	struct trk_body *tb = NULL;
 	struct trk_track *tt = NULL;
 	struct trk_bg *bg = NULL;
+	struct trk_bgalign *ba = NULL; /* --align-background */
+	double shift[3] = { 0, 0, 1 }, shift_lo[2] = { 0, 0 }, shift_hi[2] = { 0, 0 }, align_ms = 0;
+	size_t align_failed = 0;
 	struct cap_source *src = NULL;
 	struct atomic_file out = { 0 }, logf = { 0 }, ovf = { 0 };
 	struct mo_xform *world = NULL;
@@ -497,8 +513,11 @@ static int run(const struct options *o)
 		}
 		if (!bg && (o->calibrate || o->background)) {
 			if (trk_bg_create(f->width, f->height, &bg) ||
-			    (o->take.on && take_background_load("track", o->video, &o->take, f->width, f->height, bg,
-								o->save_bg, o->quiet)) ||
+			    (o->take.on && !o->align_bg &&
+			     take_background_load("track", o->video, &o->take, f->width, f->height, bg, o->save_bg,
+						  o->quiet)) ||
+			    (o->align_bg && take_background_align("track", o->video, &o->take, f->width, f->height, bg,
+								  o->save_bg, o->quiet, &ba)) ||
 			    (o->background && !o->take.on && load_background(o->background, f->width, f->height, bg))) {
 				cap_release(src, f);
 				goto done;
@@ -514,6 +533,29 @@ static int run(const struct options *o)
 				goto done;
 			}
 			continue;
+		}
+		if (ba) {
+			/* The background moved onto this frame before the tracker's foreground test. */
+			struct trk_bgalign_result ar;
+			struct timespec a0, a1;
+
+			clock_gettime(CLOCK_MONOTONIC, &a0);
+			if (trk_bgalign_frame(ba, f, o->fg_threshold, bg, &ar)) {
+				fprintf(stderr, "mocap track: %s: frame %zu: cannot register it to the background\n",
+					o->video, index);
+				cap_release(src, f);
+				goto done;
+			}
+			clock_gettime(CLOCK_MONOTONIC, &a1);
+			align_ms += 1e3 * (double)(a1.tv_sec - a0.tv_sec) + 1e-6 * (double)(a1.tv_nsec - a0.tv_nsec);
+			align_failed += ar.status != TRK_CONVERGED && ar.status != TRK_MAX_ITERATIONS;
+			shift[0] = ar.dx;
+			shift[1] = ar.dy;
+			shift[2] = ar.gain;
+			for (int a = 0; a < 2; a++) {
+				shift_lo[a] = !index || shift[a] < shift_lo[a] ? shift[a] : shift_lo[a];
+				shift_hi[a] = !index || shift[a] > shift_hi[a] ? shift[a] : shift_hi[a];
+			}
 		}
 		if (!tt) {
 			sil = bg && (o->silhouette < 0 || o->silhouette > 0);
@@ -569,7 +611,7 @@ static int run(const struct options *o)
 					num ? num : 30, den ? den : 1);
 			}
 			if (logf.fp)
-				log_frame(logf.fp, index, NULL, &cam, m, values, world, tt, sil);
+				log_frame(logf.fp, index, NULL, &cam, m, values, world, tt, sil, ba ? shift : NULL);
 		} else if (trk_track_step(tt, f, rv, &cam, &res)) {
 			fprintf(stderr, "mocap track: %s: frame %zu: tracking failed\n", o->video, index);
 			cap_release(src, f);
@@ -582,7 +624,7 @@ static int run(const struct options *o)
 			lost += res.status == TRK_DEGENERATE || res.status == TRK_OUT_OF_VIEW || res.lost;
 			recovered += res.recovered;
 			if (logf.fp)
-				log_frame(logf.fp, index, &res, &cam, m, values, world, tt, sil);
+				log_frame(logf.fp, index, &res, &cam, m, values, world, tt, sil, ba ? shift : NULL);
 		}
 		if (ovf.fp) {
 			trk_support_render(caps, n_caps, world, &cam, f->width, f->height, labels, depth);
@@ -637,6 +679,10 @@ static int run(const struct options *o)
 
 		fprintf(stderr, "track: %zu frames, %zu not converged, %zu lost, %zu recovered, %.1f ms/frame -> %s\n",
 			n, unconverged, lost, recovered, 1e3 * s / (double)n, o->out);
+		if (ba)
+			fprintf(stderr, "track: background registered: shift x %.2f..%.2f, y %.2f..%.2f px, %zu fits "
+				"failed (last shift kept), %.2f ms/frame\n", shift_lo[0], shift_hi[0], shift_lo[1],
+				shift_hi[1], align_failed, align_ms / (double)n);
 	}
 	rc = 0;
 done:
@@ -646,6 +692,7 @@ done:
 	cap_close(src);
 	trk_track_destroy(tt);
 	trk_bg_destroy(bg);
+	trk_bgalign_destroy(ba);
 	body_model_destroy(&bm);
 	mo_motion_destroy(m);
 	free(values);

@@ -65,12 +65,14 @@ int take_background_parse(const char *cmd, const char *spec, struct take_backgro
 			       "-nofill, -nogain", spec);
 }
 
-int take_background_load(const char *cmd, const char *video, const struct take_background *o, unsigned w,
-			 unsigned h, struct trk_bg *bg, const char *save_path, int quiet)
+/* take_background_load, and with `aligner` the kept frames registered first and the aligner
+ * for the tracked frames made from the estimate (take_background_align). */
+static int load(const char *cmd, const char *video, const struct take_background *o, unsigned w, unsigned h,
+		struct trk_bg *bg, const char *save_path, int quiet, struct trk_bgalign **aligner)
 {
 	struct trk_bgtake_config cfg = { .width = w, .height = h, .max_frames = (unsigned)o->frames,
 					 .method = o->method, .no_fill = o->no_fill,
-					 .no_gain = o->no_gain };
+					 .no_gain = o->no_gain, .align = aligner != NULL };
 	struct trk_bgtake *bt = NULL;
 	struct cap_source *src = NULL;
 	struct atomic_file af = { 0 };
@@ -112,6 +114,13 @@ int take_background_load(const char *cmd, const char *video, const struct take_b
 	support = xcalloc(plane, sizeof(float));
 	if (trk_bgtake_estimate(bt, bg, mean, spread, support))
 		goto done;
+	if (aligner) {
+		if (trk_bgalign_create(&(struct trk_bgalign_config){ .width = w, .height = h }, aligner) ||
+		    trk_bgalign_set_model(*aligner, mean, spread, support, trk_bgtake_frames(bt))) {
+			fprintf(stderr, "mocap %s: %s: cannot register the frames to the take's background\n", cmd, video);
+			goto done;
+		}
+	}
 	clock_gettime(CLOCK_MONOTONIC, &t1);
 	if (!quiet) {
 		size_t low = 0;
@@ -124,6 +133,17 @@ int take_background_load(const char *cmd, const char *video, const struct take_b
 			o->no_gain ? ", no gain" : "",
 			100.0 * (double)low / (double)plane,
 			1e3 * (double)(t1.tv_sec - t0.tv_sec) + 1e-6 * (double)(t1.tv_nsec - t0.tv_nsec));
+		if (aligner) {
+			double lo[2] = { 0, 0 }, hi[2] = { 0, 0 }, d[2];
+
+			for (size_t i = 0; trk_bgtake_shift(bt, i, d) == 0; i++)
+				for (int a = 0; a < 2; a++) {
+					lo[a] = d[a] < lo[a] ? d[a] : lo[a];
+					hi[a] = d[a] > hi[a] ? d[a] : hi[a];
+				}
+			fprintf(stderr, "%s: the kept frames registered to the first: shift x %.2f..%.2f, y %.2f..%.2f px\n",
+				cmd, lo[0], hi[0], lo[1], hi[1]);
+		}
 	}
 	if (save_path) {
 		if (atomic_file_open(&af, save_path))
@@ -146,6 +166,10 @@ int take_background_load(const char *cmd, const char *video, const struct take_b
 	}
 	rc = 0;
 done:
+	if (rc && aligner) {
+		trk_bgalign_destroy(*aligner);
+		*aligner = NULL;
+	}
 	atomic_file_abort(&af);
 	cap_close(src);
 	trk_bgtake_destroy(bt);
@@ -155,6 +179,19 @@ done:
 	free(support);
 	free(img);
 	return rc;
+}
+
+int take_background_load(const char *cmd, const char *video, const struct take_background *o, unsigned w,
+			 unsigned h, struct trk_bg *bg, const char *save_path, int quiet)
+{
+	return load(cmd, video, o, w, h, bg, save_path, quiet, NULL);
+}
+
+int take_background_align(const char *cmd, const char *video, const struct take_background *o, unsigned w,
+			  unsigned h, struct trk_bg *bg, const char *save_path, int quiet, struct trk_bgalign **aligner)
+{
+	*aligner = NULL;
+	return load(cmd, video, o, w, h, bg, save_path, quiet, aligner);
 }
 
 int init_box_parse(const char *cmd, const char *spec, double box[4])

@@ -24,6 +24,14 @@ int take_background_parse(const char *cmd, const char *spec, struct take_backgro
 int take_background_load(const char *cmd, const char *video, const struct take_background *tb, unsigned w,
 			 unsigned h, struct trk_bg *bg, const char *save_path, int quiet);
 
+/* take_background_load for a camera that shifts by a few pixels (mocap track
+ * --align-background): the kept frames are registered to the first before the estimate
+ * (trk_bgtake_config.align; the stderr line then also gives their shifts), and *aligner gets
+ * the aligner that registers each tracked frame to it (trk_bgalign_frame; the caller destroys
+ * it). Returns 0, or -1 after a one-line error (*aligner NULL). */
+int take_background_align(const char *cmd, const char *video, const struct take_background *tb, unsigned w,
+			  unsigned h, struct trk_bg *bg, const char *save_path, int quiet, struct trk_bgalign **aligner);
+
 /* --init-box X0,Y0,X1,Y1: box[4] in pixels, at least 8 apart. Returns 0, or 2 after a one-line
  * usage error naming mocap <cmd>. */
 int init_box_parse(const char *cmd, const char *spec, double box[4]);

@@ -510,6 +510,10 @@ struct trk_bgtake_config {
 	double confident;      /* fill: the support from which a pixel is taken as it is; 0: 0.8 */
 	int no_gain;           /* 0: each kept frame's exposure (automatic gain) is divided out
 				* before the estimate, and bg gets trk_bg_set_gain; 1: none */
+	int align;             /* 1: each kept frame is registered to the first (trk_bgalign, a
+				* shift and a gain) and resampled before the estimate, for a camera
+				* that shifts by a few pixels; the estimate is then in the first kept
+				* frame's coordinates. 0 (default): a fixed camera */
 };
 struct trk_bgtake; /* opaque: the kept frames */
 /* Returns 0 and sets *out, or -EINVAL (logged). */
@@ -524,6 +528,69 @@ size_t trk_bgtake_frames(const struct trk_bgtake *bt); /* frames kept */
  * support (0..1). Returns 0, -EINVAL (bg of another size) or -ENODATA (no frame); logged. */
 int trk_bgtake_estimate(struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
 			float *support);
+/* With cfg.align, after trk_bgtake_estimate: kept frame i's shift against the first (px; the
+ * first's is 0). Returns 0 or -ENODATA (not aligned, or no such frame). */
+int trk_bgtake_shift(const struct trk_bgtake *bt, size_t i, double d[2]);
+
+/* Registration of a take whose camera shifts by a few pixels (trk_bgalign.c): the motion of a
+ * frame against a reference image is a translation d and an exposure gain g, f(x + d) =
+ * g ref(x), fitted coarse to fine with Tukey weights (robust_k) and without the pixels the
+ * caller excludes (the person). The camera of the taiji clip shows no affine part worth the
+ * four extra parameters (docs/tracker.md, tenth part). Buffers are made at create; estimate
+ * and frame do not allocate. */
+struct trk_bgalign_config {
+	unsigned width, height;
+	unsigned levels;          /* pyramid levels, 0: automatic (trk_pyramid_create) */
+	unsigned max_iterations;  /* per level; 0: 20 */
+	double robust_k;          /* Tukey cut-off, grey levels; 0: 20 */
+	double max_shift;         /* px: a larger shift is a failed fit; 0: 16 */
+	unsigned exclude_px;      /* trk_bgalign_frame: the last foreground grown by this; 0: width / 80, >= 2 */
+};
+struct trk_bgalign_result {
+	enum trk_status status;   /* CONVERGED or MAX_ITERATIONS: d was updated; else it was kept */
+	double dx, dy;            /* the shift, full-resolution px: ref(x) is at f(x + d) */
+	double gain;              /* g */
+	unsigned iterations;      /* all levels */
+	double rms_residual;      /* of f / g - ref over the pixels weighted in, at the last level */
+	size_t pixels;            /* those pixels */
+};
+struct trk_bgalign; /* opaque: the reference's pyramid and gradients, a frame's pyramid */
+/* Returns 0 and sets *out, or -EINVAL (logged). */
+int trk_bgalign_create(const struct trk_bgalign_config *cfg, struct trk_bgalign **out);
+void trk_bgalign_destroy(struct trk_bgalign *a); /* NULL is fine */
+/* The reference (width * height grey levels) and which pixels may be used: weight[k] >=
+ * min_weight (weight NULL: all). Returns 0 or -ENODATA (under 1/16 of the pixels usable; logged). */
+int trk_bgalign_set_reference(struct trk_bgalign *a, const float *ref, const float *weight, double min_weight);
+/* Fits f's shift against the reference from the guess d (in: the guess, out: the estimate
+ * if the fit succeeded, else unchanged); exclude (width * height, non-zero = not used; NULL:
+ * none) is in f's coordinates, which for a few pixels' shift are nearly the reference's.
+ * Returns 0 (see res->status) or -EINVAL / -ENODATA (wrong size, no reference; logged). */
+int trk_bgalign_estimate(struct trk_bgalign *a, const struct frame *f, const uint8_t *exclude, double d[2],
+			 struct trk_bgalign_result *res);
+/* A per-pixel model in the reference's coordinates moved into those of a frame with shift d:
+ * out(y) = in(y - d), bilinear; where y - d is outside the reference the mean is its nearest
+ * and the spread 85 (never foreground). w * h floats each. */
+void trk_bgalign_warp_model(const float *mean, const float *sd, unsigned w, unsigned h, double dx, double dy,
+			    float *out_mean, float *out_sd);
+/* A frame with shift d moved into the reference's coordinates: dst(x) = src(x + d), bilinear,
+ * edges replicated (dst is w x h, stride w). */
+void trk_bgalign_warp_luma(const uint8_t *src, size_t stride, unsigned w, unsigned h, double dx, double dy,
+			   uint8_t *dst);
+/* For tracking: the take's background (trk_bgtake_estimate's mean, spread and support, in the
+ * coordinates of the take's first kept frame; copied). The reference is the mean where the
+ * support is at least 0.5. Returns 0, -EINVAL or -ENODATA (logged). */
+int trk_bgalign_set_model(struct trk_bgalign *a, const float *mean, const float *sd, const float *support,
+			  size_t frames);
+void trk_bgalign_reset(struct trk_bgalign *a); /* forget the last shift and foreground */
+/* Per frame, before the tracker's step: f's shift against the model (from the last frame's,
+ * without the last frame's foreground grown by exclude_px), the model warped into f's
+ * coordinates and handed to bg (trk_bg_set_model; bg keeps its gain setting), and f's
+ * foreground against it (threshold: trk_bg_foreground's, <= 0: 10) kept for the next frame.
+ * Returns 0 or a negative errno (logged). */
+int trk_bgalign_frame(struct trk_bgalign *a, const struct frame *f, double threshold, struct trk_bg *bg,
+		      struct trk_bgalign_result *res);
+/* The foreground of the last trk_bgalign_frame (width * height), or NULL before the first. */
+const uint8_t *trk_bgalign_foreground(const struct trk_bgalign *a);
 
 /* The background the silhouette rows use (borrowed; its size must be the frames'). NULL: none.
  * Returns 0 or -EINVAL (logged). */

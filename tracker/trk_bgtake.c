@@ -27,7 +27,11 @@
  * the one nearest that is taken (see refill). On the squats clip that was the difference
  * between a mask that matched the body in no frame (IoU 0.2-0.4) and one that does in all
  * (docs/tracker.md, ninth part). A body part that never moves (feet planted for the whole
- * take) stays part of the background either way: nothing in the frames tells it apart. */
+ * take) stays part of the background either way: nothing in the frames tells it apart.
+ *
+ * A camera that shifts by a few pixels (cfg.align, the taiji clip) breaks the per-pixel view
+ * along every scene edge: the kept frames are then registered to the first one (trk_bgalign)
+ * and resampled before anything else, and the estimate is in the first kept frame's view. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -48,6 +52,8 @@ struct trk_bgtake {
 	size_t seen;      /* frames offered to add */
 	size_t stride;    /* a frame is kept when seen % stride == 0 */
 	int normalised;   /* the kept frames' exposure was divided out (normalise_gain) */
+	int aligned;      /* the kept frames were registered to the first (cfg.align, align_frames) */
+	double shift[MAX_KEPT][2]; /* align_frames: each kept frame's shift against the first */
 };
 
 const char *trk_bgtake_method_name(enum trk_bgtake_method m)
@@ -130,6 +136,7 @@ int trk_bgtake_add(struct trk_bgtake *bt, const struct frame *f)
 		memcpy(bt->planes + bt->kept * plane + (size_t)y * w, f->luma + (size_t)y * f->stride, w);
 	bt->kept++;
 	bt->normalised = 0;
+	bt->aligned = 0;
 	return 0;
 }
 
@@ -481,6 +488,60 @@ static void normalise_gain(struct trk_bgtake *bt)
 	free(ref);
 }
 
+/* cfg.align: a camera that shifts by a few pixels (the taiji clip: up to 3 px at 320x240) puts
+ * a scene edge on different pixels in different frames, and no per-pixel cluster holds it.
+ * Each kept frame is registered to the first (trk_bgalign: a shift and a gain, the person
+ * down-weighted by the robust fit alone: nothing is known of her yet) and resampled into its
+ * coordinates in place, so that the estimate is the background of the first kept frame's
+ * view. From the previous kept frame's shift: the camera drifts, and neighbours are close. */
+static int align_frames(struct trk_bgtake *bt)
+{
+	unsigned w = bt->cfg.width, h = bt->cfg.height, n = (unsigned)bt->kept;
+	size_t plane = (size_t)w * h;
+	struct trk_bgalign *a = NULL;
+	float *ref;
+	uint8_t *tmp;
+	double d[2] = { 0, 0 };
+	int rc;
+
+	bt->shift[0][0] = bt->shift[0][1] = 0;
+	if (n < 2)
+		return 0;
+	rc = trk_bgalign_create(&(struct trk_bgalign_config){ .width = w, .height = h }, &a);
+	if (rc)
+		return rc;
+	ref = xcalloc(plane, sizeof(float));
+	tmp = xcalloc(plane, 1);
+	for (size_t k = 0; k < plane; k++)
+		ref[k] = bt->planes[k];
+	rc = trk_bgalign_set_reference(a, ref, NULL, 0);
+	for (unsigned i = 1; i < n && !rc; i++) {
+		struct frame f = { .width = w, .height = h, .stride = w, .luma = bt->planes + i * plane };
+		struct trk_bgalign_result res;
+
+		rc = trk_bgalign_estimate(a, &f, NULL, d, &res);
+		bt->shift[i][0] = d[0];
+		bt->shift[i][1] = d[1];
+		if (rc)
+			break;
+		trk_bgalign_warp_luma(f.luma, w, w, h, d[0], d[1], tmp);
+		memcpy(bt->planes + i * plane, tmp, plane);
+	}
+	free(ref);
+	free(tmp);
+	trk_bgalign_destroy(a);
+	return rc;
+}
+
+int trk_bgtake_shift(const struct trk_bgtake *bt, size_t i, double d[2])
+{
+	if (!bt->aligned || i >= bt->kept)
+		return -ENODATA;
+	d[0] = bt->shift[i][0];
+	d[1] = bt->shift[i][1];
+	return 0;
+}
+
 int trk_bgtake_estimate(struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
 			float *support)
 {
@@ -513,6 +574,18 @@ int trk_bgtake_estimate(struct trk_bgtake *bt, struct trk_bg *bg, float *mean, f
 		s_out = xcalloc(plane, sizeof(float));
 	if (!c->no_fill)
 		wt = xcalloc(plane, sizeof(float));
+	if (c->align && !bt->aligned) {
+		rc = align_frames(bt);
+		if (rc) {
+			if (m_out != mean)
+				free(m_out);
+			if (s_out != spread)
+				free(s_out);
+			free(wt);
+			return rc;
+		}
+		bt->aligned = 1;
+	}
 	if (!c->no_gain && !bt->normalised) {
 		normalise_gain(bt);
 		bt->normalised = 1;
