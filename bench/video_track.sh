@@ -11,7 +11,10 @@
 #   setting below (no background, and the background estimated from the take itself,
 #   `--background take`, alone and with the drift options it makes usable, and tracked with
 #   this dancer's skeleton solved first on frames 0:15 or 0:50, `--solve A:B`: mocap solve
-#   --chain with the same box and background), then a table.
+#   --chain with the same box and background, and with the take's background registered
+#   frame by frame, `--align-background`), then a table. Then the taiji clip (a camera that
+#   shifts by 1-5 px, no keypoints) with `--background take`, without and with
+#   `--align-background`: frames lost, the model's IoU with the foreground, the shifts.
 set -eu
 build=${1:-build}
 out=${2:-}
@@ -31,7 +34,8 @@ else
 	settings=("" "--reference 3" "--background take" "--background take --reference 3"
 		  "--background take --reference 3 --reference-bank 8" "--background take --limb-search"
 		  "--background take --reference 3 --reference-bank 8 --limb-search"
-		  "--background take --solve 0:15" "--background take --solve 0:50")
+		  "--background take --solve 0:15" "--background take --solve 0:50"
+		  "--background take --align-background")
 fi
 echo "load: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores; $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)"
 skel=$data/bvh/cmu_131_01_mj_start-walk-stop.bvh
@@ -72,11 +76,41 @@ for size in 320x240:127,31,190,190 640x480:254,62,380,380; do
 			"${extra[@]}" $opts 2>&1 | tee "$out/stderr_$tag.txt"
 		python3 "$root/bench/lib/keypoints.py" "$out/track_$tag.jsonl" "$out/take_$tag.bvh" "$kp" "$w" |
 			tee "$out/score_$tag.txt"
-		ms=$(grep -o '[0-9.]* ms/frame' "$out/stderr_$tag.txt" | cut -d' ' -f1)
+		ms=$(grep -o '[0-9.]* ms/frame -' "$out/stderr_$tag.txt" | cut -d' ' -f1)
 		printf '%s\t%s\t%s\t%s\n' "$dims" "${s:-defaults}" \
 			"$(awk '/all joints/ {print $3 " (still " $5 ")"}' "$out/score_$tag.txt")" \
 			"$(head -1 "$out/score_$tag.txt" | grep -o '[0-9]* lost'), ${ms:-?} ms/frame" >>"$table"
 	done
 done
-echo "== summary: size, setting, mean px (still model), lost frames, time"
+# Taiji: no keypoints, so the log's IoU of the model with the foreground, the frames lost and
+# the per-frame shift of the registration (the log's "shift") are what can be said.
+if [ $# -eq 0 ]; then
+	for size in 320x240:128,28,200,232 640x480:256,56,400,464; do
+		dims=${size%%:*}
+		box=${size#*:}
+		clip=$out/taiji_$dims.y4m
+		[ -s "$clip" ] || xz -dc "$data/video/taiji_${dims}_gray.y4m.xz" >"$clip"
+		for s in "--background take" "--background take --align-background"; do
+			tag=taiji_${dims}_${s##* }
+			echo "== taiji $dims, --init-box $box $s"
+			# shellcheck disable=SC2086 # the setting is a list of options
+			"$build/mocap" track "$clip" --init "$skel" --init-frame 0 --init-box "$box" \
+				-o "$out/take_$tag.bvh" --log "$out/track_$tag.jsonl" --overlay "$out/overlay_$tag.y4m" \
+				--save-background "$out/background_$tag.y4m" $s 2>&1 | tee "$out/stderr_$tag.txt"
+			ms=$(grep -o '[0-9.]* ms/frame -' "$out/stderr_$tag.txt" | cut -d' ' -f1)
+			python3 - "$out/track_$tag.jsonl" "taiji $dims" "$s" "${ms:-?}" >>"$table" <<'PY'
+import json, sys
+log = [json.loads(l) for l in open(sys.argv[1])]
+iou = [d["iou"] for d in log if "iou" in d]
+lost = sum(1 for d in log if d.get("lost"))
+sh = [d["shift"] for d in log if "shift" in d]
+rng = (f", shift x {min(a for a, b in sh):.2f}..{max(a for a, b in sh):.2f} y "
+       f"{min(b for a, b in sh):.2f}..{max(b for a, b in sh):.2f} px") if sh else ""
+print(f"{sys.argv[2]}\t{sys.argv[3]}\tIoU mean {sum(iou) / len(iou):.2f} ({min(iou):.2f}-{max(iou):.2f})"
+      f"\t{lost} lost, {sys.argv[4]} ms/frame{rng}")
+PY
+		done
+	done
+fi
+echo "== summary: size, setting, mean px (still model) or IoU (taiji), lost frames, time"
 column -t -s "$(printf '\t')" "$table" 2>/dev/null || cat "$table"

@@ -266,7 +266,7 @@ int trk_bgalign_estimate(struct trk_bgalign *a, const struct frame *f, const uin
 	dx = d[0] / top;
 	dy = d[1] / top;
 	for (int l = (int)a->n_levels - 1; l >= 0; l--) {
-		double tol = l == 0 ? 0.005 : 0.05, lscale = (double)(1u << l);
+		double tol = l == 0 ? 0.02 : 0.05, lscale = (double)(1u << l);
 
 		res->status = TRK_MAX_ITERATIONS;
 		for (unsigned it = 0; it < a->cfg.max_iterations; it++) {
@@ -329,17 +329,36 @@ static float sample(const float *p, unsigned w, unsigned h, double x, double y)
 void trk_bgalign_warp_model(const float *mean, const float *sd, unsigned w, unsigned h, double dx, double dy,
 			    float *out_mean, float *out_sd)
 {
-	for (unsigned y = 0; y < h; y++)
+	/* A translation: every pixel has the same bilinear weights; only the rows and columns
+	 * whose 2x2 source leaves the image need the clamped sample. */
+	long ix = (long)floor(-dx), iy = (long)floor(-dy);
+	float fx = (float)(-dx - ix), fy = (float)(-dy - iy);
+	float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
+	long x0 = -ix > 0 ? -ix : 0, x1 = (long)w - 1 - ix, y0 = -iy > 0 ? -iy : 0, y1 = (long)h - 1 - iy;
+
+	x1 = x1 < (long)w ? x1 : (long)w;
+	y1 = y1 < (long)h ? y1 : (long)h;
+	for (unsigned y = 0; y < h; y++) {
+		float *om = out_mean + (size_t)y * w, *os = out_sd + (size_t)y * w;
+		int row_in = (long)y >= y0 && (long)y < y1;
+
 		for (unsigned x = 0; x < w; x++) {
+			if (row_in && (long)x >= x0 && (long)x < x1) {
+				size_t k = (size_t)((long)y + iy) * w + (size_t)((long)x + ix);
+
+				om[x] = w00 * mean[k] + w10 * mean[k + 1] + w01 * mean[k + w] + w11 * mean[k + w + 1];
+				os[x] = w00 * sd[k] + w10 * sd[k + 1] + w01 * sd[k + w] + w11 * sd[k + w + 1];
+				continue;
+			}
 			double sx = x - dx, sy = y - dy;
-			size_t k = (size_t)y * w + x;
 			/* The scene the reference never showed (the strip the camera moved into): a
 			 * spread of 85 is never foreground (3 sigma = the grey range). */
 			int out = sx < -0.5 || sy < -0.5 || sx > w - 0.5 || sy > h - 0.5;
 
-			out_mean[k] = sample(mean, w, h, sx, sy);
-			out_sd[k] = out ? 85.0f : sample(sd, w, h, sx, sy);
+			om[x] = sample(mean, w, h, sx, sy);
+			os[x] = out ? 85.0f : sample(sd, w, h, sx, sy);
 		}
+	}
 }
 
 void trk_bgalign_warp_luma(const uint8_t *src, size_t stride, unsigned w, unsigned h, double dx, double dy,
