@@ -163,6 +163,14 @@ int main(void)
 		CHECK(trk_bgalign_set_reference(a, ref, NULL, 0) == 0);
 		CHECK(trk_bgalign_estimate(a, &g, NULL, d, &res) == -EINVAL);
 		CHECK(trk_bgalign_create(&(struct trk_bgalign_config){ .width = 8, .height = 8 }, &tiny) == -EINVAL);
+		/* A frame with nothing to fit (flat): no shift can be told, and the guess is kept. */
+		memset(img, 120, n);
+		f.luma = img;
+		d[0] = 1.25;
+		d[1] = -0.5;
+		CHECK(trk_bgalign_estimate(a, &f, NULL, d, &res) == 0);
+		CHECK(res.status != TRK_CONVERGED && res.status != TRK_MAX_ITERATIONS);
+		CHECK(d[0] == 1.25 && d[1] == -0.5);
 	}
 
 	/* The shift and the gain, with the robust weights alone and with the blob excluded. */
