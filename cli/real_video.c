@@ -141,7 +141,7 @@ static int load(const char *cmd, const char *video, const struct take_background
 					lo[a] = d[a] < lo[a] ? d[a] : lo[a];
 					hi[a] = d[a] > hi[a] ? d[a] : hi[a];
 				}
-			fprintf(stderr, "%s: the kept frames registered to the first: shift x %.2f..%.2f, y %.2f..%.2f px\n",
+			fprintf(stderr, "%s: the kept frames registered to their median: shift x %.2f..%.2f, y %.2f..%.2f px\n",
 				cmd, lo[0], hi[0], lo[1], hi[1]);
 		}
 	}

@@ -510,10 +510,11 @@ struct trk_bgtake_config {
 	double confident;      /* fill: the support from which a pixel is taken as it is; 0: 0.8 */
 	int no_gain;           /* 0: each kept frame's exposure (automatic gain) is divided out
 				* before the estimate, and bg gets trk_bg_set_gain; 1: none */
-	int align;             /* 1: each kept frame is registered to the first (trk_bgalign, a
-				* shift and a gain) and resampled before the estimate, for a camera
-				* that shifts by a few pixels; the estimate is then in the first kept
-				* frame's coordinates. 0 (default): a fixed camera */
+	int align;             /* 1: each kept frame is registered to the kept frames' per-pixel
+				* median (trk_bgalign, a shift and a gain) and resampled before the
+				* estimate, for a camera that shifts by a few pixels; the estimate is
+				* then in the median's view (trk_bgtake_shift). 0 (default): a fixed
+				* camera */
 };
 struct trk_bgtake; /* opaque: the kept frames */
 /* Returns 0 and sets *out, or -EINVAL (logged). */
@@ -528,8 +529,9 @@ size_t trk_bgtake_frames(const struct trk_bgtake *bt); /* frames kept */
  * support (0..1). Returns 0, -EINVAL (bg of another size) or -ENODATA (no frame); logged. */
 int trk_bgtake_estimate(struct trk_bgtake *bt, struct trk_bg *bg, float *mean, float *spread,
 			float *support);
-/* With cfg.align, after trk_bgtake_estimate: kept frame i's shift against the first (px; the
- * first's is 0). Returns 0 or -ENODATA (not aligned, or no such frame). */
+/* With cfg.align, after trk_bgtake_estimate: kept frame i's shift against the estimate's view
+ * (px: the estimate's x is at frame i's x + d). Returns 0 or -ENODATA (not aligned, or no
+ * such frame). */
 int trk_bgtake_shift(const struct trk_bgtake *bt, size_t i, double d[2]);
 
 /* Registration of a take whose camera shifts by a few pixels (trk_bgalign.c): the motion of a
@@ -538,6 +540,9 @@ int trk_bgtake_shift(const struct trk_bgtake *bt, size_t i, double d[2]);
  * caller excludes (the person). The camera of the taiji clip shows no affine part worth the
  * four extra parameters (docs/tracker.md, tenth part). Buffers are made at create; estimate
  * and frame do not allocate. */
+/* A shift under this (px) is not resampled (trk_bgalign_frame, trk_bgtake's align): the
+ * bilinear resampling blurs thin lines by more than such a shift moves them. */
+#define TRK_BGALIGN_NEGLIGIBLE_PX 0.15
 struct trk_bgalign_config {
 	unsigned width, height;
 	unsigned levels;          /* pyramid levels, 0: automatic (trk_pyramid_create) */
@@ -577,7 +582,7 @@ void trk_bgalign_warp_model(const float *mean, const float *sd, unsigned w, unsi
 void trk_bgalign_warp_luma(const uint8_t *src, size_t stride, unsigned w, unsigned h, double dx, double dy,
 			   uint8_t *dst);
 /* For tracking: the take's background (trk_bgtake_estimate's mean, spread and support, in the
- * coordinates of the take's first kept frame; copied). The reference is the mean where the
+ * estimate's view; copied). The reference is the mean where the
  * support is at least 0.5. Returns 0, -EINVAL or -ENODATA (logged). */
 int trk_bgalign_set_model(struct trk_bgalign *a, const float *mean, const float *sd, const float *support,
 			  size_t frames);

@@ -462,21 +462,32 @@ int trk_bgalign_frame(struct trk_bgalign *a, const struct frame *f, double thres
 		return -EINVAL;
 	}
 	/* From the last frame's shift, without the last frame's foreground (grown by exclude_px:
-	 * the body moves between frames); the first frame leans on the robust weights alone. */
-	rc = trk_bgalign_estimate(a, f, a->have_fg ? a->dil : NULL, a->d, res);
-	if (rc)
-		return rc;
-	res->dx = a->d[0]; /* a failed fit keeps the last frame's shift */
-	res->dy = a->d[1];
-	trk_bgalign_warp_model(a->mean, a->sd, w, h, a->d[0], a->d[1], a->wmean, a->wsd);
-	rc = trk_bg_set_model(bg, a->wmean, a->wsd, a->frames);
-	if (rc)
-		return rc;
-	nfg = trk_bg_foreground(bg, f, threshold > 0 ? threshold : 10, a->fg);
-	if (nfg < 0)
-		return nfg;
-	dilate(a->fg, a->rowtmp, a->dil, w, h, a->cfg.exclude_px);
-	a->have_fg = 1;
+	 * the body moves between frames). The first frame has none: it is fitted with the robust
+	 * weights alone, then again without the foreground that fit gives (the person pulled the
+	 * first fit of the treadmill excerpt by 0.5 px). */
+	for (int pass = a->have_fg ? 1 : 0; pass < 2; pass++) {
+		rc = trk_bgalign_estimate(a, f, a->have_fg ? a->dil : NULL, a->d, res);
+		if (rc)
+			return rc;
+		res->dx = a->d[0]; /* a failed fit keeps the last frame's shift */
+		res->dy = a->d[1];
+		/* Under NEGLIGIBLE_PX the model is used as it is: resampling by a fraction of a
+		 * pixel blurs it (bilinear), and on a camera that did not move that costs more
+		 * than the shift (the treadmill clip's thin wall cable lit up as foreground). */
+		if (hypot(a->d[0], a->d[1]) < TRK_BGALIGN_NEGLIGIBLE_PX) {
+			rc = trk_bg_set_model(bg, a->mean, a->sd, a->frames);
+		} else {
+			trk_bgalign_warp_model(a->mean, a->sd, w, h, a->d[0], a->d[1], a->wmean, a->wsd);
+			rc = trk_bg_set_model(bg, a->wmean, a->wsd, a->frames);
+		}
+		if (rc)
+			return rc;
+		nfg = trk_bg_foreground(bg, f, threshold > 0 ? threshold : 10, a->fg);
+		if (nfg < 0)
+			return nfg;
+		dilate(a->fg, a->rowtmp, a->dil, w, h, a->cfg.exclude_px);
+		a->have_fg = 1;
+	}
 	return 0;
 }
 

@@ -30,8 +30,8 @@
  * take) stays part of the background either way: nothing in the frames tells it apart.
  *
  * A camera that shifts by a few pixels (cfg.align, the taiji clip) breaks the per-pixel view
- * along every scene edge: the kept frames are then registered to the first one (trk_bgalign)
- * and resampled before anything else, and the estimate is in the first kept frame's view. */
+ * along every scene edge: the kept frames are then registered to their per-pixel median
+ * (trk_bgalign) and resampled before anything else, and the estimate is in that view. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -490,10 +490,16 @@ static void normalise_gain(struct trk_bgtake *bt)
 
 /* cfg.align: a camera that shifts by a few pixels (the taiji clip: up to 3 px at 320x240) puts
  * a scene edge on different pixels in different frames, and no per-pixel cluster holds it.
- * Each kept frame is registered to the first (trk_bgalign: a shift and a gain, the person
- * down-weighted by the robust fit alone: nothing is known of her yet) and resampled into its
- * coordinates in place, so that the estimate is the background of the first kept frame's
- * view. From the previous kept frame's shift: the camera drifts, and neighbours are close. */
+ * Each kept frame is registered (trk_bgalign: a shift and a gain) to the per-pixel median of
+ * the kept frames, in which the person, who moves, is mostly gone and the scene sits at the
+ * camera's median position. Registered to the first kept frame instead, the person in it
+ * pulled every fit: on the treadmill clip (a fixed camera) by 0.2-0.4 px, which lit its thin
+ * wall cable up as foreground. Nothing is known of the person yet, so the robust weights
+ * alone keep her out. Each frame is then resampled in place into the median's view. Not into
+ * the first frame's: resampling by a fraction of a pixel blurs (bilinear), and on that clip
+ * the first 3 frames are another take, 0.25 px off, so all the others were blurred and its
+ * wall cable lit up the same way. In the median's view most frames of a camera that seldom
+ * moves need no resampling. From the previous kept frame's shift: the camera drifts. */
 static int align_frames(struct trk_bgtake *bt)
 {
 	unsigned w = bt->cfg.width, h = bt->cfg.height, n = (unsigned)bt->kept;
@@ -506,26 +512,35 @@ static int align_frames(struct trk_bgtake *bt)
 
 	bt->shift[0][0] = bt->shift[0][1] = 0;
 	if (n < 2)
-		return 0;
+		return 0; /* a single frame is its own median */
 	rc = trk_bgalign_create(&(struct trk_bgalign_config){ .width = w, .height = h }, &a);
 	if (rc)
 		return rc;
 	ref = xcalloc(plane, sizeof(float));
 	tmp = xcalloc(plane, 1);
-	for (size_t k = 0; k < plane; k++)
-		ref[k] = bt->planes[k];
+	for (size_t k = 0; k < plane; k++) {
+		unsigned hist[256] = { 0 };
+
+		for (unsigned i = 0; i < n; i++)
+			hist[bt->planes[i * plane + k]]++;
+		ref[k] = (float)median_centre(hist, n);
+	}
 	rc = trk_bgalign_set_reference(a, ref, NULL, 0);
-	for (unsigned i = 1; i < n && !rc; i++) {
+	for (unsigned i = 0; i < n && !rc; i++) {
 		struct frame f = { .width = w, .height = h, .stride = w, .luma = bt->planes + i * plane };
 		struct trk_bgalign_result res;
 
 		rc = trk_bgalign_estimate(a, &f, NULL, d, &res);
 		bt->shift[i][0] = d[0];
 		bt->shift[i][1] = d[1];
-		if (rc)
-			break;
-		trk_bgalign_warp_luma(f.luma, w, w, h, d[0], d[1], tmp);
-		memcpy(bt->planes + i * plane, tmp, plane);
+	}
+	for (unsigned i = 0; i < n && !rc; i++) {
+		uint8_t *p = bt->planes + i * plane;
+
+		if (hypot(bt->shift[i][0], bt->shift[i][1]) < TRK_BGALIGN_NEGLIGIBLE_PX)
+			continue; /* not blurred by a resampling for less than that */
+		trk_bgalign_warp_luma(p, w, w, h, bt->shift[i][0], bt->shift[i][1], tmp);
+		memcpy(p, tmp, plane);
 	}
 	free(ref);
 	free(tmp);

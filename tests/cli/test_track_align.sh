@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: MIT
 # mocap track --background take --align-background: the first 12 frames of the treadmill clip
 # (a fixed camera) shifted by known whole pixels, as a camera that shakes would; the shifts
-# are found (the kept frames' against the first on the stderr line, every tracked frame's in
-# the log), the model's IoU with the foreground is higher than without the alignment, and the
+# are found (the kept frames' against their median on the stderr line, every tracked frame's
+# against the background in the log), the model's IoU with the foreground is higher than without the alignment, and the
 # option without --background take is a usage error.
 set -u
 fail() { echo "FAIL: $*"; exit 1; }
@@ -49,12 +49,16 @@ for mode in plain align; do
 		--log "$t/$mode.jsonl" --background take "${extra[@]}" 2> "$t/$mode.err" \
 		|| fail "track the shaken clip ($mode): $(cat "$t/$mode.err")"
 done
-# The kept frames' shifts against frame 0 span x -3..3, y -3..3 (see below for the tolerance).
+# The kept frames' shifts against the estimate's view (their per-pixel median, near the middle
+# of the shifts) span 6 px in x and in y, as the shifts do: measured 5.61 and 6.03. The
+# median of 12 frames with a walker over a third of the columns, and the robust weights alone
+# to keep him out (nothing is known of him yet), leave this fit the least accurate: 0.5 px.
 python3 - "$t/align.err" <<'PY' || fail "kept frames' shifts: $(cat "$t/align.err")"
 import re, sys
-m = re.search(r"registered to the first: shift x (\S+)\.\.(\S+), y (\S+)\.\.(\S+) px", open(sys.argv[1]).read())
+m = re.search(r"registered to their median: shift x (\S+)\.\.(\S+), y (\S+)\.\.(\S+) px", open(sys.argv[1]).read())
 lo_x, hi_x, lo_y, hi_y = map(float, m.groups())
-assert max(abs(lo_x + 3), abs(hi_x - 3), abs(lo_y + 3), abs(hi_y - 3)) < 0.35, m.group(0)
+assert abs(hi_x - lo_x - 6) < 0.5 and abs(hi_y - lo_y - 6) < 0.5, m.group(0)
+assert max(abs(lo_x), abs(hi_x), abs(lo_y), abs(hi_y)) < 4.5, m.group(0)
 PY
 grep -q "background registered: shift x" "$t/align.err" || fail "no registration summary: $(cat "$t/align.err")"
 grep -q "background registered" "$t/plain.err" && fail "registered without --align-background"
@@ -65,10 +69,15 @@ plain = [json.loads(l) for l in open(sys.argv[1])]
 align = [json.loads(l) for l in open(sys.argv[2])]
 assert len(plain) == len(align) == 12
 assert all("shift" not in d for d in plain)
-# Whole-pixel shifts, but of a real clip whose own frames 3-11 already sit 0.15-0.26 px to
-# the right of frame 0 (trk_bgalign on the unshifted clip; the camera, or the walker pulling
-# the fit): measured within 0.23 px of the whole pixels.
-err = max(max(abs(d["shift"][0] - s[0]), abs(d["shift"][1] - s[1])) for d, s in zip(align, SHIFTS))
+# Each frame's shift against the background (the kept frames' median view) is the whole
+# pixels given plus one offset (that view's), taken here as the median of the differences.
+# But the clip's own frames 3-11 sit 0.15-0.26 px from its frames 0-2 already (trk_bgalign on
+# the unshifted clip; its first 3 frames are another take, data README): measured within
+# 0.27 px of that.
+diff = sorted((d["shift"][0] - s[0], d["shift"][1] - s[1]) for d, s in zip(align, SHIFTS))
+ox = sorted(a for a, b in diff)[6]
+oy = sorted(b for a, b in diff)[6]
+err = max(max(abs(d["shift"][0] - ox - s[0]), abs(d["shift"][1] - oy - s[1])) for d, s in zip(align, SHIFTS))
 ip = sum(d["iou"] for d in plain[1:]) / 11
 ia = sum(d["iou"] for d in align[1:]) / 11
 print(f"worst shift error {err:.3f} px; mean IoU {ip:.2f} unaligned, {ia:.2f} aligned")

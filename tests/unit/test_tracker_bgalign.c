@@ -4,8 +4,8 @@
  * shift and gain are recovered (trk_bgalign_estimate), the foreground against the background
  * moved onto each frame (trk_bgalign_frame) is the blob and hardly anything else, where the
  * unmoved background lights up the scene's edges, and the take's background estimated from
- * the frames registered first (trk_bgtake_config.align) is the scene, where without it it is
- * blurred. */
+ * the frames registered first (trk_bgtake_config.align) is the scene (in the view of the
+ * frames' median), where without it it is blurred. */
 #include "tracker/tracker.h"
 
 #include <errno.h>
@@ -267,10 +267,16 @@ int main(void)
 			CHECK(trk_bgtake_add(bt, &f) == 0);
 		}
 		CHECK(trk_bgtake_estimate(bt, NULL, mean, NULL, support) == 0);
-		/* 3 px in from the border, which the shifts move out of view. */
-		for (unsigned y = 3; y < H - 3; y++)
-			for (unsigned x = 3; x < W - 3; x++) {
-				err += fabs(mean[y * W + x] - scene[y * W + x]);
+		/* The estimate's view: the kept frames' median, which is frame 0's (the scene) moved
+		 * by frame 0's shift d0 against it, so the estimate at x is the scene at x + d0. */
+		double d0[2] = { 0, 0 };
+
+		if (align)
+			CHECK(trk_bgtake_shift(bt, 0, d0) == 0);
+		/* 4 px in from the border, which the shifts move out of view. */
+		for (unsigned y = 4; y < H - 4; y++)
+			for (unsigned x = 4; x < W - 4; x++) {
+				err += fabs(mean[y * W + x] - scene_at(x + d0[0], y + d0[1]));
 				cnt++;
 				low += support[y * W + x] < 0.5f;
 			}
@@ -280,18 +286,25 @@ int main(void)
 		if (align) {
 			double t[2], g;
 
+			printf("take background: frame 0 at %.2f, %.2f px from the median's view\n", d0[0], d0[1]);
+			double rel = 0;
+
 			for (unsigned k = 0; k < K; k++) {
 				CHECK(trk_bgtake_shift(bt, k, d) == 0);
 				shift_of(k, t, &g);
-				/* against frame 0, which has the blob too: measured within 0.01 px */
-				CHECK(fabs(d[0] - t[0]) < 0.05 && fabs(d[1] - t[1]) < 0.05);
+				rel = fmax(rel, fmax(fabs(d[0] - d0[0] - t[0]), fabs(d[1] - d0[1] - t[1])));
 			}
+			printf("take background: kept frames' shifts relative to frame 0 within %.3f px\n", rel);
+			/* The median of shifted frames is no shifted scene itself (each pixel's edge
+			 * sits at its own median position), so the fits against it disagree a little:
+			 * measured 0.06 px; the per-frame fits above, against the scene, 0.006. */
+			CHECK(rel < 0.1);
 			CHECK(trk_bgtake_shift(bt, K, d) == -ENODATA);
-			CHECK(err < 2.0);             /* measured 1.29: noise, resampling twice, rounding */
+			CHECK(err < 2.0);             /* measured 0.78: noise, resampling twice, rounding */
 			CHECK(low < cnt / 20);        /* measured 0.5 % */
 		} else {
 			CHECK(trk_bgtake_shift(bt, 0, d) == -ENODATA);
-			CHECK(err > 3.0);             /* measured 6.65, 10.1 % under half support */
+			CHECK(err > 3.0);             /* measured 6.67, 10.1 % under half support */
 		}
 		trk_bgtake_destroy(bt);
 		free(mean);
