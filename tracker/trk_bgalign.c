@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* trk_bgalign: registers frames of a take whose camera shifts by a few pixels to a reference
- * image (the take's background, or one of its frames), so that a per-pixel background test
+ * image (the take's background, or its frames' median), so that a per-pixel background test
  * compares the same scene point in both.
  *
  * Design. The motion is a translation d and an exposure gain g: f(x + d) = g ref(x). On the
