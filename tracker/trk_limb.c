@@ -43,6 +43,24 @@
 #define LIMB_RANDOM 64 /* random hypotheses per flagged limb */
 #define LIMB_PASSES 4  /* coordinate-descent passes per step size at most */
 #define LIMB_PULL 0.1  /* see try_hypothesis */
+/* Appearance (limb_appearance): surface points per capsule, stations from end to end times
+ * directions round the axis; the pyramid level their brightness is read at (smoothed, so a few
+ * pixels off still compare); a point is compared only while its normal stays within
+ * facing the camera (cosine to the ray, at least LIMB_APP_FACING) and that cosine stays within
+ * LIMB_APP_TURN of the start frame's (foreshortening and shading changed; a turn about the
+ * ray, which changes neither, counts not); an unseen point costs LIMB_APP_UNSEEN. */
+#define LIMB_APP_AXIAL 9
+#define LIMB_APP_RING 12
+#define LIMB_APP_POINTS (LIMB_APP_AXIAL * LIMB_APP_RING)
+#define LIMB_APP_TURN 0.3
+#define LIMB_APP_FACING 0.3
+#define LIMB_APP_UNSEEN 0.5
+#define LIMB_APP_MIN_LINE 4
+#define LIMB_APP_FLAT 2.0
+#define LIMB_STARTS 4 /* random hypotheses descended with the appearance (start_v's size) */
+#define LIMB_APP_MIN_SEEN 12 /* a segment flags its limb with this many points seen at the start */
+#define LIMB_APP_MARGIN 0.15 /* see search_limb */
+#define LIMB_APP_DEPTH_TOL 0.5 /* radii: a non-limb surface nearer than this hides a point */
 
 struct limb {
 	int root;                 /* proximal joint */
@@ -66,6 +84,15 @@ struct trk_limb {
 	double *hyp, *best;
 	struct mo_xform *world;
 	uint64_t rng;
+	/* Appearance at the start frame (limb_appearance > 0): per capsule LIMB_APP_POINTS surface
+	 * points and outward normals in its joint's frame, and for those the start frame showed,
+	 * their brightness and camera-frame normal there. */
+	double app_w, app_k, app_lost, app_margin;
+	float (*app_p)[3], (*app_n)[3];
+	float *app_c;             /* the seen points' cosine to the ray at the start */
+	double start_v[LIMB_STARTS][LIMB_MAX_DOFS], start_s[LIMB_STARTS], gbest[LIMB_MAX_DOFS]; /* see search_limb */
+	float *app_i;
+	uint8_t *app_seen;
 };
 
 static uint64_t next_random(uint64_t *s)
@@ -141,8 +168,50 @@ static void capsule_samples(const struct trk_capsule *c, float (*out)[3], double
 	*w = (len + 2 * r) * 2 * r / LIMB_SAMPLES;
 }
 
+/* Surface points of a capsule's cylinder (stations a..b, LIMB_APP_RING directions round the
+ * axis) and their outward normals, in its joint's frame. */
+static void capsule_surface(const struct trk_capsule *c, float (*p)[3], float (*n)[3])
+{
+	double u[3] = { c->b[0] - c->a[0], c->b[1] - c->a[1], c->b[2] - c->a[2] };
+	double len = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]), r = c->radius, e1[3], e2[3];
+
+	if (len > 1e-9)
+		for (int i = 0; i < 3; i++)
+			u[i] /= len;
+	else
+		u[0] = 1, u[1] = u[2] = 0, len = 0;
+	int m = fabs(u[0]) < fabs(u[1]) ? (fabs(u[0]) < fabs(u[2]) ? 0 : 2) : (fabs(u[1]) < fabs(u[2]) ? 1 : 2);
+	double x[3] = { m == 0, m == 1, m == 2 };
+
+	e1[0] = u[1] * x[2] - u[2] * x[1];
+	e1[1] = u[2] * x[0] - u[0] * x[2];
+	e1[2] = u[0] * x[1] - u[1] * x[0];
+	double n1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+
+	for (int i = 0; i < 3; i++)
+		e1[i] /= n1;
+	e2[0] = u[1] * e1[2] - u[2] * e1[1];
+	e2[1] = u[2] * e1[0] - u[0] * e1[2];
+	e2[2] = u[0] * e1[1] - u[1] * e1[0];
+	for (int s = 0; s < LIMB_APP_AXIAL; s++) {
+		double along = len * s / (LIMB_APP_AXIAL - 1);
+
+		for (int q = 0; q < LIMB_APP_RING; q++) {
+			double a = 2 * M_PI * q / LIMB_APP_RING, ca = cos(a), sa = sin(a);
+
+			for (int i = 0; i < 3; i++) {
+				double d = ca * e1[i] + sa * e2[i];
+
+				n[s * LIMB_APP_RING + q][i] = (float)d;
+				p[s * LIMB_APP_RING + q][i] = (float)(c->a[i] + along * u[i] + r * d);
+			}
+		}
+	}
+}
+
 struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_capsule *caps, int n_caps,
-				 double lost, double range_deg, double margin)
+				 double lost, double range_deg, double margin, double appearance, double appearance_k,
+				 double appearance_lost)
 {
 	struct trk_limb *ls = xcalloc(1, sizeof(*ls));
 	int nj = trk_body_n_joints(body), nd = trk_body_n_dofs(body);
@@ -166,6 +235,22 @@ struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_c
 	ls->hyp = xcalloc((size_t)nd + 1, sizeof(double));
 	ls->best = xcalloc((size_t)nd + 1, sizeof(double));
 	ls->world = xcalloc((size_t)nj, sizeof(*ls->world));
+	ls->app_w = appearance > 0 ? appearance : 0;
+	ls->app_k = appearance_k > 0 ? appearance_k : 20;
+	ls->app_lost = appearance_lost > 0 ? appearance_lost : 0.3;
+	ls->app_margin = LIMB_APP_MARGIN;
+	if (ls->app_w > 0) {
+		size_t np = (size_t)n_caps * LIMB_APP_POINTS;
+
+		ls->app_p = xcalloc(np, sizeof(*ls->app_p));
+		ls->app_n = xcalloc(np, sizeof(*ls->app_n));
+		ls->app_c = xcalloc(np, sizeof(float));
+		ls->app_i = xcalloc(np, sizeof(float));
+		ls->app_seen = xcalloc(np, 1);
+		for (int c = 0; c < n_caps; c++)
+			capsule_surface(&caps[c], ls->app_p + (size_t)c * LIMB_APP_POINTS,
+					ls->app_n + (size_t)c * LIMB_APP_POINTS);
+	}
 	for (int c = 0; c < n_caps; c++) {
 		owns[caps[c].joint] = 1;
 		capsule_samples(&caps[c], ls->sample + (size_t)c * LIMB_SAMPLES, &ls->sample_w[c]);
@@ -250,6 +335,11 @@ void trk_limb_destroy(struct trk_limb *ls)
 	free(ls->hyp);
 	free(ls->best);
 	free(ls->world);
+	free(ls->app_p);
+	free(ls->app_n);
+	free(ls->app_c);
+	free(ls->app_i);
+	free(ls->app_seen);
 	free(ls);
 }
 
@@ -302,6 +392,173 @@ static double limb_score(struct trk_limb *ls, const struct limb *L, const uint8_
 	return score;
 }
 
+/* Bilinear sample of im at (x, y); 0 outside its outer pixel centres. */
+static int sample_at(const struct trk_image *im, double x, double y, float *out)
+{
+	if (!(x >= 0 && y >= 0 && x <= im->width - 1 && y <= im->height - 1))
+		return 0;
+	unsigned x0 = (unsigned)x, y0 = (unsigned)y;
+	unsigned x1 = x0 + 1 < im->width ? x0 + 1 : x0, y1 = y0 + 1 < im->height ? y0 + 1 : y0;
+	double ax = x - x0, ay = y - y0;
+	const float *r0 = im->data + (size_t)y0 * im->stride, *r1 = im->data + (size_t)y1 * im->stride;
+
+	*out = (float)((1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x1]));
+	return 1;
+}
+
+/* Surface point i of capsule c at the world transforms ls->world: where trk_camera_project
+ * puts it (pixel and depth), and the cosine between its normal and the ray to the camera
+ * (> 0: it faces the camera; -1 behind the camera). */
+static double surface_point(const struct trk_limb *ls, const struct trk_camera *cam, int c, size_t i, double img[2],
+			    double *z)
+{
+	const struct mo_xform *w = &ls->world[ls->caps[c].joint];
+	const float *p = ls->app_p[i], *n = ls->app_n[i];
+	double x[3], nw[3], nc[3], q[3];
+
+	for (int a = 0; a < 3; a++) {
+		x[a] = w->r[3 * a] * p[0] + w->r[3 * a + 1] * p[1] + w->r[3 * a + 2] * p[2] + w->t[a];
+		nw[a] = w->r[3 * a] * n[0] + w->r[3 * a + 1] * n[1] + w->r[3 * a + 2] * n[2];
+	}
+	mo_mat_vec(cam->r, nw, nc);
+	trk_camera_project(cam, x, img, z);
+	if (cam->focal > 0) {
+		mo_mat_vec(cam->r, x, q);
+		for (int a = 0; a < 3; a++)
+			q[a] += cam->t[a];
+		double ql = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+
+		return *z > 0 && ql > 0 ? -(nc[0] * q[0] + nc[1] * q[1] + nc[2] * q[2]) / ql : -1;
+	}
+	return -nc[2];
+}
+
+/* The pixel (level 0) a projected point falls on, or -1 outside. */
+static long pixel_of(const struct trk_limb_frame *fr, const double img[2])
+{
+	double fx = floor(img[0] + 0.5), fy = floor(img[1] + 0.5);
+
+	if (!(fx >= 0 && fy >= 0 && fx < fr->width && fy < fr->height))
+		return -1;
+	return (long)((size_t)fy * fr->width + (size_t)fx);
+}
+
+void trk_limb_capture(struct trk_limb *ls, const struct trk_limb_frame *fr, const double *values)
+{
+	if (!(ls->app_w > 0))
+		return;
+	double lf = ldexp(1.0, -(int)fr->img_level), unit = fr->cam->focal > 0 ? 1 : fr->cam->scale;
+
+	trk_body_pose(ls->body, values, ls->world);
+	for (int c = 0; c < ls->n_caps; c++) {
+		double tol = LIMB_APP_DEPTH_TOL * ls->caps[c].radius * unit;
+
+		for (size_t i = (size_t)c * LIMB_APP_POINTS; i < (size_t)(c + 1) * LIMB_APP_POINTS; i++) {
+			double img[2], z, cf = surface_point(ls, fr->cam, c, i, img, &z);
+			long k;
+			float v;
+
+			ls->app_seen[i] = 0;
+			/* Seen: facing the camera, the capsule's own front surface at its pixel. */
+			if (!(cf >= LIMB_APP_FACING) || (k = pixel_of(fr, img)) < 0 ||
+			    fr->labels[k] != c + 1 || !(fabs(z - fr->depth[k]) < tol) ||
+			    !sample_at(fr->img, img[0] * lf, img[1] * lf, &v))
+				continue;
+			ls->app_seen[i] = 1;
+			ls->app_i[i] = v;
+			ls->app_c[i] = (float)cf;
+		}
+	}
+}
+
+/* How unlike the start frame the limb looks at the pose of ls->world (posed by the caller), in
+ * [0, 1]: per capsule, the start frame's points it still shows (normal near the start's, not
+ * hidden by a nearer segment outside the limb) are read in the frame, their residuals less the
+ * capsule's mean (its shading changed), each costing min(r^2 / k^2, 1); a point no longer shown
+ * costs LIMB_APP_UNSEEN. Capsules weigh as their areas. *worst (may be NULL) gets the largest
+ * share of one capsule with at least LIMB_APP_MIN_SEEN points. */
+static double limb_unlike(struct trk_limb *ls, const struct limb *L, const uint8_t *member,
+			  const struct trk_limb_frame *fr, double *worst)
+{
+	double lf = ldexp(1.0, -(int)fr->img_level), unit = fr->cam->focal > 0 ? 1 : fr->cam->scale;
+	double cost = 0, wsum = 0;
+
+	if (worst)
+		*worst = 0;
+
+	for (int ci = 0; ci < L->n_caps; ci++) {
+		int c = ls->cap_list[L->first_cap + ci];
+		double tol = LIMB_APP_DEPTH_TOL * ls->caps[c].radius * unit, cc = 0;
+		/* Per line of the surface along the axis (one direction round it): the points'
+		 * count and sums of the start's brightness r, the frame's v, r^2, v^2, r v. */
+		double acc[LIMB_APP_RING][6] = { { 0 } };
+		int n_seen = 0, n_cmp = 0;
+
+		for (size_t i = (size_t)c * LIMB_APP_POINTS; i < (size_t)(c + 1) * LIMB_APP_POINTS; i++) {
+			double img[2], z, cf;
+			long k;
+			float v;
+
+			if (!ls->app_seen[i])
+				continue;
+			n_seen++;
+			cf = surface_point(ls, fr->cam, c, i, img, &z);
+			if (!(cf >= LIMB_APP_FACING) || fabs(cf - ls->app_c[i]) > LIMB_APP_TURN || (k = pixel_of(fr, img)) < 0)
+				continue;
+			uint8_t lab = fr->labels[k];
+
+			if (lab && lab != 255 && !member[ls->caps[lab - 1].joint] && fr->depth[k] < z - tol)
+				continue;
+			if (!sample_at(fr->img, img[0] * lf, img[1] * lf, &v))
+				continue;
+			double *q = acc[(i - (size_t)c * LIMB_APP_POINTS) % LIMB_APP_RING], r = ls->app_i[i];
+
+			q[0]++, q[1] += r, q[2] += v, q[3] += r * r, q[4] += (double)v * v, q[5] += r * v;
+		}
+		if (!n_seen)
+			continue;
+		/* Zero-mean normalized cross-correlation of the start's and the frame's brightness
+		 * along each line: under a distant light a line's points share one normal, so a
+		 * turned segment's shading scales and shifts each line's texture as a whole. */
+		for (int q = 0; q < LIMB_APP_RING; q++) {
+			double n = acc[q][0];
+
+			if (n < LIMB_APP_MIN_LINE)
+				continue; /* a point or two say nothing: they count as not seen */
+			double srr = acc[q][3] - acc[q][1] * acc[q][1] / n, svv = acc[q][4] - acc[q][2] * acc[q][2] / n;
+			double srv = acc[q][5] - acc[q][1] * acc[q][2] / n;
+			/* Flat brightness (under LIMB_APP_FLAT grey levels of spread) correlates with
+			 * nothing. */
+			double f2 = LIMB_APP_FLAT * LIMB_APP_FLAT * n, den = sqrt(fmax(srr, f2) * fmax(svv, f2));
+
+			cc += n * (1 - srv / den) / 2;
+			n_cmp += (int)n;
+		}
+		cc += LIMB_APP_UNSEEN * (n_seen - n_cmp);
+		cost += ls->sample_w[c] * cc / n_seen;
+		if (worst && n_seen >= LIMB_APP_MIN_SEEN)
+			*worst = fmax(*worst, cc / n_seen);
+		wsum += ls->sample_w[c];
+	}
+	return wsum > 0 ? cost / wsum : LIMB_APP_UNSEEN;
+}
+
+/* The score a hypothesis is ranked by: its cover of the frame (limb_score), less, with
+ * limb_appearance, that weight times the limb's area times how unlike the start frame it looks
+ * (*unlike gets that share, 0 without). */
+static double hyp_score(struct trk_limb *ls, const struct limb *L, const uint8_t *member, const double *v,
+			const struct trk_limb_frame *fr, double *unclaimed, double *unlike)
+{
+	double s = limb_score(ls, L, member, v, fr, unclaimed);
+
+	*unlike = 0;
+	if (ls->app_w > 0 && fr->img) {
+		*unlike = limb_unlike(ls, L, member, fr, NULL);
+		s -= ls->app_w * L->weight * *unlike;
+	}
+	return s;
+}
+
 static void clamp_dofs(const struct limb *L, const struct trk_limb_frame *fr, double *v)
 {
 	if (!fr->lo || !fr->hi)
@@ -318,45 +575,34 @@ static void clamp_dofs(const struct limb *L, const struct trk_limb_frame *fr, do
  * torso) every place scores alike, so a small pull towards the current angles (LIMB_PULL of the
  * limb's area per range of RMS change) picks the nearest of equals. */
 static int try_hypothesis(struct trk_limb *ls, const struct limb *L, const uint8_t *member,
-			  const struct trk_limb_frame *fr, const double *cur, double *best_score, double *best_u)
+			  const struct trk_limb_frame *fr, const double *cur, double *best_score, double *best_u,
+			  double *best_a, double *score)
 {
-	double d2 = 0, u;
+	double d2 = 0, u, a;
 
 	clamp_dofs(L, fr, ls->hyp);
 	for (int i = 0; i < L->n_dofs; i++)
 		d2 += (ls->hyp[L->dof[i]] - cur[L->dof[i]]) * (ls->hyp[L->dof[i]] - cur[L->dof[i]]);
-	double s = limb_score(ls, L, member, ls->hyp, fr, &u) -
-		   LIMB_PULL * L->weight * sqrt(d2 / L->n_dofs) / ls->range;
+	double s = hyp_score(ls, L, member, ls->hyp, fr, &u, &a) - LIMB_PULL * L->weight * sqrt(d2 / L->n_dofs) / ls->range;
 
+	if (score)
+		*score = s;
 	if (!(s > *best_score))
 		return 0;
 	*best_score = s;
 	*best_u = u;
+	*best_a = a;
 	for (int i = 0; i < L->n_dofs; i++)
 		ls->best[L->dof[i]] = ls->hyp[L->dof[i]];
 	return 1;
 }
 
-static int search_limb(struct trk_limb *ls, int li, const struct trk_limb_frame *fr, double *values)
+/* Coordinate descent from ls->best with halving steps. */
+static void descend(struct trk_limb *ls, const struct limb *L, const uint8_t *member, const struct trk_limb_frame *fr,
+		    const double *values, double *best, double *best_u, double *best_a)
 {
-	const struct limb *L = &ls->limb[li];
-	const uint8_t *member = ls->member + (size_t)li * ls->n_joints;
 	size_t nv = (size_t)ls->n_dofs * sizeof(double);
 
-	memcpy(ls->hyp, values, nv);
-	memcpy(ls->best, values, nv);
-	double u0, s0 = limb_score(ls, L, member, values, fr, &u0), best = s0, best_u = u0;
-
-	if (fr->prev) {
-		for (int i = 0; i < L->n_dofs; i++)
-			ls->hyp[L->dof[i]] = fr->prev[L->dof[i]];
-		try_hypothesis(ls, L, member, fr, values, &best, &best_u);
-	}
-	for (int n = 0; n < LIMB_RANDOM; n++) {
-		for (int i = 0; i < L->n_dofs; i++)
-			ls->hyp[L->dof[i]] = values[L->dof[i]] + ls->range * uniform(&ls->rng);
-		try_hypothesis(ls, L, member, fr, values, &best, &best_u);
-	}
 	for (double step = ls->range / 4; step >= ls->range / 32; step /= 2)
 		for (int pass = 0, better = 1; better && pass < LIMB_PASSES; pass++) {
 			better = 0;
@@ -364,13 +610,89 @@ static int search_limb(struct trk_limb *ls, int li, const struct trk_limb_frame 
 				for (int sgn = -1; sgn <= 1; sgn += 2) {
 					memcpy(ls->hyp, ls->best, nv);
 					ls->hyp[L->dof[i]] += sgn * step;
-					better |= try_hypothesis(ls, L, member, fr, values, &best, &best_u);
+					better |= try_hypothesis(ls, L, member, fr, values, best, best_u, best_a, NULL);
 				}
 		}
+}
+
+static int search_limb(struct trk_limb *ls, int li, const struct trk_limb_frame *fr, double *values)
+{
+	const struct limb *L = &ls->limb[li];
+	const uint8_t *member = ls->member + (size_t)li * ls->n_joints;
+	size_t nv = (size_t)ls->n_dofs * sizeof(double);
+	int app = ls->app_w > 0 && fr->img, n_starts = 0;
+
+	memcpy(ls->hyp, values, nv);
+	memcpy(ls->best, values, nv);
+	double u0, a0, s0 = hyp_score(ls, L, member, values, fr, &u0, &a0), best = s0, best_u = u0, best_a = a0;
+
+	if (fr->prev) {
+		for (int i = 0; i < L->n_dofs; i++)
+			ls->hyp[L->dof[i]] = fr->prev[L->dof[i]];
+		try_hypothesis(ls, L, member, fr, values, &best, &best_u, &best_a, NULL);
+	}
+	for (int n = 0; n < LIMB_RANDOM; n++) {
+		double sc;
+
+		for (int i = 0; i < L->n_dofs; i++)
+			ls->hyp[L->dof[i]] = values[L->dof[i]] + ls->range * uniform(&ls->rng);
+		try_hypothesis(ls, L, member, fr, values, &best, &best_u, &best_a, app ? &sc : NULL);
+		if (!app)
+			continue;
+		/* With the appearance the score is sharp near the limb's own pixels (its texture
+		 * lines up only there): the best few random hypotheses are all descended, not only
+		 * the best, whose cover may be another limb's. Kept sorted, best first. */
+		int at = n_starts < LIMB_STARTS ? n_starts++ : LIMB_STARTS - 1;
+
+		if (at == LIMB_STARTS - 1 && n_starts == LIMB_STARTS && !(sc > ls->start_s[at]))
+			continue;
+		for (; at > 0 && sc > ls->start_s[at - 1]; at--) {
+			ls->start_s[at] = ls->start_s[at - 1];
+			memcpy(ls->start_v[at], ls->start_v[at - 1], sizeof(ls->start_v[at]));
+		}
+		ls->start_s[at] = sc;
+		for (int i = 0; i < L->n_dofs; i++)
+			ls->start_v[at][i] = ls->hyp[L->dof[i]];
+	}
+	descend(ls, L, member, fr, values, &best, &best_u, &best_a);
+	if (app) {
+		double gb = best, gu = best_u, ga = best_a;
+
+		for (int i = 0; i < L->n_dofs; i++)
+			ls->gbest[i] = ls->best[L->dof[i]];
+		for (int k = 0; k < n_starts; k++) {
+			double b = ls->start_s[k], bu = 0, ba = 0;
+
+			for (int i = 0; i < L->n_dofs; i++)
+				ls->best[L->dof[i]] = ls->start_v[k][i];
+			/* Its own cover and appearance, as the descent compares against them. */
+			memcpy(ls->hyp, ls->best, nv);
+			b = -INFINITY;
+			try_hypothesis(ls, L, member, fr, values, &b, &bu, &ba, NULL);
+			descend(ls, L, member, fr, values, &b, &bu, &ba);
+			if (b > gb) {
+				gb = b, gu = bu, ga = ba;
+				for (int i = 0; i < L->n_dofs; i++)
+					ls->gbest[i] = ls->best[L->dof[i]];
+			}
+		}
+		best = gb, best_u = gu, best_a = ga;
+		for (int i = 0; i < L->n_dofs; i++)
+			ls->best[L->dof[i]] = ls->gbest[i];
+	}
 	/* Clearly better, and by covering more of the foreground nobody else explains: moving a
 	 * limb off the background onto the torso's pixels is no re-detection. */
-	if (!(best > s0 && best_u > u0 + ls->margin * L->weight))
+	if (ls->app_w > 0 && fr->img) {
+		/* With the appearance: it must not look less like the limb than where it was, so a
+		 * move onto another limb's pixels, which the mask cannot tell apart, is refused; and
+		 * either it covers clearly more free foreground, or it looks clearly more like the
+		 * limb (a limb taken off another limb's pixels covers less free foreground). */
+		if (!(best > s0 && best_a <= a0 &&
+		      (best_u > u0 + ls->margin * L->weight || best_a < a0 - ls->app_margin)))
+			return 0;
+	} else if (!(best > s0 && best_u > u0 + ls->margin * L->weight)) {
 		return 0;
+	}
 	for (int i = 0; i < L->n_dofs; i++)
 		values[L->dof[i]] = ls->best[L->dof[i]];
 	return 1;
@@ -388,6 +710,19 @@ int trk_limb_search(struct trk_limb *ls, const struct trk_limb_frame *fr, double
 			continue;
 		if ((double)fr->seg_fg[j] < ls->lost * (double)fr->seg_pixels[j])
 			flag[li] = 1;
+	}
+	if (ls->app_w > 0 && fr->img) {
+		/* A limb on foreground can still be on another limb's pixels (the step's coverage
+		 * rows pull it onto the nearest foreground nobody claims): flagged as well when it
+		 * looks unlike its start-frame self. */
+		trk_body_pose(ls->body, values, ls->world);
+		for (int li = 0; li < ls->n_limbs && li < 64; li++) {
+			double a;
+
+			limb_unlike(ls, &ls->limb[li], ls->member + (size_t)li * ls->n_joints, fr, &a);
+			if (a > ls->app_lost)
+				flag[li] = 1;
+		}
 	}
 	for (int li = 0; li < ls->n_limbs && li < 64; li++) {
 		if (!flag[li] || !ls->limb[li].n_dofs)

@@ -39,10 +39,12 @@ void trk_prefault(void *zeroed, size_t bytes);
 /* Per-limb loss detection and re-detection from the foreground (trk_limb.c,
  * trk_track_config.limb_search). Limbs are found from the body once; body and caps are
  * borrowed and must outlive it. lost, range_deg, margin: the config's limb_lost, limb_range,
- * limb_margin (0: defaults 0.3, 40, 0.3). */
+ * limb_margin (0: defaults 0.3, 40, 0.3); appearance, appearance_k: limb_appearance (0: off)
+ * limb_appearance_k (0: 20) and limb_appearance_lost (0: 0.5). */
 struct trk_limb;
 struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_capsule *caps, int n_caps,
-				 double lost, double range_deg, double margin);
+				 double lost, double range_deg, double margin, double appearance, double appearance_k,
+				 double appearance_lost);
 void trk_limb_destroy(struct trk_limb *ls); /* NULL is fine */
 void trk_limb_reset(struct trk_limb *ls);   /* the random hypotheses start again (track start) */
 int trk_limb_count(const struct trk_limb *ls); /* limbs found in the body */
@@ -56,7 +58,16 @@ struct trk_limb_frame {
 	const size_t *seg_pixels, *seg_fg; /* per joint: support pixels, of them foreground */
 	const double *prev;        /* frame t's pose, tried as a hypothesis; NULL: none */
 	const double *lo, *hi;     /* joint limits or NULL */
+	/* For the appearance (limb_appearance; img NULL: not used): the support map's depth at
+	 * values (as trk_camera_project gives it), and the frame's pyramid level img_level. */
+	const float *depth;
+	const struct trk_image *img;
+	unsigned img_level;
 };
+/* With limb_appearance: keeps the limb surface points the frame shows at values (the start
+ * frame: fr's labels, depth and image at that pose) and their brightness, the appearance a
+ * hypothesis is compared with. */
+void trk_limb_capture(struct trk_limb *ls, const struct trk_limb_frame *fr, const double *values);
 /* Flags every limb one of whose segments (with enough support pixels) has under `lost` of them
  * on foreground, and searches its joint angles with the rest of values held; a hypothesis
  * that scores clearly better replaces them in values. Returns the limbs moved, *flagged (may

@@ -132,6 +132,7 @@ struct trk_track {
 	uint8_t *owns, *bank_ok;    /* per joint: owns a capsule; may be stored now */
 	size_t *bank_pick, *bank_cursor; /* scratch: chosen support indices, per joint cursors */
 	struct trk_limb *limb;      /* cfg.limb_search: per-limb re-detection, or NULL */
+	double *joint_speed;        /* cfg.fast_predict: per joint, its largest rotation change */
 };
 
 /* The joint limits: v clamped into [lo, hi] per DOF. */
@@ -141,6 +142,13 @@ static void clamp_limits(const struct trk_track *t, double *v)
 		return;
 	for (int k = 0; k < t->n_dofs; k++)
 		v[k] = fmin(fmax(v[k], t->cfg.lo[k]), t->cfg.hi[k]);
+}
+
+/* The pyramid level the limb search's appearance is read at: 1 (smoothed twice, so a
+ * hypothesis a pixel or two off still compares), or the coarsest there is. */
+static unsigned limb_app_level(const struct trk_track *t)
+{
+	return t->levels > 1 ? 1 : 0;
 }
 
 static struct trk_camera level_camera(const struct trk_camera *cam, unsigned l)
@@ -345,10 +353,10 @@ static void build_support(struct trk_track *t)
 				s->i0[s->n] = img->data[(size_t)y * img->stride + x];
 				s->n++;
 			}
-		size_t kept = 0;
+		size_t kept = 0, least = l > 0 && t->cfg.coarse_min_pixels ? t->cfg.coarse_min_pixels : TRK_MIN_SEGMENT_PIXELS;
 
 		for (size_t i = 0; i < s->n; i++)
-			if (s->count[s->joint[i]] >= TRK_MIN_SEGMENT_PIXELS) {
+			if (s->count[s->joint[i]] >= least) {
 				memmove(s->p + 3 * kept, s->p + 3 * i, 3 * sizeof(float));
 				s->joint[kept] = s->joint[i];
 				s->cap[kept] = s->cap[i];
@@ -839,10 +847,12 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 	t->ref_values = xcalloc((size_t)t->n_dofs + 1, sizeof(double));
 	t->world = xcalloc((size_t)nj, sizeof(*t->world));
 	t->m = xcalloc((size_t)nj, sizeof(*t->m));
+	t->joint_speed = xcalloc((size_t)nj, sizeof(double));
 	if (cfg->reference > 0 && cfg->reference_bank >= 2)
 		bank_create(t);
 	if (cfg->limb_search)
-		t->limb = trk_limb_create(body, caps, n_caps, cfg->limb_lost, cfg->limb_range, cfg->limb_margin);
+		t->limb = trk_limb_create(body, caps, n_caps, cfg->limb_lost, cfg->limb_range, cfg->limb_margin,
+					  cfg->limb_appearance, cfg->limb_appearance_k, cfg->limb_appearance_lost);
 	*out = t;
 	return 0;
 }
@@ -900,6 +910,7 @@ void trk_track_destroy(struct trk_track *t)
 	free(t->m);
 	bank_destroy(t);
 	trk_limb_destroy(t->limb);
+	free(t->joint_speed);
 	free(t);
 }
 
@@ -931,6 +942,15 @@ int trk_track_start(struct trk_track *t, const struct frame *f0, const double *v
 	if (t->limb)
 		trk_limb_reset(t->limb);
 	build_support(t);
+	if (t->limb && t->cfg.limb_appearance > 0) {
+		const struct level_support *s0 = &t->sup[0];
+		struct trk_limb_frame fr = {
+			.cam = &t->cam, .width = s0->w, .height = s0->h, .labels = s0->labels, .depth = s0->depth,
+			.img = trk_pyramid_level(t->pyr[t->cur], limb_app_level(t)), .img_level = limb_app_level(t),
+		};
+
+		trk_limb_capture(t->limb, &fr, t->values);
+	}
 	if (t->bank) {
 		/* Entry 0, the start frame: every segment it shows. */
 		for (int j = 0; j < t->n_joints; j++)
@@ -1068,10 +1088,12 @@ int trk_track_guess(struct trk_track *t, const double *values, const struct trk_
 static void limb_search(struct trk_track *t, struct trk_track_result *res)
 {
 	const struct level_support *s0 = &t->sup[0];
+	unsigned al = limb_app_level(t);
 	struct trk_limb_frame fr = {
 		.cam = &t->cam, .width = s0->w, .height = s0->h, .labels = s0->labels, .fg = t->fg,
 		.seg_pixels = t->seg_pixels, .seg_fg = t->seg_fg, .prev = t->prev_values,
-		.lo = t->cfg.lo, .hi = t->cfg.hi,
+		.lo = t->cfg.lo, .hi = t->cfg.hi, .depth = s0->depth,
+		.img = t->cfg.limb_appearance > 0 ? trk_pyramid_level(t->pyr[t->cur], al) : NULL, .img_level = al,
 	};
 	int flagged = 0, moved = trk_limb_search(t->limb, &fr, t->values, &flagged);
 
@@ -1146,6 +1168,21 @@ int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, 
 			t->est[k] += t->values[k] - t->prev_values[k];
 		if (!(t->cam.focal > 0))
 			est_cam.scale *= t->cam.scale / t->prev_cam.scale;
+	} else if (t->cfg.fast_predict > 0 && t->have_prev) {
+		/* Constant velocity for the fast joints only: one whose rotation changed by more
+		 * than fast_predict degrees in the last step (a swinging hand) starts where that
+		 * motion goes on; the slow rest starts at frame t's pose, as without a prediction. */
+		for (int j = 0; j < t->n_joints; j++)
+			t->joint_speed[j] = 0;
+		for (int k = 0; k < t->n_dofs; k++)
+			if (trk_body_dof_rotation(t->body, k)) {
+				int j = trk_body_dof_joint(t->body, k);
+
+				t->joint_speed[j] = fmax(t->joint_speed[j], fabs(t->values[k] - t->prev_values[k]));
+			}
+		for (int k = 0; k < t->n_dofs; k++)
+			if (trk_body_dof_rotation(t->body, k) && t->joint_speed[trk_body_dof_joint(t->body, k)] > t->cfg.fast_predict)
+				t->est[k] += t->values[k] - t->prev_values[k];
 	}
 	clamp_limits(t, t->est);
 	int use_bank = t->bank != NULL, use_ref = t->cfg.reference > 0 && !use_bank;
