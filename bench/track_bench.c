@@ -25,8 +25,7 @@
  * --limb-search re-detects lost limbs from the silhouette (limb_search; --limb-lost, --limb-range
  * and --limb-margin its settings) and prints how many limbs were flagged and moved;
  * --limb-appearance W also checks each hypothesis against the limb's start-frame appearance
- * (limb_appearance, --limb-appearance-k its cut-off, --limb-appearance-lost the share that flags
- * a limb). --coarse-min-pixels N lets a segment with N support pixels count at the coarser
+ * (limb_appearance, --limb-appearance-lost the share that flags a limb). --coarse-min-pixels N lets a segment with N support pixels count at the coarser
  * levels (coarse_min_pixels; 12 otherwise, as at level 0); --fast-predict DEG starts a joint
  * that turned more than DEG degrees in the last step from its constant-velocity prediction
  * (fast_predict). The
@@ -173,7 +172,7 @@ struct opts {
 	double reference_k;                               /* --reference-k K: the anchor's Tukey cut-off */
 	int limb_search;                                  /* --limb-search: per-limb re-detection */
 	double limb_lost, limb_range, limb_margin;        /* --limb-lost, --limb-range, --limb-margin */
-	double limb_appearance, limb_appearance_k;        /* --limb-appearance W, --limb-appearance-k K */
+	double limb_appearance;                           /* --limb-appearance W */
 	double limb_appearance_lost;                      /* --limb-appearance-lost A */
 	int coarse_min_pixels;                            /* --coarse-min-pixels N */
 	double fast_predict;                              /* --fast-predict DEG */
@@ -398,7 +397,6 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.limb_search = o->limb_search, .limb_lost = o->limb_lost,
 							.limb_range = o->limb_range, .limb_margin = o->limb_margin,
 							.limb_appearance = o->limb_appearance,
-							.limb_appearance_k = o->limb_appearance_k,
 							.limb_appearance_lost = o->limb_appearance_lost,
 							.coarse_min_pixels = (unsigned)o->coarse_min_pixels,
 							.fast_predict = o->fast_predict,
@@ -710,8 +708,6 @@ int main(int argc, char **argv)
 			o.limb_margin = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--limb-appearance") && i + 1 < argc)
 			o.limb_appearance = atof(argv[++i]);
-		else if (!strcmp(argv[i], "--limb-appearance-k") && i + 1 < argc)
-			o.limb_appearance_k = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--limb-appearance-lost") && i + 1 < argc)
 			o.limb_appearance_lost = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--coarse-min-pixels") && i + 1 < argc)
@@ -737,7 +733,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--reference-k K] [--limb-search] [--limb-lost Q] [--limb-range DEG] [--limb-margin M] [--limb-appearance W] [--limb-appearance-k K] [--limb-appearance-lost A] [--coarse-min-pixels N] [--fast-predict DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
+				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--reference-k K] [--limb-search] [--limb-lost Q] [--limb-range DEG] [--limb-margin M] [--limb-appearance W] [--limb-appearance-lost A] [--coarse-min-pixels N] [--fast-predict DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}

@@ -352,15 +352,19 @@ struct trk_track_config {
 	double limb_range;       /* limb search: half-width (degrees) of the random hypotheses; 0: 40 */
 	double limb_margin;      /* limb search: least gain of foreground no other segment claims, as a
 				  * share of the limb's area; 0: 0.3 */
-	double limb_appearance;  /* limb search: weight of the appearance check. The limb's surface
-				  * points the start frame shows keep their brightness there
-				  * (pyramid level 1); a hypothesis is also scored by how unlike
-				  * them frame t+1 looks at its pose (truncated quadratic of the
-				  * residuals less each capsule's mean, 0..1, times this weight and
-				  * the limb's area), and it is accepted only if it looks no less
-				  * like the limb than the current angles (docs/tracker.md, tenth
-				  * part, b); 0: off */
-	double limb_appearance_k; /* limb search: the appearance residual's cut-off, grey levels; 0: 20 */
+	double limb_appearance;  /* limb search: weight of the appearance check. Each limb keeps the
+				  * brightness (pyramid level 1) of the surface points the start frame
+				  * shows. A hypothesis is also scored by how unlike them frame t+1
+				  * looks at its pose (0..1: half of one minus the normalized
+				  * correlation along each line of a capsule, per capsule, weighed by
+				  * area), times this weight and the limb's area; a move must not look
+				  * less like the limb, and must cover clearly more free foreground
+				  * or look clearly (0.15) more like it. A limb one of whose segments
+				  * looks more unlike than limb_appearance_lost is flagged too, on
+				  * foreground or not (docs/tracker.md, tenth part, b); 0: off */
+	double limb_appearance_lost; /* limb search with the appearance: a limb is also flagged lost
+				  * when one of its segments looks more unlike its start frame than
+				  * this (0..1, see limb_appearance; 0.5 is no likeness); 0: 0.3 */
 	unsigned coarse_min_pixels; /* support pixels a segment needs at a coarser level (1 and up) for
 				  * its rows to count there (a hand has a few at the coarsest);
 				  * 0: 12, as at level 0 (docs/tracker.md, tenth part, b) */
@@ -368,9 +372,6 @@ struct trk_track_config {
 				  * this many degrees in the last step starts the next step from the
 				  * constant-velocity prediction of its rotations; the rest start at
 				  * frame t's pose (docs/tracker.md, tenth part, b); 0: off */
-	double limb_appearance_lost; /* limb search with the appearance: a limb is also flagged lost
-				  * when it looks more unlike its start frame than this (0..1, see
-				  * limb_appearance): on foreground, but another limb's; 0: 0.5 */
 	/* Per-DOF priors and joint limits (arrays of trk_body_n_dofs entries, borrowed: they
 	 * must outlive the tracker; NULL: none). */
 	const double *dof_prior; /* multiplies `prior` for each DOF; NULL: 1 each */

@@ -14,7 +14,14 @@
  * claim (the support map at the estimate), 0 on foreground it claims, -1 on background or
  * outside the image, each weighted by its capsule's size, less a small pull towards the current
  * angles. The best hypothesis replaces the limb's angles only if it scores higher and covers
- * more unclaimed foreground than the current one, by a margin of the limb's area. Every buffer
+ * more unclaimed foreground than the current one, by a margin of the limb's area.
+ *
+ * With limb_appearance, the surface points of each capsule the start frame shows keep their
+ * brightness there; a hypothesis also pays for how unlike that frame t+1 looks at its pose
+ * (normalized correlation along each line of a capsule, which a distant light's shading of a
+ * turned segment does not change), a move must not look less like the limb, and a limb that
+ * looks unlike itself is flagged even on foreground: the mask cannot tell whose pixels a limb
+ * lies on, its texture can. Every buffer
  * is made in trk_limb_create; a search allocates nothing and draws its random hypotheses from
  * a generator reset at each start, so tracks are repeatable. */
 #include "tracker/trk_private.h"
@@ -87,7 +94,7 @@ struct trk_limb {
 	/* Appearance at the start frame (limb_appearance > 0): per capsule LIMB_APP_POINTS surface
 	 * points and outward normals in its joint's frame, and for those the start frame showed,
 	 * their brightness and camera-frame normal there. */
-	double app_w, app_k, app_lost, app_margin;
+	double app_w, app_lost, app_margin;
 	float (*app_p)[3], (*app_n)[3];
 	float *app_c;             /* the seen points' cosine to the ray at the start */
 	double start_v[LIMB_STARTS][LIMB_MAX_DOFS], start_s[LIMB_STARTS], gbest[LIMB_MAX_DOFS]; /* see search_limb */
@@ -210,7 +217,7 @@ static void capsule_surface(const struct trk_capsule *c, float (*p)[3], float (*
 }
 
 struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_capsule *caps, int n_caps,
-				 double lost, double range_deg, double margin, double appearance, double appearance_k,
+				 double lost, double range_deg, double margin, double appearance,
 				 double appearance_lost)
 {
 	struct trk_limb *ls = xcalloc(1, sizeof(*ls));
@@ -236,7 +243,6 @@ struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_c
 	ls->best = xcalloc((size_t)nd + 1, sizeof(double));
 	ls->world = xcalloc((size_t)nj, sizeof(*ls->world));
 	ls->app_w = appearance > 0 ? appearance : 0;
-	ls->app_k = appearance_k > 0 ? appearance_k : 20;
 	ls->app_lost = appearance_lost > 0 ? appearance_lost : 0.3;
 	ls->app_margin = LIMB_APP_MARGIN;
 	if (ls->app_w > 0) {

@@ -39,11 +39,11 @@ void trk_prefault(void *zeroed, size_t bytes);
 /* Per-limb loss detection and re-detection from the foreground (trk_limb.c,
  * trk_track_config.limb_search). Limbs are found from the body once; body and caps are
  * borrowed and must outlive it. lost, range_deg, margin: the config's limb_lost, limb_range,
- * limb_margin (0: defaults 0.3, 40, 0.3); appearance, appearance_k: limb_appearance (0: off)
- * limb_appearance_k (0: 20) and limb_appearance_lost (0: 0.5). */
+ * limb_margin (0: defaults 0.3, 40, 0.3); appearance, appearance_lost: limb_appearance (0: off)
+ * and limb_appearance_lost (0: 0.3). */
 struct trk_limb;
 struct trk_limb *trk_limb_create(const struct trk_body *body, const struct trk_capsule *caps, int n_caps,
-				 double lost, double range_deg, double margin, double appearance, double appearance_k,
+				 double lost, double range_deg, double margin, double appearance,
 				 double appearance_lost);
 void trk_limb_destroy(struct trk_limb *ls); /* NULL is fine */
 void trk_limb_reset(struct trk_limb *ls);   /* the random hypotheses start again (track start) */

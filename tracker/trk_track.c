@@ -852,7 +852,7 @@ int trk_track_create(const struct trk_track_config *cfg, const struct trk_body *
 		bank_create(t);
 	if (cfg->limb_search)
 		t->limb = trk_limb_create(body, caps, n_caps, cfg->limb_lost, cfg->limb_range, cfg->limb_margin,
-					  cfg->limb_appearance, cfg->limb_appearance_k, cfg->limb_appearance_lost);
+					  cfg->limb_appearance, cfg->limb_appearance_lost);
 	*out = t;
 	return 0;
 }
