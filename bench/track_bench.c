@@ -25,7 +25,8 @@
  * --limb-search re-detects lost limbs from the silhouette (limb_search; --limb-lost, --limb-range
  * and --limb-margin its settings) and prints how many limbs were flagged and moved;
  * --limb-appearance W also checks each hypothesis against the limb's start-frame appearance
- * (limb_appearance, --limb-appearance-lost the share that flags a limb). --coarse-min-pixels N lets a segment with N support pixels count at the coarser
+ * (limb_appearance, --limb-appearance-lost the share that flags a limb,
+ * --limb-appearance-refresh takes it from the last good frame instead of the start). --coarse-min-pixels N lets a segment with N support pixels count at the coarser
  * levels (coarse_min_pixels; 12 otherwise, as at level 0); --fast-predict DEG starts a joint
  * that turned more than DEG degrees in the last step from its constant-velocity prediction
  * (fast_predict). The
@@ -175,6 +176,7 @@ struct opts {
 	double limb_appearance;                           /* --limb-appearance W */
 	double limb_appearance_lost;                      /* --limb-appearance-lost A */
 	int coarse_min_pixels;                            /* --coarse-min-pixels N */
+	int limb_appearance_refresh;                      /* --limb-appearance-refresh */
 	double fast_predict;                              /* --fast-predict DEG */
 	double noise;                     /* --noise: sensor noise sigma of the new render */
 	int predict, iterations, verbose, oracle, guess_truth, limits, plain;
@@ -399,6 +401,7 @@ static int run_clip(const struct clip *c, const struct opts *o)
 							.limb_appearance = o->limb_appearance,
 							.limb_appearance_lost = o->limb_appearance_lost,
 							.coarse_min_pixels = (unsigned)o->coarse_min_pixels,
+							.limb_appearance_refresh = o->limb_appearance_refresh,
 							.fast_predict = o->fast_predict,
 							.dof_prior = o->twist_prior > 0 ? dprior : NULL,
 							.lo = nlim ? lo : NULL, .hi = nlim ? hi : NULL };
@@ -710,6 +713,8 @@ int main(int argc, char **argv)
 			o.limb_appearance = atof(argv[++i]);
 		else if (!strcmp(argv[i], "--limb-appearance-lost") && i + 1 < argc)
 			o.limb_appearance_lost = atof(argv[++i]);
+		else if (!strcmp(argv[i], "--limb-appearance-refresh"))
+			o.limb_appearance_refresh = 1;
 		else if (!strcmp(argv[i], "--coarse-min-pixels") && i + 1 < argc)
 			o.coarse_min_pixels = atoi(argv[++i]);
 		else if (!strcmp(argv[i], "--fast-predict") && i + 1 < argc)
@@ -733,7 +738,7 @@ int main(int argc, char **argv)
 		else {
 			fprintf(stderr, "usage: track_bench [--radius-scale F] [--prior W] [--scale-prior W] [--robust K] [--iterations N] [--predict] [--oracle] [--guess-truth]"
 				" [--silhouette W] [--coverage W] [--fg-threshold T] [--sil-cutoff PX] [--bg-level L] [--ambient A] [--hold PATTERNS]"
-				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--reference-k K] [--limb-search] [--limb-lost Q] [--limb-range DEG] [--limb-margin M] [--limb-appearance W] [--limb-appearance-lost A] [--coarse-min-pixels N] [--fast-predict DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
+				" [--twist-anchor G] [--twist-prior G] [--reference W] [--refresh DEG] [--bank N] [--bank-points P] [--bank-quality Q] [--bank-iou U] [--bank-prefer DEG] [--bank-truth K] [--reference-k K] [--limb-search] [--limb-lost Q] [--limb-range DEG] [--limb-margin M] [--limb-appearance W] [--limb-appearance-lost A] [--limb-appearance-refresh] [--coarse-min-pixels N] [--fast-predict DEG] [--limits] [--plain] [--noise SIGMA] [--ortho] [--shapes-off 0|1]"
 				" [--case I] [--mocap PATH] [-v]\n");
 			return 2;
 		}

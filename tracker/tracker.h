@@ -365,6 +365,10 @@ struct trk_track_config {
 	double limb_appearance_lost; /* limb search with the appearance: a limb is also flagged lost
 				  * when one of its segments looks more unlike its start frame than
 				  * this (0..1, see limb_appearance; 0.5 is no likeness); 0: 0.3 */
+	int limb_appearance_refresh; /* limb search with the appearance, 1: a limb not flagged in a
+				  * good frame (not lost, IoU >= good_iou) keeps that frame's
+				  * appearance instead of the start frame's (a nearer view, but a
+				  * drifted limb keeps its drift); 0: the start frame's */
 	unsigned coarse_min_pixels; /* support pixels a segment needs at a coarser level (1 and up) for
 				  * its rows to count there (a hand has a few at the coarsest);
 				  * 0: 12, as at level 0 (docs/tracker.md, tenth part, b) */

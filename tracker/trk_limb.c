@@ -100,6 +100,7 @@ struct trk_limb {
 	double start_v[LIMB_STARTS][LIMB_MAX_DOFS], start_s[LIMB_STARTS], gbest[LIMB_MAX_DOFS]; /* see search_limb */
 	float *app_i;
 	uint8_t *app_seen;
+	uint8_t last_flag[64];    /* the last search's flags (trk_limb_refresh) */
 };
 
 static uint64_t next_random(uint64_t *s)
@@ -449,32 +450,46 @@ static long pixel_of(const struct trk_limb_frame *fr, const double img[2])
 	return (long)((size_t)fy * fr->width + (size_t)fx);
 }
 
+/* Keeps capsule c's surface points the frame shows at ls->world (posed by the caller). */
+static void capture_capsule(struct trk_limb *ls, const struct trk_limb_frame *fr, int c)
+{
+	double lf = ldexp(1.0, -(int)fr->img_level), unit = fr->cam->focal > 0 ? 1 : fr->cam->scale;
+	double tol = LIMB_APP_DEPTH_TOL * ls->caps[c].radius * unit;
+
+	for (size_t i = (size_t)c * LIMB_APP_POINTS; i < (size_t)(c + 1) * LIMB_APP_POINTS; i++) {
+		double img[2], z, cf = surface_point(ls, fr->cam, c, i, img, &z);
+		long k;
+		float v;
+
+		ls->app_seen[i] = 0;
+		/* Seen: facing the camera, the capsule's own front surface at its pixel. */
+		if (!(cf >= LIMB_APP_FACING) || (k = pixel_of(fr, img)) < 0 || fr->labels[k] != c + 1 ||
+		    !(fabs(z - fr->depth[k]) < tol) || !sample_at(fr->img, img[0] * lf, img[1] * lf, &v))
+			continue;
+		ls->app_seen[i] = 1;
+		ls->app_i[i] = v;
+		ls->app_c[i] = (float)cf;
+	}
+}
+
 void trk_limb_capture(struct trk_limb *ls, const struct trk_limb_frame *fr, const double *values)
 {
 	if (!(ls->app_w > 0))
 		return;
-	double lf = ldexp(1.0, -(int)fr->img_level), unit = fr->cam->focal > 0 ? 1 : fr->cam->scale;
-
 	trk_body_pose(ls->body, values, ls->world);
-	for (int c = 0; c < ls->n_caps; c++) {
-		double tol = LIMB_APP_DEPTH_TOL * ls->caps[c].radius * unit;
+	for (int c = 0; c < ls->n_caps; c++)
+		capture_capsule(ls, fr, c);
+}
 
-		for (size_t i = (size_t)c * LIMB_APP_POINTS; i < (size_t)(c + 1) * LIMB_APP_POINTS; i++) {
-			double img[2], z, cf = surface_point(ls, fr->cam, c, i, img, &z);
-			long k;
-			float v;
-
-			ls->app_seen[i] = 0;
-			/* Seen: facing the camera, the capsule's own front surface at its pixel. */
-			if (!(cf >= LIMB_APP_FACING) || (k = pixel_of(fr, img)) < 0 ||
-			    fr->labels[k] != c + 1 || !(fabs(z - fr->depth[k]) < tol) ||
-			    !sample_at(fr->img, img[0] * lf, img[1] * lf, &v))
-				continue;
-			ls->app_seen[i] = 1;
-			ls->app_i[i] = v;
-			ls->app_c[i] = (float)cf;
-		}
-	}
+void trk_limb_refresh(struct trk_limb *ls, const struct trk_limb_frame *fr, const double *values)
+{
+	if (!(ls->app_w > 0))
+		return;
+	trk_body_pose(ls->body, values, ls->world);
+	for (int li = 0; li < ls->n_limbs && li < 64; li++)
+		if (!ls->last_flag[li])
+			for (int i = 0; i < ls->limb[li].n_caps; i++)
+				capture_capsule(ls, fr, ls->cap_list[ls->limb[li].first_cap + i]);
 }
 
 /* How unlike the start frame the limb looks at the pose of ls->world (posed by the caller), in
@@ -730,6 +745,7 @@ int trk_limb_search(struct trk_limb *ls, const struct trk_limb_frame *fr, double
 				flag[li] = 1;
 		}
 	}
+	memcpy(ls->last_flag, flag, sizeof(ls->last_flag));
 	for (int li = 0; li < ls->n_limbs && li < 64; li++) {
 		if (!flag[li] || !ls->limb[li].n_dofs)
 			continue;

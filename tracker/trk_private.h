@@ -68,6 +68,9 @@ struct trk_limb_frame {
  * frame: fr's labels, depth and image at that pose) and their brightness, the appearance a
  * hypothesis is compared with. */
 void trk_limb_capture(struct trk_limb *ls, const struct trk_limb_frame *fr, const double *values);
+/* The same for the limbs the last trk_limb_search did not flag, from a frame known to be good
+ * (limb_appearance_refresh): their appearance is then the last good frame's. */
+void trk_limb_refresh(struct trk_limb *ls, const struct trk_limb_frame *fr, const double *values);
 /* Flags every limb one of whose segments (with enough support pixels) has under `lost` of them
  * on foreground, and searches its joint angles with the rest of values held; a hypothesis
  * that scores clearly better replaces them in values. Returns the limbs moved, *flagged (may

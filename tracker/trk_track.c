@@ -1099,12 +1099,16 @@ static void limb_search(struct trk_track *t, struct trk_track_result *res)
 
 	res->limbs_lost = (unsigned)flagged;
 	res->limbs_redetected = (unsigned)moved;
-	if (!moved)
-		return;
-	/* No velocity for the moved limb: its jump is a correction, not motion. */
-	t->have_prev = 0;
-	build_support(t);
-	check_track(t, res);
+	if (moved) {
+		/* No velocity for the moved limb: its jump is a correction, not motion. */
+		t->have_prev = 0;
+		build_support(t);
+		check_track(t, res);
+	}
+	/* The unflagged limbs of a good frame keep its appearance (the support map is the
+	 * pose's own again after a move). */
+	if (t->cfg.limb_appearance_refresh && fr.img && !res->lost && res->iou >= t->cfg.good_iou)
+		trk_limb_refresh(t->limb, &fr, t->values);
 }
 
 int trk_track_step(struct trk_track *t, const struct frame *f1, double *values, struct trk_camera *cam,

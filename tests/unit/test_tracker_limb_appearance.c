@@ -114,7 +114,8 @@ int main(void)
 {
 	struct mo_motion *m = make_leg(0);
 	struct test_leg_clip clip;
-	struct limb_ctx mask = { .m = m, .appearance = 0 }, look = { .m = m, .appearance = 1 };
+	struct limb_ctx mask = { .m = m, .appearance = 0 }, look = { .m = m, .appearance = 1 },
+			refreshed = { .m = m, .appearance = 2 };
 	struct trk_track_config cfg = { .silhouette = 1, .coverage = 0.3, .prior = 0.001, .limb_search = 1 };
 
 	test_leg_clip_render(m, W, H, AMBIENT, &clip);
@@ -122,6 +123,9 @@ int main(void)
 	test_leg_track(m, &clip, &cfg, record, &mask);
 	cfg.limb_appearance = 1;
 	test_leg_track(m, &clip, &cfg, record, &look);
+	/* The same with the appearance taken again from every good frame (frames 1-5 here). */
+	cfg.limb_appearance_refresh = 1;
+	test_leg_track(m, &clip, &cfg, record, &refreshed);
 
 	for (size_t f = 1; f < JUMP; f++) {
 		/* Before the jump the appearance changes nothing: no limb is flagged, so both tracks
@@ -148,6 +152,9 @@ int main(void)
 	CHECK(look.lost[JUMP] >= 1 && look.moved[JUMP] >= 1);
 	CHECK(look.knee_err[JUMP] < 3);
 	CHECK(look_after < 3);
+	/* With the appearance of frame 5 instead of frame 0 it finds the shin the same way
+	 * (measured 0.69 degrees off at the jump, as above). */
+	CHECK(refreshed.moved[JUMP] >= 1 && refreshed.knee_err[JUMP] < 3);
 	test_leg_clip_free(&clip);
 	mo_motion_destroy(m);
 	return 0;
