@@ -50,12 +50,12 @@
 #define LIMB_RANDOM 64 /* random hypotheses per flagged limb */
 #define LIMB_PASSES 4  /* coordinate-descent passes per step size at most */
 #define LIMB_PULL 0.1  /* see try_hypothesis */
-/* Appearance (limb_appearance): surface points per capsule, stations from end to end times
- * directions round the axis; the pyramid level their brightness is read at (smoothed, so a few
- * pixels off still compare); a point is compared only while its normal stays within
- * facing the camera (cosine to the ray, at least LIMB_APP_FACING) and that cosine stays within
- * LIMB_APP_TURN of the start frame's (foreshortening and shading changed; a turn about the
- * ray, which changes neither, counts not); an unseen point costs LIMB_APP_UNSEEN. */
+/* Appearance (limb_appearance). Surface points per capsule: stations from end to end times
+ * directions round the axis. A point is compared only while it faces the camera (cosine to the
+ * ray at least LIMB_APP_FACING) and that cosine stays within LIMB_APP_TURN of the start frame's
+ * (foreshortening and shading changed; a turn about the ray changes neither); a point shown at
+ * the start but not compared costs LIMB_APP_UNSEEN, as does a line with under LIMB_APP_MIN_LINE
+ * compared points. */
 #define LIMB_APP_AXIAL 9
 #define LIMB_APP_RING 12
 #define LIMB_APP_POINTS (LIMB_APP_AXIAL * LIMB_APP_RING)
@@ -63,10 +63,10 @@
 #define LIMB_APP_FACING 0.3
 #define LIMB_APP_UNSEEN 0.5
 #define LIMB_APP_MIN_LINE 4
-#define LIMB_APP_FLAT 2.0
-#define LIMB_STARTS 4 /* random hypotheses descended with the appearance (start_v's size) */
+#define LIMB_APP_FLAT 2.0   /* grey levels of spread under which a line's brightness is flat */
+#define LIMB_STARTS 4       /* random hypotheses descended with the appearance (see search_limb) */
 #define LIMB_APP_MIN_SEEN 12 /* a segment flags its limb with this many points seen at the start */
-#define LIMB_APP_MARGIN 0.15 /* see search_limb */
+#define LIMB_APP_MARGIN 0.15 /* least gain in likeness that makes a move (see search_limb) */
 #define LIMB_APP_DEPTH_TOL 0.5 /* radii: a non-limb surface nearer than this hides a point */
 
 struct limb {
@@ -92,12 +92,14 @@ struct trk_limb {
 	struct mo_xform *world;
 	uint64_t rng;
 	/* Appearance at the start frame (limb_appearance > 0): per capsule LIMB_APP_POINTS surface
-	 * points and outward normals in its joint's frame, and for those the start frame showed,
-	 * their brightness and camera-frame normal there. */
+	 * points and outward normals in its joint's frame, and for those the start frame showed
+	 * (app_seen), their brightness (app_i, pyramid level img_level) and cosine to the ray
+	 * (app_c) there. */
 	double app_w, app_lost, app_margin;
 	float (*app_p)[3], (*app_n)[3];
 	float *app_c;             /* the seen points' cosine to the ray at the start */
-	double start_v[LIMB_STARTS][LIMB_MAX_DOFS], start_s[LIMB_STARTS], gbest[LIMB_MAX_DOFS]; /* see search_limb */
+	/* search_limb's best random hypotheses (limb DOFs) and scores, and the best descended */
+	double start_v[LIMB_STARTS][LIMB_MAX_DOFS], start_s[LIMB_STARTS], gbest[LIMB_MAX_DOFS];
 	float *app_i;
 	uint8_t *app_seen;
 	uint8_t last_flag[64];    /* the last search's flags (trk_limb_refresh) */
