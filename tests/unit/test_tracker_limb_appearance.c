@@ -1,8 +1,9 @@
 /* SPDX-License-Identifier: MIT */
 /* trk_track's limb search with the appearance check (limb_appearance): when a second limb's
- * pixels lie nearer than the lost limb's own, the silhouette-only search moves the limb onto
- * them (the mask cannot tell whose pixels they are); checked against the limb's start-frame
- * appearance, the search takes the limb's own pixels instead.
+ * pixels lie nearer than the lost limb's own, the rows pull the limb onto them, and on
+ * foreground the silhouette-only search never flags it (the mask cannot tell whose pixels they
+ * are); checked against the limb's start-frame appearance, the limb is flagged and the search
+ * takes its own pixels instead.
  *
  * The clip: the rendered leg of tests/lib/leglib.c (fixed pelvis, thigh Z X Y, shin X) at
  * 320x240 from the side over a flat background, as in test_tracker_limb.c: the hip flexes 1
