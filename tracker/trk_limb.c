@@ -138,17 +138,21 @@ static int moved_segments(const struct trk_body *b, const uint8_t *owns, int a)
 	return n;
 }
 
-static void capsule_samples(const struct trk_capsule *c, float (*out)[3], double *w)
+/* A capsule's axis frame: u along a -> b (x if the capsule is a sphere, len 0), e1 and e2
+ * across it (the axis crossed with the coordinate axis least along it, then u x e1); returns
+ * the length a -> b. */
+static double capsule_frame(const struct trk_capsule *c, double u[3], double e1[3], double e2[3])
 {
-	double u[3] = { c->b[0] - c->a[0], c->b[1] - c->a[1], c->b[2] - c->a[2] };
-	double len = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]), r = c->radius, e1[3], e2[3];
+	double len;
 
+	for (int i = 0; i < 3; i++)
+		u[i] = c->b[i] - c->a[i];
+	len = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
 	if (len > 1e-9)
 		for (int i = 0; i < 3; i++)
 			u[i] /= len;
 	else
 		u[0] = 1, u[1] = u[2] = 0, len = 0;
-	/* Two directions across the axis: the axis crossed with the coordinate axis least along it. */
 	int m = fabs(u[0]) < fabs(u[1]) ? (fabs(u[0]) < fabs(u[2]) ? 0 : 2) : (fabs(u[1]) < fabs(u[2]) ? 1 : 2);
 	double x[3] = { m == 0, m == 1, m == 2 };
 
@@ -162,6 +166,14 @@ static void capsule_samples(const struct trk_capsule *c, float (*out)[3], double
 	e2[0] = u[1] * e1[2] - u[2] * e1[1];
 	e2[1] = u[2] * e1[0] - u[0] * e1[2];
 	e2[2] = u[0] * e1[1] - u[1] * e1[0];
+	return len;
+}
+
+static void capsule_samples(const struct trk_capsule *c, float (*out)[3], double *w)
+{
+	double u[3], e1[3], e2[3], r = c->radius;
+	double len = capsule_frame(c, u, e1, e2);
+
 	/* Stations from half a radius before a to half a radius past b: all inside the solid, and
 	 * the cross's points at 0.6 radii stay inside the end spheres there (0.78 radii out). */
 	static const double cross[LIMB_CROSS][2] = { { 0, 0 }, { 0.6, 0 }, { -0.6, 0 }, { 0, 0.6 }, { 0, -0.6 } };
@@ -182,27 +194,9 @@ static void capsule_samples(const struct trk_capsule *c, float (*out)[3], double
  * axis) and their outward normals, in its joint's frame. */
 static void capsule_surface(const struct trk_capsule *c, float (*p)[3], float (*n)[3])
 {
-	double u[3] = { c->b[0] - c->a[0], c->b[1] - c->a[1], c->b[2] - c->a[2] };
-	double len = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]), r = c->radius, e1[3], e2[3];
+	double u[3], e1[3], e2[3], r = c->radius;
+	double len = capsule_frame(c, u, e1, e2);
 
-	if (len > 1e-9)
-		for (int i = 0; i < 3; i++)
-			u[i] /= len;
-	else
-		u[0] = 1, u[1] = u[2] = 0, len = 0;
-	int m = fabs(u[0]) < fabs(u[1]) ? (fabs(u[0]) < fabs(u[2]) ? 0 : 2) : (fabs(u[1]) < fabs(u[2]) ? 1 : 2);
-	double x[3] = { m == 0, m == 1, m == 2 };
-
-	e1[0] = u[1] * x[2] - u[2] * x[1];
-	e1[1] = u[2] * x[0] - u[0] * x[2];
-	e1[2] = u[0] * x[1] - u[1] * x[0];
-	double n1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
-
-	for (int i = 0; i < 3; i++)
-		e1[i] /= n1;
-	e2[0] = u[1] * e1[2] - u[2] * e1[1];
-	e2[1] = u[2] * e1[0] - u[0] * e1[2];
-	e2[2] = u[0] * e1[1] - u[1] * e1[0];
 	for (int s = 0; s < LIMB_APP_AXIAL; s++) {
 		double along = len * s / (LIMB_APP_AXIAL - 1);
 
