@@ -108,7 +108,8 @@ static void check_flag(const char *key, const char *value)
 	else if (!strcmp(norm, "watchdog_stale_s"))
 		check_number(value, (unsigned long long)c.watchdog_stale_s);
 	else if (!strcmp(norm, "max_size")) {
-		char w[32], h[32];
+		/* as long as a line can be: zeros may lead ("640x000...0480" is 640x480) */
+		char w[256], h[256];
 		const char *x = strchr(value, 'x');
 
 		check(x && (size_t)(x - value) < sizeof(w) && strlen(x + 1) < sizeof(h));

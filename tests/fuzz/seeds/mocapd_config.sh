@@ -23,3 +23,5 @@ printf 'source = %0250d\n' 0 >"$out/long.conf"
 printf 'paths = -18446744073709551615\nmax_size = -4294966656x480\nwatchdog_stale_s = 4294967297\n' >"$out/wrap.conf"
 printf 'body_background = flat:nan\nbody_background = flat: 1e2\ncalibrate_frames = +30\n' >"$out/float.conf"
 printf 'control = /%0120d\ntakes =\n[mocapd\n=x\n' 0 >"$out/odd.conf"
+# leading zeros past 32 digits (the fuzzer's own check once had 32-byte buffers for them)
+printf 'max_size=640x%0100d\npaths=%0080d\n' 480 3 >"$out/zeros.conf"
