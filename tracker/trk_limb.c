@@ -398,15 +398,7 @@ static double limb_score(struct trk_limb *ls, const struct limb *L, const uint8_
 /* Bilinear sample of im at (x, y); 0 outside its outer pixel centres. */
 static int sample_at(const struct trk_image *im, double x, double y, float *out)
 {
-	if (!(x >= 0 && y >= 0 && x <= im->width - 1 && y <= im->height - 1))
-		return 0;
-	unsigned x0 = (unsigned)x, y0 = (unsigned)y;
-	unsigned x1 = x0 + 1 < im->width ? x0 + 1 : x0, y1 = y0 + 1 < im->height ? y0 + 1 : y0;
-	double ax = x - x0, ay = y - y0;
-	const float *r0 = im->data + (size_t)y0 * im->stride, *r1 = im->data + (size_t)y1 * im->stride;
-
-	*out = (float)((1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x1]));
-	return 1;
+	return trk_warp_row(im, x, y, 0, 0, 1, out, 0) == 0;
 }
 
 /* Surface point i of capsule c at the world transforms ls->world: where trk_camera_project
