@@ -14,6 +14,7 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include "common/digits.h"
 #include "common/file.h"
 #include "common/log.h"
 
@@ -59,18 +60,12 @@ static int parse_bool(const char *v, bool *out)
 	return 0;
 }
 
-/* Digits only: strtoul alone took blanks, a '+' and negatives, which it wraps
- * ("-18446744073709551615" read as 1), and saturated huge numbers without a word. */
+/* Digits only (common/digits.h: strtoul wrapped "-18446744073709551615" to 1). */
 static int parse_uint(const char *v, unsigned lo, unsigned hi, unsigned *out)
 {
-	char *end;
-	unsigned long x;
+	long x;
 
-	if (!isdigit((unsigned char)*v))
-		return -EINVAL;
-	errno = 0;
-	x = strtoul(v, &end, 10);
-	if (*end || errno || x < lo || x > hi)
+	if (!digits_in_range(v, (long)lo, (long)hi, &x))
 		return -EINVAL;
 	*out = (unsigned)x;
 	return 0;

@@ -10,6 +10,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "common/digits.h"
+
 void tex_settings_default(struct tex_settings *s)
 {
 	memset(s, 0, sizeof(*s));
@@ -20,22 +22,6 @@ void tex_settings_default(struct tex_settings *s)
 bool tex_setting_value_optional(const char *name)
 {
 	return !strcmp(name, "scale") || !strcmp(name, "demean") || !strcmp(name, "plant-feet");
-}
-
-/* Digits only, in lo..hi. strtol alone took blanks and a '+' ("2- 3" was bands 2-3). */
-static bool whole(const char *v, long lo, long hi, long *out)
-{
-	char *end;
-	long x;
-
-	if (!isdigit((unsigned char)*v))
-		return false;
-	errno = 0;
-	x = strtol(v, &end, 10);
-	if (*end || errno || x < lo || x > hi)
-		return false;
-	*out = x;
-	return true;
 }
 
 /* A finite decimal number in lo..hi, starting with a digit or a point (no blanks, signs,
@@ -67,7 +53,7 @@ static bool bands(const char *v, int *lo, int *hi)
 	long a, b;
 
 	if (!dash) {
-		if (!whole(v, 2, TEX_MAX_BANDS, &a))
+		if (!digits_in_range(v, 2, TEX_MAX_BANDS, &a))
 			return false;
 		*lo = *hi = (int)a;
 		return true;
@@ -76,7 +62,7 @@ static bool bands(const char *v, int *lo, int *hi)
 		return false;
 	memcpy(first, v, (size_t)(dash - v));
 	first[dash - v] = 0;
-	if (!whole(first, 2, TEX_MAX_BANDS, &a) || !whole(dash + 1, a, TEX_MAX_BANDS, &b))
+	if (!digits_in_range(first, 2, TEX_MAX_BANDS, &a) || !digits_in_range(dash + 1, a, TEX_MAX_BANDS, &b))
 		return false;
 	*lo = (int)a;
 	*hi = (int)b;
@@ -117,7 +103,7 @@ static int set_whole(struct tex_settings *s, const char *name, const char *v, ch
 		if (strcmp(name, ints[i].name))
 			continue;
 		*done = true;
-		if (!whole(v, ints[i].lo, ints[i].hi, &l))
+		if (!digits_in_range(v, ints[i].lo, ints[i].hi, &l))
 			FAIL("%s: expected a whole number in %ld..%ld, got '%s'", ints[i].opt, ints[i].lo,
 			     ints[i].hi, v);
 		*(int *)((char *)(ints[i].po ? (void *)&s->po : (void *)&s->o) + ints[i].off) = (int)l;
@@ -192,7 +178,7 @@ int tex_settings_set(struct tex_settings *s, const char *name, const char *val, 
 
 		if (!strcmp(val, "auto"))
 			s->o.match_band = TEX_MATCH_BAND_AUTO;
-		else if (whole(val, 1, TEX_MAX_BANDS, &l))
+		else if (digits_in_range(val, 1, TEX_MAX_BANDS, &l))
 			s->o.match_band = (int)l;
 		else
 			FAIL("--match-band: auto or a whole number in 1..%d, got '%s'", TEX_MAX_BANDS, val);
